@@ -1,0 +1,9 @@
+"""symgen: symbolic code generation of symplectic integrators for Hamiltonian
+systems, and symplectic ray tracing through the generated kernels."""
+from .errors import (BuildError, CompilerNotFoundError, ExpressionTooLargeError,
+                     HamiltonianError, InputError, SymgenError, UnsupportedFunctionError)
+from .hamiltonian import Hamiltonian
+from .kernel import Kernel, Result, compile
+from .schemes import schemes
+
+__version__ = "0.1.0"

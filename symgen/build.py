@@ -1,0 +1,185 @@
+"""Compiling generated C into a shared library, with compiler and OpenMP probing
+and an on-disk cache keyed by a hash of everything that affects the binary."""
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import functools
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+import warnings
+from importlib import resources
+from pathlib import Path
+
+from .errors import BuildError, CompilerNotFoundError
+
+log = logging.getLogger("symgen")
+VERSION = "0.1.0"
+LIBNAME = "libsgkernel.so"
+
+
+def templates_dir() -> Path:
+    """templates/ of a source checkout, else the copy installed as package data."""
+    here = Path(__file__).resolve().parent.parent / "templates"
+    if (here / "sg_kernel.c").exists():
+        return here
+    return Path(str(resources.files("symgen.templates")))
+
+
+def template_sources() -> dict:
+    d = templates_dir()
+    return {p.name: p.read_text() for p in sorted(d.glob("*.[ch]"))}
+
+
+@functools.lru_cache(maxsize=None)
+def compiler() -> tuple:
+    """(path, version line) of the C compiler: $CC, else cc, gcc, clang."""
+    names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+    for name in names:
+        path = shutil.which(name)
+        if path:
+            try:
+                out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+            except (OSError, subprocess.TimeoutExpired):
+                continue
+            if out.returncode == 0:
+                return path, out.stdout.splitlines()[0] if out.stdout else name
+    raise CompilerNotFoundError(
+        f"no C compiler found (tried {', '.join(names)}); symgen compiles its kernels with one. "
+        "Install gcc (Debian/Ubuntu: apt-get install gcc; Fedora: dnf install gcc; "
+        "macOS: xcode-select --install) or point $CC at a compiler")
+
+
+def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
+    with tempfile.TemporaryDirectory() as d:
+        c = Path(d) / "probe.c"
+        c.write_text(src)
+        r = subprocess.run([cc, *flags, str(c), "-o", str(Path(d) / "probe")],
+                           capture_output=True, text=True, timeout=60)
+        return r.returncode == 0
+
+
+@functools.lru_cache(maxsize=None)
+def base_flags() -> tuple:
+    """Optimisation flags, $SYMGEN_MARCH (default native) and OpenMP when it works."""
+    cc, _ = compiler()
+    march = os.environ.get("SYMGEN_MARCH", "native")
+    flags = ["-O3", "-std=gnu11", "-fPIC", "-fno-math-errno"]
+    if march and _try_compile(cc, [f"-march={march}"]):
+        flags.append(f"-march={march}")
+    omp_src = "#include <omp.h>\nint main(void){return omp_get_max_threads() > 0 ? 0 : 1;}\n"
+    if _try_compile(cc, ["-fopenmp", "-shared", "-fPIC"], omp_src) or _try_compile(cc, ["-fopenmp"], omp_src):
+        flags.append("-fopenmp")
+    else:
+        warnings.warn(f"the C compiler {cc} has no OpenMP support: kernels run single-threaded "
+                      "(install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
+    return tuple(flags)
+
+
+def cache_root() -> Path:
+    """$SYMGEN_CACHE_DIR, else ~/.cache/symgen; a read-only location falls back to a
+    temporary directory with a warning."""
+    root = Path(os.environ.get("SYMGEN_CACHE_DIR") or Path.home() / ".cache" / "symgen")
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        probe = root / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+        return root
+    except OSError as e:
+        fallback = Path(tempfile.gettempdir()) / f"symgen-cache-{os.getuid()}"
+        fallback.mkdir(parents=True, exist_ok=True)
+        warnings.warn(f"symgen cache {root} is not writable ({e.strerror}); using {fallback}",
+                      RuntimeWarning, stacklevel=3)
+        return fallback
+
+
+def cache_key(source: str, defines: tuple) -> str:
+    cc, ver = compiler()
+    h = hashlib.sha256()
+    for part in (VERSION, cc, ver, " ".join(base_flags()), " ".join(defines), source):
+        h.update(part.encode())
+        h.update(b"\0")
+    for name, text in template_sources().items():
+        h.update(name.encode() + b"\0" + text.encode() + b"\0")
+    return h.hexdigest()[:24]
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    with open(path, "a+") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _valid(entry: Path) -> bool:
+    lib, digest = entry / LIBNAME, entry / "sha256"
+    return lib.exists() and digest.exists() and digest.read_text().strip() == _digest(lib)
+
+
+def build(generated: str, defines: tuple) -> tuple:
+    """Compile the generated header with the kernel template. Returns (library
+    path, info dict with 'cached' and 'seconds'). Concurrent builds of the same
+    key wait for one another; a truncated or corrupted entry is rebuilt."""
+    root = cache_root()
+    key = cache_key(generated, defines)
+    entry = root / key
+    t0 = time.perf_counter()
+    if _valid(entry):
+        return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
+    with _locked(root / f"{key}.lock"):
+        if _valid(entry):   # another process built it while we waited
+            return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
+        entry.mkdir(parents=True, exist_ok=True)
+        (entry / "sg_generated.h").write_text(generated)
+        main = entry / "kernel.c"
+        main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
+        cc, _ = compiler()
+        tmp = entry / f".{LIBNAME}.{os.getpid()}.tmp"
+        cmd = [cc, *base_flags(), "-shared", *[f"-D{d}" for d in defines],
+               f"-I{entry}", f"-I{templates_dir()}", str(main), "-o", str(tmp), "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        logfile = entry / "build.log"
+        logfile.write_text(" ".join(cmd) + "\n\n" + r.stdout + r.stderr)
+        if r.returncode != 0:
+            tmp.unlink(missing_ok=True)
+            tail = "\n".join((r.stderr or r.stdout).splitlines()[-20:])
+            raise BuildError(f"the C compiler failed on the generated kernel; full log: {logfile}\n{tail}")
+        os.replace(tmp, entry / LIBNAME)
+        digest_tmp = entry / f".sha256.{os.getpid()}.tmp"
+        digest_tmp.write_text(_digest(entry / LIBNAME))
+        os.replace(digest_tmp, entry / "sha256")
+    seconds = time.perf_counter() - t0
+    log.info("symgen: jit-compiled %s in %.2f s", key, seconds)
+    return entry / LIBNAME, {"cached": False, "seconds": seconds, "key": key}
+
+
+def cache_info() -> dict:
+    root = cache_root()
+    entries = [p for p in root.iterdir() if p.is_dir()]
+    size = sum(f.stat().st_size for p in entries for f in p.iterdir() if f.is_file())
+    return {"path": str(root), "entries": len(entries), "bytes": size}
+
+
+def cache_clear() -> int:
+    root = cache_root()
+    n = 0
+    for p in root.iterdir():
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+            n += 1
+        elif p.suffix == ".lock":
+            p.unlink(missing_ok=True)
+    return n

@@ -1,0 +1,200 @@
+"""C printing of the generated header.
+
+The header defines, for each part of H the scheme needs (0 = H, 1 = HA, 2 = HB):
+
+    double sg_H(int part, const double *q, const double *p, const double *par)
+    void   sg_grad(int part, q, p, par, double *dq, double *dp)
+    void   sg_hess(int part, q, p, par, double *hqq, double *hqp, double *hpp)
+
+Identifiers are symgen's own: q[i], p[i], par[k] and temporaries t0, t1, ...;
+the user's symbol names are replaced before printing and never reach C.
+"""
+from __future__ import annotations
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from . import derivatives
+from .errors import ExpressionTooLargeError, UnsupportedFunctionError
+
+# Functions the C printer and the dual-number header both implement.
+SUPPORTED_FUNCTIONS = {
+    "exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2",
+    "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "Abs", "sign",
+    "Piecewise", "Min", "Max", "erf",
+}
+# sympy operations that occur inside expressions without being functions of H
+_STRUCTURAL = {"Add", "Mul", "Pow", "ExprCondPair", "And", "Or", "Not",
+               "StrictGreaterThan", "StrictLessThan", "GreaterThan", "LessThan",
+               "Equality", "Unequality", "BooleanTrue", "BooleanFalse"}
+MAX_OPS = 20000   # operations in H; beyond this compile times become minutes
+
+
+def check_supported(expr, what="H"):
+    """Raise UnsupportedFunctionError naming every function the C code cannot evaluate."""
+    bad = set()
+    for f in expr.atoms(sp.Function):
+        name = type(f).__name__
+        if name not in SUPPORTED_FUNCTIONS:
+            bad.add(name)
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, (sp.Derivative, sp.Integral, sp.Sum, sp.Product, sp.Subs)):
+            bad.add(type(node).__name__)
+    if bad:
+        raise UnsupportedFunctionError(
+            f"{what} uses {', '.join(sorted(bad))}, which symgen cannot print to C; "
+            f"supported functions: {', '.join(sorted(SUPPORTED_FUNCTIONS))}. "
+            "Rewrite H with these (e.g. sympy's .rewrite) or substitute a numeric value")
+    nops = sp.count_ops(expr)
+    if nops > MAX_OPS:
+        raise ExpressionTooLargeError(
+            f"{what} has {nops} operations, more than the limit of {MAX_OPS}; compiling it "
+            "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
+            "or raise symgen.cprint.MAX_OPS")
+
+
+def c_names(ham):
+    """Map the user's symbols to symgen's identifiers q[i], p[i], par[k]."""
+    m = {}
+    for i, s in enumerate(ham.q):
+        m[s] = sp.Symbol(f"q[{i}]", real=True)
+    for i, s in enumerate(ham.p):
+        m[s] = sp.Symbol(f"p[{i}]", real=True)
+    for k, s in enumerate(ham.param_symbols()):
+        m[s] = sp.Symbol(f"par[{k}]", real=True)
+    return m
+
+
+class SymgenCPrinter(C99CodePrinter):
+    """C99 printer with integer powers as products (pow() is slow and inexact)."""
+
+    def _print_Pow(self, expr):
+        b, e = expr.base, expr.exp
+        if e.is_Integer and 1 <= abs(int(e)) <= 8:
+            base = self.parenthesize(b, 100)
+            prod = "*".join([base] * abs(int(e)))
+            return f"({prod})" if e > 0 else f"(1.0/({prod}))"
+        if e == sp.S.Half:
+            return f"sqrt({self._print(b)})"
+        if e == -sp.S.Half:
+            return f"(1.0/sqrt({self._print(b)}))"
+        if e.is_Rational and e.q == 2 and abs(e.p) <= 17:
+            n = int(e.p) // 2 if e.p > 0 else -((-int(e.p)) // 2)
+            rest = sp.Rational(e.p - 2 * n, 2)
+            return self._print(sp.Mul(sp.Pow(b, n, evaluate=False),
+                                      sp.Pow(b, rest, evaluate=False), evaluate=False))
+        return super()._print_Pow(expr)
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+
+_printer = SymgenCPrinter()
+
+
+def count_flops(exprs):
+    """Floating-point operations of straight-line code (adds, muls, divs, calls)."""
+    return int(sum(sp.count_ops(e) for e in exprs))
+
+
+def _body(outputs, indent="    "):
+    """CSE-reduced assignments. outputs: list of (c_lvalue or list of lvalues, expr)."""
+    exprs = [e for _, e in outputs]
+    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t", real=True), order="none")
+    lines = [f"{indent}const double {t} = {_printer.doprint(v)};" for t, v in temps]
+    for (lhs, _), e in zip(outputs, reduced):
+        rhs = _printer.doprint(e)
+        for name in (lhs if isinstance(lhs, (list, tuple)) else [lhs]):
+            lines.append(f"{indent}{name} = {rhs};")
+            rhs = lhs[0] if isinstance(lhs, (list, tuple)) else rhs
+    flops = count_flops([v for _, v in temps] + list(reduced))
+    return lines, flops
+
+
+SIGNATURE = "const double *restrict q, const double *restrict p, const double *restrict par"
+UNUSED = "    (void)q; (void)p; (void)par;"
+
+
+def part_functions(expr, q, p, tag, hessian=True):
+    """C source of sg_H_<tag>, sg_grad_<tag>, sg_hess_<tag> for one expression,
+    already in symgen's names. Returns (source, flops dict)."""
+    d = len(q)
+    out = []
+    flops = {}
+    lines, flops["H"] = _body([("return_value", expr)])
+    out.append(f"static inline double sg_H_{tag}({SIGNATURE})\n{{\n{UNUSED}")
+    out.append("    double return_value;")
+    out.extend(lines)
+    out.append("    return return_value;\n}\n")
+
+    dq, dp = derivatives.gradient(expr, q, p)
+    outputs = [(f"dq[{i}]", e) for i, e in enumerate(dq)] + [(f"dp[{i}]", e) for i, e in enumerate(dp)]
+    lines, flops["grad"] = _body(outputs)
+    out.append(f"static inline void sg_grad_{tag}({SIGNATURE},\n"
+               f"    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}")
+    out.extend(lines)
+    out.append("}\n")
+
+    if hessian:
+        hqq, hqp, hpp = derivatives.hessian_blocks(expr, q, p)
+        outputs = []
+        for i in range(d):
+            for j in range(i, d):
+                outputs.append(([f"hqq[{i * d + j}]", f"hqq[{j * d + i}]"] if i != j else f"hqq[{i * d + j}]", hqq[i][j]))
+                outputs.append(([f"hpp[{i * d + j}]", f"hpp[{j * d + i}]"] if i != j else f"hpp[{i * d + j}]", hpp[i][j]))
+        for i in range(d):
+            for j in range(d):
+                outputs.append((f"hqp[{i * d + j}]", hqp[i][j]))
+        lines, flops["hess"] = _body(outputs)
+        out.append(f"static inline void sg_hess_{tag}({SIGNATURE},\n"
+                   f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{UNUSED}")
+        out.extend(lines)
+        out.append("}\n")
+    return "\n".join(out), flops
+
+
+def dispatchers(tags):
+    """sg_H / sg_grad / sg_hess(int part, ...) switching on the generated parts;
+    with a constant part the switch folds away after inlining."""
+    def switch(ret, call, fill):
+        cases = "".join(f"    case {t}: {ret}{call.format(t=t)}; {'' if ret else 'return;'}\n" for t in tags)
+        return f"    switch (part) {{\n{cases}    default: {fill}\n    }}\n"
+    nan = "__builtin_nan(\"\")"
+    src = [f"static inline double sg_H(int part, {SIGNATURE})\n{{\n"
+           + switch("return ", "sg_H_{t}(q, p, par)", f"return {nan};") + "}\n",
+           f"static inline void sg_grad(int part, {SIGNATURE},\n    double *dq, double *dp)\n{{\n"
+           + switch("", "sg_grad_{t}(q, p, par, dq, dp)",
+                    f"for (int i = 0; i < SG_DIM; i++) dq[i] = dp[i] = {nan};") + "}\n",
+           f"static inline void sg_hess(int part, {SIGNATURE},\n    double *hqq, double *hqp, double *hpp)\n{{\n"
+           + switch("", "sg_hess_{t}(q, p, par, hqq, hqp, hpp)",
+                    f"for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = {nan};") + "}\n"]
+    return "\n".join(src)
+
+
+def header_preamble(ham, mode, parts):
+    return (f"/* Generated by symgen ({mode} mode): {ham.dim} degrees of freedom, "
+            f"{len(ham.params)} parameters, parts {sorted(parts)}.\n"
+            " * Do not edit: regenerate with symgen. */\n"
+            f"#define SG_DIM {ham.dim}\n#define SG_NPAR {max(len(ham.params), 1)}\n")
+
+
+def symbolic_header(ham, parts=(0,), hessian=True):
+    """The generated header for symbolic mode. parts: which of H (0), HA (1), HB (2)."""
+    names = c_names(ham)
+    exprs = {0: ham.expr}
+    if 1 in parts or 2 in parts:
+        ha, hb = ham.parts()
+        exprs[1], exprs[2] = ha, hb
+    q = [names[s] for s in ham.q]
+    p = [names[s] for s in ham.p]
+    chunks = [header_preamble(ham, "symbolic", parts)]
+    flops = {}
+    for tag in sorted(parts):
+        check_supported(exprs[tag], "H" if tag == 0 else ("HA" if tag == 1 else "HB"))
+        e = exprs[tag].xreplace(names)
+        src, fl = part_functions(e, q, p, tag, hessian=hessian)
+        chunks.append(f"/* part {tag}: flops H {fl['H']}, gradient {fl['grad']}"
+                      + (f", Hessian {fl['hess']}" if hessian else "") + " */\n" + src)
+        flops[tag] = fl
+    chunks.append(dispatchers(sorted(parts)))
+    return "\n".join(chunks), flops

@@ -1,0 +1,185 @@
+"""The Hamiltonian object: validation of the user's sympy expression and the
+structure analysis that decides what code has to be generated."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .errors import HamiltonianError
+
+
+def _as_symbol_list(items, what):
+    if isinstance(items, sp.Symbol):
+        items = [items]
+    try:
+        items = list(items)
+    except TypeError:
+        raise HamiltonianError(f"{what} must be a list of sympy Symbols, got {type(items).__name__}")
+    for s in items:
+        if not isinstance(s, sp.Symbol):
+            raise HamiltonianError(
+                f"{what} must contain sympy Symbols only; {s!r} is a {type(s).__name__}. "
+                "Create them with sympy.symbols(...)")
+    return items
+
+
+def _free_of_complex(expr, what):
+    for atom in expr.atoms(sp.Number, sp.NumberSymbol, type(sp.I)):
+        if atom.is_real is False or atom == sp.I:
+            raise HamiltonianError(
+                f"{what} contains the complex constant {atom}; a Hamiltonian must be real")
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What the code generator may exploit."""
+    separable: bool          # H = T(p) + V(q)
+    cyclic: tuple            # indices i with dH/dq_i == 0 (p_i is conserved)
+    kinetic: sp.Expr | None  # T(p) when separable
+    potential: sp.Expr | None
+
+
+class Hamiltonian:
+    """H(q, p; params) given as a sympy expression.
+
+    q, p     lists of sympy Symbols of equal length (the degrees of freedom)
+    params   {Symbol or name: default value}; runtime arguments of the kernel
+    split    optional [HA, HB] with HA + HB == H, used by the splitting schemes
+             (s2, s4, s4-9, s2-sym, s4-sym); default: see `default_split`.
+    """
+
+    def __init__(self, expr, q, p, params=None, split=None, name="H"):
+        if isinstance(expr, (int, float)):
+            expr = sp.sympify(expr)
+        if not isinstance(expr, sp.Basic) or not isinstance(expr, sp.Expr):
+            raise HamiltonianError(
+                f"H must be a sympy expression, got {type(expr).__name__}; "
+                "build it from sympy Symbols (e.g. sympy.symbols('q p'))")
+        if isinstance(expr, (sp.MatrixBase,)) or getattr(expr, "is_Relational", False):
+            raise HamiltonianError("H must be a scalar sympy expression")
+        self.q = tuple(_as_symbol_list(q, "q"))
+        self.p = tuple(_as_symbol_list(p, "p"))
+        if len(self.q) == 0:
+            raise HamiltonianError("q is empty: a Hamiltonian needs at least one degree of freedom")
+        if len(self.q) != len(self.p):
+            raise HamiltonianError(
+                f"q has {len(self.q)} coordinates but p has {len(self.p)} momenta; "
+                "give exactly one momentum per coordinate")
+        allvars = self.q + self.p
+        if len(set(allvars)) != len(allvars):
+            dup = sorted({str(s) for s in allvars if allvars.count(s) > 1})
+            raise HamiltonianError(f"symbols appear more than once in q and p: {', '.join(dup)}")
+        self.params = self._check_params(params or {})
+        self.dim = len(self.q)
+        _free_of_complex(expr, "H")
+        self.expr = expr
+        self._check_free_symbols(expr, "H")
+        self.name = str(name)
+        self.split = self._check_split(split)
+        self.structure = self._analyse()
+
+    # --- validation -----------------------------------------------------------
+    def _check_params(self, params):
+        if not isinstance(params, dict):
+            raise HamiltonianError("params must be a dict {Symbol: value}")
+        out = {}
+        taken = set(self.q + self.p)
+        for k, v in params.items():
+            sym = sp.Symbol(k) if isinstance(k, str) else k
+            if not isinstance(sym, sp.Symbol):
+                raise HamiltonianError(f"parameter key {k!r} is not a sympy Symbol or a name")
+            if sym in taken:
+                raise HamiltonianError(f"parameter {sym} is also a coordinate or momentum")
+            try:
+                val = float(v)
+            except (TypeError, ValueError):
+                raise HamiltonianError(f"parameter {sym} has non-numeric value {v!r}")
+            if val != val or val in (float("inf"), float("-inf")):
+                raise HamiltonianError(f"parameter {sym} has non-finite value {v!r}")
+            out[sym] = val
+        return out
+
+    def _check_free_symbols(self, expr, what):
+        known = set(self.q) | set(self.p) | set(self.params)
+        unknown = expr.free_symbols - known
+        if unknown:
+            names = ", ".join(sorted(str(s) for s in unknown))
+            raise HamiltonianError(
+                f"{what} has free symbols {names} that are neither in q, p nor params; "
+                "declare them as params={symbol: value} or substitute numbers")
+
+    def _check_split(self, split):
+        if split is None:
+            return None
+        try:
+            ha, hb = split
+        except (TypeError, ValueError):
+            raise HamiltonianError("split must be a pair [HA, HB]")
+        ha, hb = sp.sympify(ha), sp.sympify(hb)
+        for part, nm in ((ha, "split HA"), (hb, "split HB")):
+            _free_of_complex(part, nm)
+            self._check_free_symbols(part, nm)
+        if sp.simplify(ha + hb - self.expr) != 0:
+            raise HamiltonianError("split parts do not add up to H: HA + HB - H is not zero")
+        return (ha, hb)
+
+    # --- structure ------------------------------------------------------------
+    def _analyse(self):
+        e = self.expr
+        cyclic = tuple(i for i, qi in enumerate(self.q) if not e.has(qi))
+        t_part, v_part = [], []
+        mixed = False
+        for term in sp.Add.make_args(sp.expand(e) if e.is_polynomial(*self.p) else e):
+            has_q = any(term.has(s) for s in self.q)
+            has_p = any(term.has(s) for s in self.p)
+            if has_q and has_p:
+                mixed = True
+                break
+            (v_part if has_q else t_part).append(term)
+        if mixed:
+            return Structure(False, cyclic, None, None)
+        return Structure(True, cyclic, sp.Add(*t_part), sp.Add(*v_part))
+
+    def parts(self):
+        """(HA, HB) used by the splitting schemes.
+
+        Default split: if H = T(p) + V(q), HA = T and HB = V (then s2 is
+        Stormer-Verlet). Otherwise the additive terms of H are grouped by the
+        momentum they contain first: HA holds the terms with p[0] (the paper's
+        splitting "in momentum components"), HB the rest; if that leaves HB
+        empty, H is split as (H/2, H/2)."""
+        if self.split is not None:
+            return self.split
+        st = self.structure
+        if st.separable and st.kinetic != 0 and st.potential != 0:
+            return (st.kinetic, st.potential)
+        terms = sp.Add.make_args(sp.expand(self.expr)) if self.expr.is_polynomial(*self.p) \
+            else sp.Add.make_args(self.expr)
+        ha = [t for t in terms if t.has(self.p[0])]
+        hb = [t for t in terms if not t.has(self.p[0])]
+        if ha and hb:
+            return (sp.Add(*ha), sp.Add(*hb))
+        return (self.expr / 2, self.expr / 2)
+
+    def param_symbols(self):
+        return tuple(self.params)
+
+    def param_vector(self, overrides=None):
+        """Parameter values in declaration order, with overrides by Symbol or name."""
+        vals = dict(self.params)
+        for k, v in (overrides or {}).items():
+            sym = sp.Symbol(k) if isinstance(k, str) else k
+            if sym not in vals:
+                known = ", ".join(str(s) for s in self.params) or "none"
+                raise HamiltonianError(f"unknown parameter {k!r}; this Hamiltonian has: {known}")
+            try:
+                vals[sym] = float(v)
+            except (TypeError, ValueError):
+                raise HamiltonianError(f"parameter {k} has non-numeric value {v!r}")
+            if vals[sym] != vals[sym] or abs(vals[sym]) == float("inf"):
+                raise HamiltonianError(f"parameter {k} has non-finite value {v!r}")
+        return [vals[s] for s in self.params]
+
+    def __repr__(self):
+        return f"Hamiltonian({self.expr}, dim={self.dim}, params={ {str(k): v for k, v in self.params.items()} })"

@@ -1,0 +1,204 @@
+"""The compiled-kernel object: integrate batches of trajectories held in numpy arrays."""
+from __future__ import annotations
+
+import numbers
+import os
+from dataclasses import dataclass, field
+
+import cffi
+import numpy as np
+
+from . import build, cprint, schemes
+from .errors import InputError
+
+CDEF = """
+int sg_dim(void);
+int sg_openmp(void);
+void sg_energy(long n, const double *q, const double *p, const double *par, double *out);
+void sg_derivatives(int part, long n, const double *q, const double *p, const double *par,
+                    double *dq, double *dp, double *hqq, double *hqp, double *hpp);
+void sg_integrate(long n, const double *q0, const double *p0, const double *par,
+                  double dt, long steps, long save_every,
+                  double tol, int maxiter, int fixed, int nthreads,
+                  double *q_out, double *p_out, double *traj_q, double *traj_p,
+                  long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status);
+"""
+# Outcome codes of templates/sg_common.h
+STATUS = {0: "ok", 1: "newton_failed", 2: "non_finite", 3: "max_steps", 4: "event"}
+
+_ffi = cffi.FFI()
+_ffi.cdef(CDEF)
+MODES = ("symbolic", "autodiff")
+
+
+@dataclass
+class Result:
+    """What integrate() returns. Arrays are per trajectory; for a single (d,)
+    initial state the per-trajectory values are scalars."""
+    q: np.ndarray
+    p: np.ndarray
+    evaluations: np.ndarray        # gradient + Hessian evaluations (see symgen.schemes)
+    gradient_evaluations: np.ndarray
+    hessian_evaluations: np.ndarray
+    newton_iterations: np.ndarray  # total over all implicit solves
+    steps: np.ndarray              # steps completed (less than asked when status != ok)
+    status: np.ndarray             # "ok", "newton_failed", "non_finite"
+    t: np.ndarray | None = None    # with save_every: times of the saved states
+    q_traj: np.ndarray | None = None   # (N, len(t), d), or (len(t), d) for one trajectory
+    p_traj: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def ok(self):
+        return np.asarray(self.status) == "ok"
+
+
+def _as_int(value, name, minimum):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise InputError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def _as_positive_float(value, name):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    if not np.isfinite(v) or v <= 0:
+        raise InputError(f"{name} must be finite and > 0, got {value!r}")
+    return v
+
+
+def as_states(x, name, dim):
+    """(N, d) C-contiguous float64 copy of x given as (d,) or (N, d); (array, single?)."""
+    try:
+        a = np.array(x, dtype=np.float64, order="C", copy=True)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an array of real numbers, got {type(x).__name__}")
+    if np.iscomplexobj(np.asarray(x)):
+        raise InputError(f"{name} must be real, got a complex array")
+    single = a.ndim == 1
+    if single:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != dim:
+        raise InputError(f"{name} must have shape ({dim},) or (N, {dim}), got {np.shape(x)}")
+    if not np.all(np.isfinite(a)):
+        bad = int(np.argwhere(~np.isfinite(a))[0][0])
+        raise InputError(f"{name} contains NaN or inf (first in trajectory {bad})")
+    return a, single
+
+
+def _buf(a):
+    return _ffi.from_buffer("double[]", a) if a is not None else _ffi.NULL
+
+
+class Kernel:
+    """A Hamiltonian compiled with one scheme in one mode."""
+
+    def __init__(self, ham, scheme="gl4", mode="symbolic"):
+        self.hamiltonian = ham
+        self.scheme = schemes.get(scheme)
+        if mode not in MODES:
+            raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
+        self.mode = mode
+        self.dim = ham.dim
+        self.source, self.flops = generate(ham, self.scheme.parts, mode)
+        path, self.build_info = build.build(self.source, (f"SG_SCHEME_{self.scheme.macro}",))
+        self._lib = _ffi.dlopen(str(path))
+        self.library = path
+
+    # --- helpers -----------------------------------------------------------------
+    def _params(self, params):
+        return np.array(self.hamiltonian.param_vector(params) or [0.0], dtype=np.float64)
+
+    def _threads(self, threads):
+        if threads is None:
+            return 0
+        return _as_int(threads, "threads", 1)
+
+    # --- public ------------------------------------------------------------------
+    def integrate(self, q0, p0, dt, steps, params=None, save_every=None, newton_tol=1e-14,
+                  newton_maxiter=50, newton_fixed=None, threads=None):
+        """Integrate every trajectory for `steps` steps of size dt."""
+        q, single_q = as_states(q0, "q0", self.dim)
+        p, single_p = as_states(p0, "p0", self.dim)
+        if q.shape != p.shape:
+            raise InputError(f"q0 and p0 have different shapes {np.shape(q0)} and {np.shape(p0)}")
+        dt = _as_positive_float(dt, "dt")
+        steps = _as_int(steps, "steps", 0)
+        every = 0 if save_every is None else _as_int(save_every, "save_every", 1)
+        tol = _as_positive_float(newton_tol, "newton_tol")
+        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1)
+        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1)
+        par = self._params(params)
+        n = q.shape[0]
+        qo, po = np.empty_like(q), np.empty_like(p)
+        nsave = steps // every + 1 if every else 0
+        tq = np.zeros((n, nsave, self.dim)) if every else None
+        tp = np.zeros((n, nsave, self.dim)) if every else None
+        cnt = {k: np.zeros(n, dtype=np.int64) for k in ("grad", "hess", "newton", "steps")}
+        status = np.zeros(n, dtype=np.int32)
+        c_long = lambda a: _ffi.from_buffer("long[]", a)
+        self._lib.sg_integrate(n, _buf(q), _buf(p), _buf(par), dt, steps, every, tol, maxiter, fixed,
+                               self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
+                               c_long(cnt["grad"]), c_long(cnt["hess"]), c_long(cnt["newton"]),
+                               c_long(cnt["steps"]), _ffi.from_buffer("int[]", status))
+        st = np.array([STATUS[int(s)] for s in status])
+        one = (lambda a: a[0]) if single_q else (lambda a: a)
+        res = Result(q=one(qo), p=one(po), evaluations=one(cnt["grad"] + cnt["hess"]),
+                     gradient_evaluations=one(cnt["grad"]), hessian_evaluations=one(cnt["hess"]),
+                     newton_iterations=one(cnt["newton"]), steps=one(cnt["steps"]), status=one(st),
+                     info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt})
+        if every:
+            res.t = dt * every * np.arange(nsave)
+            res.q_traj, res.p_traj = one(tq), one(tp)
+        return res
+
+    def energy(self, q, p, params=None):
+        """H at the given states: shape (N,) for (N, d) input, a float for (d,)."""
+        qa, single = as_states(q, "q", self.dim)
+        pa, _ = as_states(p, "p", self.dim)
+        if qa.shape != pa.shape:
+            raise InputError(f"q and p have different shapes {np.shape(q)} and {np.shape(p)}")
+        out = np.empty(qa.shape[0])
+        self._lib.sg_energy(qa.shape[0], _buf(qa), _buf(pa), _buf(self._params(params)), _buf(out))
+        return float(out[0]) if single else out
+
+    def derivatives(self, q, p, params=None, part=0, hessian=True):
+        """Gradient (dq, dp) and, with hessian, (Hqq, Hqp, Hpp) at states (N, d),
+        evaluated by the compiled code (part 0 = H, 1 = HA, 2 = HB)."""
+        if part not in self.scheme.parts:
+            raise InputError(f"part {part} is not compiled for scheme {self.scheme.name}")
+        qa, _ = as_states(q, "q", self.dim)
+        pa, _ = as_states(p, "p", self.dim)
+        n, d = qa.shape
+        dq, dp = np.empty((n, d)), np.empty((n, d))
+        hs = [np.empty((n, d, d)) for _ in range(3)] if hessian else [None] * 3
+        self._lib.sg_derivatives(part, n, _buf(qa), _buf(pa), _buf(self._params(params)),
+                                 _buf(dq), _buf(dp), *[_buf(h) for h in hs])
+        return (dq, dp, *hs) if hessian else (dq, dp)
+
+    @property
+    def openmp(self):
+        return bool(self._lib.sg_openmp())
+
+    def __repr__(self):
+        return f"<symgen.Kernel scheme={self.scheme.name} mode={self.mode} dim={self.dim}>"
+
+
+def generate(ham, parts, mode):
+    """The generated header for a Hamiltonian: (C source, flops per part)."""
+    if mode == "symbolic":
+        return cprint.symbolic_header(ham, parts)
+    from . import autodiff
+    return autodiff.autodiff_header(ham, parts)
+
+
+def compile(ham, scheme="gl4", mode="symbolic"):
+    """Generate, compile (or fetch from the cache) and load a kernel."""
+    from .hamiltonian import Hamiltonian
+    if not isinstance(ham, Hamiltonian):
+        raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
+    return Kernel(ham, scheme=scheme, mode=mode)

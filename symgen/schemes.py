@@ -1,0 +1,73 @@
+"""The scheme registry: order, stages, cost formulas, and the C macro that selects
+each integrator in templates/sg_scheme.h.
+
+Counting convention (the kernels count, per trajectory): one Hamiltonian
+evaluation is one evaluation at one point of the gradient of H (or of a split
+part HA, HB), or of its Hessian. A Newton iteration of a semi-implicit Euler
+step costs 2 (both lines of eq. 3 are solved by the same linearisation), so
+the paper's 2n, 6n, 18n and 54n are reproduced exactly. Gauss-Legendre with s
+stages costs 2s per iteration plus s gradients for the final update (eq. 10's
+last two lines): 4n + 2 for gl4, where the paper writes 8n + 4 because it
+counts dH/dq and dH/dp at a stage point as two evaluations.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class Scheme:
+    name: str
+    order: int                     # nominal order of the method as constructed
+    stages: int                    # Euler substeps or Runge-Kutta stages per step
+    implicit: bool
+    symplectic: bool
+    cost: Callable[[int], int]     # evaluations per step with newton_fixed = n
+    cost_formula: str              # the same, as text
+    paper_formula: str             # what the paper's section 4.3 says ("" if absent)
+    parts: tuple                   # parts of H the kernel needs: 0 = H, 1 = HA, 2 = HB
+    macro: str
+    description: str
+    paper_order: int | None = None  # order the paper claims, where it claims one
+
+
+_SCHEMES = [
+    Scheme("euler", 1, 1, True, True, lambda n: 2 * n, "2n", "2n", (0,), "EULER",
+           "semi-implicit symplectic Euler, eq. 3 (implicit in p)", 1),
+    Scheme("s2", 2, 3, True, True, lambda n: 6 * n, "6n", "6n", (0, 1, 2), "S2",
+           "splitting SA(h/2) SB(h) SA(h/2) of Euler substeps, eq. 5 as written", 2),
+    Scheme("s4", 4, 9, True, True, lambda n: 18 * n, "18n", "18n", (0, 1, 2), "S4",
+           "triple jump S2(d1 h) S2(d2 h) S2(d1 h) over s2, eq. 6-7", 4),
+    Scheme("s4-9", 4, 27, True, True, lambda n: 54 * n, "54n", "54n (9 x 6n)", (0, 1, 2), "S4_9",
+           "nine-stage S2(h/6)^4 S2(-h/3) S2(h/6)^4, eq. 8-9", 4),
+    Scheme("s2-sym", 2, 4, True, True, lambda n: 8 * n, "8n", "", (0, 1, 2), "S2_SYM",
+           "symmetric splitting Psi*(h/2) Psi(h/2), Psi = Euler_B o Euler_A: order 2 for any split"),
+    Scheme("s4-sym", 4, 12, True, True, lambda n: 24 * n, "24n", "", (0, 1, 2), "S4_SYM",
+           "triple jump over s2-sym: order 4 for any split"),
+    Scheme("gl2", 2, 1, True, True, lambda n: 2 * n + 1, "2n+1", "", (0,), "GL2",
+           "implicit midpoint rule (1-stage Gauss-Legendre)"),
+    Scheme("gl4", 4, 2, True, True, lambda n: 4 * n + 2, "4n+2", "8n+4", (0,), "GL4",
+           "2-stage Gauss-Legendre, eq. 10", 4),
+    Scheme("gl6", 6, 3, True, True, lambda n: 6 * n + 3, "6n+3", "", (0,), "GL6",
+           "3-stage Gauss-Legendre"),
+    Scheme("rk4", 4, 4, False, False, lambda n: 4, "4", "", (0,), "RK4",
+           "classical Runge-Kutta, the non-symplectic reference of Fig. 2"),
+]
+REGISTRY = {s.name: s for s in _SCHEMES}
+
+
+def get(name) -> Scheme:
+    try:
+        return REGISTRY[name]
+    except (KeyError, TypeError):
+        raise InputError(f"unknown scheme {name!r}; available: {', '.join(REGISTRY)}")
+
+
+def schemes():
+    """One dict per scheme: name, order, stages, implicit, symplectic, cost formula."""
+    return [dict(name=s.name, order=s.order, stages=s.stages, implicit=s.implicit,
+                 symplectic=s.symplectic, cost_formula=s.cost_formula,
+                 paper_formula=s.paper_formula, description=s.description) for s in _SCHEMES]

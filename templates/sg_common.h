@@ -1,0 +1,103 @@
+/* symgen: common definitions for the integrator templates.
+ * The generated header (SG_DIM, SG_NPAR, sg_H, sg_grad, sg_hess) is included
+ * before this file. */
+#ifndef SG_COMMON_H
+#define SG_COMMON_H
+
+#include <math.h>
+#include <string.h>
+
+/* Outcome of a trajectory (mirrored in symgen/kernel.py STATUS). */
+enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
+
+typedef struct {
+    double tol;      /* Newton: stop when the scaled update falls below tol */
+    int maxiter;     /* Newton: give up (SG_NEWTON_FAILED) after this many */
+    int fixed;       /* > 0: exactly this many iterations per solve (cost model) */
+} sg_options;
+
+/* Per-trajectory counters. One "Hamiltonian evaluation" is one call of
+ * sg_grad (the whole gradient at one point) or of sg_hess (the Hessian at one
+ * point); evaluations = grad + hess. */
+typedef struct {
+    long grad, hess, newton;
+} sg_counters;
+
+static inline void sg_eval_grad(sg_counters *c, int part, const double *q, const double *p,
+                                const double *par, double *dq, double *dp)
+{
+    c->grad++;
+    sg_grad(part, q, p, par, dq, dp);
+}
+
+static inline void sg_eval_hess(sg_counters *c, int part, const double *q, const double *p,
+                                const double *par, double *hqq, double *hqp, double *hpp)
+{
+    c->hess++;
+    sg_hess(part, q, p, par, hqq, hqp, hpp);
+}
+
+static inline int sg_all_finite(const double *x, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+/* Solve A x = b in place (b becomes x) by LU with partial pivoting; A (n x n,
+ * row-major) is overwritten. Returns 0 when A is singular. */
+static inline int sg_lu_solve(int n, double *a, double *b)
+{
+    for (int k = 0; k < n; k++) {
+        int piv = k;
+        double best = fabs(a[k * n + k]);
+        for (int i = k + 1; i < n; i++)
+            if (fabs(a[i * n + k]) > best) { best = fabs(a[i * n + k]); piv = i; }
+        if (!(best > 0.0)) return 0;
+        if (piv != k) {
+            for (int j = 0; j < n; j++) {
+                double t = a[k * n + j]; a[k * n + j] = a[piv * n + j]; a[piv * n + j] = t;
+            }
+            double t = b[k]; b[k] = b[piv]; b[piv] = t;
+        }
+        for (int i = k + 1; i < n; i++) {
+            double f = a[i * n + k] / a[k * n + k];
+            if (f == 0.0) continue;
+            for (int j = k + 1; j < n; j++) a[i * n + j] -= f * a[k * n + j];
+            b[i] -= f * b[k];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double s = b[i];
+        for (int j = i + 1; j < n; j++) s -= a[i * n + j] * b[j];
+        b[i] = s / a[i * n + i];
+    }
+    return 1;
+}
+
+/* Newton stopping rule. nrm: the update's max-norm scaled by max(1, |x|).
+ * Returns 1 converged, 0 go on, -1 failed. Converged when the update falls
+ * below tol, or when it stops shrinking at round-off level (Hairer's rule:
+ * further iterations would only stir round-off). */
+static inline int sg_newton_verdict(const sg_options *o, int it, double nrm, double prev)
+{
+    if (o->fixed > 0) return it >= o->fixed ? 1 : 0;
+    if (!isfinite(nrm)) return -1;
+    if (nrm <= o->tol) return 1;
+    if (it >= 2 && nrm >= prev && nrm < 1e-10) return 1;
+    if (it >= o->maxiter) return -1;
+    return 0;
+}
+
+static inline double sg_scaled_norm(const double *dx, const double *x, int n)
+{
+    double m = 0.0;
+    for (int i = 0; i < n; i++) {
+        double s = fabs(x[i]) > 1.0 ? fabs(x[i]) : 1.0;
+        double r = fabs(dx[i]) / s;
+        if (!(r <= m)) m = r;   /* also propagates NaN */
+    }
+    return m;
+}
+
+#endif

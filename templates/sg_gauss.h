@@ -1,0 +1,132 @@
+/* Gauss-Legendre collocation with SG_GAUSS_S stages (1: implicit midpoint,
+ * 2: paper eq. 10, 3: order 6). The stage equations are solved by Newton's
+ * method with the exact Jacobian; the starting guess extrapolates the previous
+ * step's collocation polynomial (Hairer, Lubich & Wanner, GNI VIII.6). */
+#ifndef SG_GAUSS_H
+#define SG_GAUSS_H
+
+#define SG_S SG_GAUSS_S
+#define SG_N (2 * SG_DIM)          /* unknowns per stage: (P, Q) increments */
+
+typedef struct {
+    double a[SG_S][SG_S], b[SG_S], c[SG_S];
+    double e[SG_S][SG_S];            /* extrapolation: L_j(1 + c_i) */
+} sg_tableau;
+
+static void sg_tableau_init(sg_tableau *t)
+{
+#if SG_S == 1
+    t->a[0][0] = 0.5; t->b[0] = 1.0; t->c[0] = 0.5;
+#elif SG_S == 2
+    const double r3 = sqrt(3.0) / 6.0;
+    t->a[0][0] = 0.25;      t->a[0][1] = 0.25 - r3;
+    t->a[1][0] = 0.25 + r3; t->a[1][1] = 0.25;
+    t->b[0] = t->b[1] = 0.5;
+    t->c[0] = 0.5 - r3; t->c[1] = 0.5 + r3;
+#elif SG_S == 3
+    const double r = sqrt(15.0);
+    t->a[0][0] = 5.0 / 36;          t->a[0][1] = 2.0 / 9 - r / 15; t->a[0][2] = 5.0 / 36 - r / 30;
+    t->a[1][0] = 5.0 / 36 + r / 24; t->a[1][1] = 2.0 / 9;          t->a[1][2] = 5.0 / 36 - r / 24;
+    t->a[2][0] = 5.0 / 36 + r / 30; t->a[2][1] = 2.0 / 9 + r / 15; t->a[2][2] = 5.0 / 36;
+    t->b[0] = t->b[2] = 5.0 / 18; t->b[1] = 4.0 / 9;
+    t->c[0] = 0.5 - r / 10; t->c[1] = 0.5; t->c[2] = 0.5 + r / 10;
+#else
+#error "SG_GAUSS_S must be 1, 2 or 3"
+#endif
+    /* Lagrange basis on the nodes {0, c_1..c_s}; the node 0 carries the zero increment. */
+    for (int i = 0; i < SG_S; i++)
+        for (int j = 0; j < SG_S; j++) {
+            double th = 1.0 + t->c[i], l = th / t->c[j];
+            for (int m = 0; m < SG_S; m++)
+                if (m != j) l *= (th - t->c[m]) / (t->c[j] - t->c[m]);
+            t->e[i][j] = l;
+        }
+}
+
+/* Scheme memory per trajectory: the previous step's stage increments. */
+#define SG_MEM (SG_S * SG_N + 1)
+
+static inline int sg_gauss_step(double *q, double *p, const double *par, double h,
+                                const sg_options *o, sg_counters *c,
+                                const sg_tableau *t, double *mem)
+{
+    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N };
+    double z[M], f[S][N], r[M], jac[M * M], y[S][N];
+    double hqq[S][D * D], hqp[S][D * D], hpp[S][D * D], dq[D], dp[D];
+    double scale[N];
+    const int have_guess = mem[M] != 0.0;
+    for (int k = 0; k < M; k++) z[k] = have_guess ? mem[k] : 0.0;
+    for (int k = 0; k < D; k++) { scale[k] = p[k]; scale[D + k] = q[k]; }
+
+    double prev = INFINITY;
+    for (int it = 1;; it++) {
+        for (int i = 0; i < S; i++) {
+            for (int k = 0; k < D; k++) { y[i][k] = p[k] + z[i * N + k]; y[i][D + k] = q[k] + z[i * N + D + k]; }
+            sg_eval_grad(c, 0, y[i] + D, y[i], par, dq, dp);
+            sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
+            for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
+        }
+        c->newton++;
+        /* residual r = -(z - h A f), Jacobian I - h A (x) df/dy */
+        for (int i = 0; i < S; i++)
+            for (int k = 0; k < N; k++) {
+                double s = z[i * N + k];
+                for (int j = 0; j < S; j++) s -= h * t->a[i][j] * f[j][k];
+                r[i * N + k] = -s;
+            }
+        for (int i = 0; i < S; i++)
+            for (int j = 0; j < S; j++) {
+                const double w = h * t->a[i][j];
+                for (int k = 0; k < D; k++)
+                    for (int l = 0; l < D; l++) {
+                        /* rows P: d(-dH/dq_k)/dP_l = -hqp[k][l], /dQ_l = -hqq[k][l]
+                         * rows Q: d(dH/dp_k)/dP_l = hpp[k][l],  /dQ_l = hqp[l][k] */
+                        double *row_p = jac + (i * N + k) * M + j * N;
+                        double *row_q = jac + (i * N + D + k) * M + j * N;
+                        row_p[l]     = w * hqp[j][k * D + l];
+                        row_p[D + l] = w * hqq[j][k * D + l];
+                        row_q[l]     = -w * hpp[j][k * D + l];
+                        row_q[D + l] = -w * hqp[j][l * D + k];
+                    }
+            }
+        for (int k = 0; k < M; k++) jac[k * M + k] += 1.0;
+        if (!sg_lu_solve(M, jac, r)) return SG_NEWTON_FAILED;
+        double nrm = 0.0;
+        for (int i = 0; i < S; i++)
+            for (int k = 0; k < N; k++) {
+                z[i * N + k] += r[i * N + k];
+                double sc = fabs(scale[k]) > 1.0 ? fabs(scale[k]) : 1.0;
+                double e = fabs(r[i * N + k]) / sc;
+                if (!(e <= nrm)) nrm = e;
+            }
+        int v = sg_newton_verdict(o, it, nrm, prev);
+        if (v < 0) return SG_NEWTON_FAILED;
+        if (v > 0) break;
+        prev = nrm;
+    }
+    /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i) */
+    double pn[D], qn[D];
+    for (int k = 0; k < D; k++) { pn[k] = 0.0; qn[k] = 0.0; }
+    for (int i = 0; i < S; i++) {
+        double yp[D], yq[D];
+        for (int k = 0; k < D; k++) { yp[k] = p[k] + z[i * N + k]; yq[k] = q[k] + z[i * N + D + k]; }
+        sg_eval_grad(c, 0, yq, yp, par, dq, dp);
+        for (int k = 0; k < D; k++) { pn[k] -= t->b[i] * dq[k]; qn[k] += t->b[i] * dp[k]; }
+    }
+    double step[N];
+    for (int k = 0; k < D; k++) {
+        step[k] = h * pn[k]; step[D + k] = h * qn[k];
+        p[k] += step[k]; q[k] += step[D + k];
+    }
+    /* next guess: the collocation polynomial u(1 + c_i) - u(1) */
+    for (int i = 0; i < S; i++)
+        for (int k = 0; k < N; k++) {
+            double s = -step[k];
+            for (int j = 0; j < S; j++) s += t->e[i][j] * z[j * N + k];
+            mem[i * N + k] = s;
+        }
+    mem[M] = 1.0;
+    return SG_OK;
+}
+
+#endif
