@@ -156,16 +156,14 @@ def solve_kepler(M, e, max_iter=100):
     # Newton converges quadratically, so once every step is below 1e-10 two
     # more steps reach machine precision (a fixed "step < eps" test can
     # fail forever on rounding-level jitter).
-    extra = None
+    polish = 2
     for _ in range(max_iter):
         dE = (E - e * np.sin(E) - Ma) / (1.0 - e * np.cos(E))
         E = E - dE
-        if extra is None and np.all(np.abs(dE) <= 1e-10):
-            extra = 2
-        if extra is not None:
-            if extra == 0:
+        if np.all(np.abs(dE) <= 1e-10):
+            if polish == 0:
                 break
-            extra -= 1
+            polish -= 1
     else:
         raise RuntimeError(f"Kepler solver did not converge (e={e})")
     # Convergence check on the residual.  Near E = 0 with e -> 1 the
@@ -384,7 +382,8 @@ def _half_sweep_mp(b, rg, r):
     """
     rg = mpmath.mpf(rg)
     u0 = 1 / _periapsis_mp(b, rg)
-    s1 = mpmath.sqrt(1 - (0 if r == math.inf else 1 / (mpmath.mpf(r) * u0)))
+    # max(0, .): r may undershoot r_p by rounding (callers pass r_p itself)
+    s1 = mpmath.sqrt(max(0, 1 - (0 if r == math.inf else 1 / (mpmath.mpf(r) * u0))))
     if s1 == 0:
         return mpmath.mpf(0)
 

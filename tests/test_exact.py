@@ -143,7 +143,11 @@ def test_kepler_invariants_conserved(e):
 @pytest.mark.parametrize("e", [0.6, 0.9, 0.99])
 def test_kepler_periodicity_apocentre_reversal_and_group(e):
     q0, p0 = ex.kepler_initial(e)
-    T = 2 * math.pi
+    # the period of the *rounded* start state, not the nominal 2 pi: at
+    # e = 0.99 they differ by ~1e-13 relative, visible after 10 periods
+    with mpmath.workdps(30):
+        r0, v0 = mpmath.mpf(q0[0]), mpmath.mpf(p0[1])
+        T = float(2 * mpmath.pi * (2 / r0 - v0**2) ** -1.5)
     q, p = ex.kepler_state(q0, p0, np.array([T, 10 * T]))
     np.testing.assert_allclose(q, [q0, q0], atol=1e-11)
     np.testing.assert_allclose(p, [p0, p0], atol=1e-11 * np.linalg.norm(p0))
@@ -373,9 +377,12 @@ def test_sweep_limits_and_symmetry():
     assert ex.schwarzschild_sweep(b, RG, R, R) == pytest.approx(
         defl + math.pi - 2 * b / R, abs=1e-14)
     # starting at periapsis: half of the symmetric path
+    # (phi grows like sqrt(r - r_p) there, so rounding r_p to float alone
+    # gives ~1e-8; a value one ulp below r_p must be accepted, not crash)
     rp = ex.schwarzschild_periapsis(b, RG)
-    assert ex.schwarzschild_sweep(b, RG, rp, math.inf) == pytest.approx(
-        (defl + math.pi) / 2, abs=1e-14)
+    for r in (rp, np.nextafter(rp, 0)):
+        assert ex.schwarzschild_sweep(b, RG, r, math.inf) == pytest.approx(
+            (defl + math.pi) / 2, abs=1e-7)
     s = ex.schwarzschild_sweep(b, RG, [20.0, 30.0], [30.0, 20.0])
     assert s.shape == (2,) and s[0] == pytest.approx(s[1], abs=1e-15)
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -168,7 +167,9 @@ class RenderImage:
     def save_error_map(self, path: str | os.PathLike, floor: float = ERROR_FLOOR) -> str:
         """Fig. 6 style map of ``energy_error`` on a log colour scale, atomically.
 
-        Values below ``floor`` (including exact zeros) are drawn at ``floor``; NaN/inf
+        The colour scale runs from the smallest positive error (or ``floor`` if that is
+        smaller) to the largest; zeros and values below the scale are drawn at its
+        bottom; NaN/inf
         pixels (rays whose energy could not be evaluated) are drawn grey and counted
         in the title.
         """
@@ -178,9 +179,12 @@ class RenderImage:
             raise ValueError(f"floor must be > 0, got {floor}")
         err = np.abs(self.energy_error)
         bad = ~np.isfinite(err)
-        shown = np.where(bad, floor, np.maximum(err, floor))
-        vmin = floor
-        vmax = float(shown.max()) if shown.size else floor
+        positive = err[~bad & (err > 0)]
+        # the scale starts at the smallest positive error (but never below ``floor``);
+        # zeros and smaller values are drawn at the bottom of the scale
+        vmin = max(floor, float(positive.min())) if positive.size else floor
+        shown = np.where(bad, vmin, np.maximum(err, vmin))
+        vmax = float(shown.max())
         if not vmax > vmin:
             vmax = vmin * 10.0
         data = np.ma.masked_array(shown, mask=bad)
@@ -193,7 +197,7 @@ class RenderImage:
         im = ax.imshow(data, cmap=cmap, norm=LogNorm(vmin=vmin, vmax=vmax), interpolation="nearest",
                        origin="upper")
         cbar = fig.colorbar(im, ax=ax)
-        cbar.set_label(f"|H_end - H_start| per pixel (log scale, floor {floor:g})")
+        cbar.set_label("|H_end - H_start| per pixel (log scale)")
         title = _title("Energy error map", self.meta)
         finite = err[~bad]
         if finite.size:

@@ -1,0 +1,86 @@
+"""Built-in Hamiltonians: the paper's two scenes and the test problems with
+exact solutions. Each function returns a fresh symgen.Hamiltonian."""
+from __future__ import annotations
+
+import sympy as sp
+
+from .hamiltonian import Hamiltonian
+
+
+def harmonic(dim=1, omega=1.0):
+    q = sp.symbols(f"q0:{dim}")
+    p = sp.symbols(f"p0:{dim}")
+    w = sp.Symbol("omega")
+    H = sum(pi**2 for pi in p) / 2 + w**2 * sum(qi**2 for qi in q) / 2
+    return Hamiltonian(H, q, p, params={w: omega}, name="harmonic")
+
+
+def kepler(mu=1.0):
+    x, y, px, py, m = sp.symbols("x y px py mu")
+    return Hamiltonian((px**2 + py**2) / 2 - m / sp.sqrt(x**2 + y**2), [x, y], [px, py],
+                       params={m: mu}, name="kepler")
+
+
+def pendulum():
+    q, p = sp.symbols("q p")
+    return Hamiltonian(p**2 / 2 - sp.cos(q), [q], [p], name="pendulum")
+
+
+def henon_heiles(lam=1.0):
+    x, y, px, py, l = sp.symbols("x y px py lam")
+    H = (px**2 + py**2) / 2 + (x**2 + y**2) / 2 + l * (x**2 * y - y**3 / 3)
+    return Hamiltonian(H, [x, y], [px, py], params={l: lam}, name="henon_heiles")
+
+
+def nonseparable_product():
+    """H = (q^2 + 1)(p^2 + 1)/2: non-separable, integrable (H is conserved)."""
+    q, p = sp.symbols("q p")
+    return Hamiltonian((q**2 + 1) * (p**2 + 1) / 2, [q], [p], name="nonseparable_product")
+
+
+def optical(dim=2):
+    """H = 1/2 n(q) |p|^2 with a non-constant n: neither part of any split is
+    exactly solvable, the test case for the orders of the splitting schemes."""
+    q = sp.symbols(f"x0:{dim}")
+    p = sp.symbols(f"k0:{dim}")
+    n = 1 + sp.Rational(1, 5) * sp.sin(q[0]) * sp.cos(q[-1]) + q[0]**2 / 10
+    return Hamiltonian(n * sum(pi**2 for pi in p) / 2, q, p, name="optical")
+
+
+def schwarzschild(rg=1.0):
+    """Paper eq. 11: Schwarzschild in Kerr-Schild coordinates, q = (x, y, z, t).
+    H = 1/2 g^{mu nu} p_mu p_nu; light rays have H = 0."""
+    x, y, z, t = sp.symbols("x y z t")
+    px, py, pz, pt = sp.symbols("p_x p_y p_z p_t")
+    r_g = sp.Symbol("r_g")
+    r = sp.sqrt(x**2 + y**2 + z**2)
+    H = (-(1 + r_g / r) * pt**2 / 2
+         + ((1 - r_g * x**2 / r**3) * px**2 + (1 - r_g * y**2 / r**3) * py**2
+            + (1 - r_g * z**2 / r**3) * pz**2) / 2
+         - r_g * pt / r**2 * (x * px + y * py + z * pz)
+         - r_g / r**3 * (x * y * px * py + x * z * px * pz + y * z * py * pz))
+    return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={r_g: rg}, name="schwarzschild")
+
+
+def mirage(a=0.85, b=0.3, c=0.03):
+    """Paper eq. 12-13: H = 1/2 n(x,y,z) |p|^2, n = a - b z^3 + c cos(3 pi x).
+    b is the temperature term: the larger b, the stronger the mirage."""
+    x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")
+    A, B, C = sp.symbols("a b c")
+    n = A - B * z**3 + C * sp.cos(3 * sp.pi * x)
+    return Hamiltonian(n * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz],
+                       params={A: a, B: b, C: c}, name="mirage")
+
+
+def fisheye(radius=1.0):
+    """Maxwell's fish-eye lens n(r) = 1/(1 + r^2/R^2): H = |p|^2 / (2 n^2).
+    Every ray is a circle."""
+    x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")
+    R = sp.Symbol("R")
+    m = (1 + (x**2 + y**2 + z**2) / R**2) ** 2
+    return Hamiltonian(m * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz],
+                       params={R: radius}, name="fisheye")
+
+
+BUILTIN = {f.__name__: f for f in (harmonic, kepler, pendulum, henon_heiles, nonseparable_product,
+                                   optical, schwarzschild, mirage, fisheye)}

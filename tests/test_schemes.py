@@ -1,0 +1,157 @@
+"""Numerical facts about every scheme: exact solutions, convergence orders,
+energy behaviour, symplecticity and the evaluation counts of the cost model."""
+import numpy as np
+import pytest
+
+from symgen import exact, schemes
+from symgen.schemes import REGISTRY
+
+ALL = list(REGISTRY)
+SYMPLECTIC = [s for s in ALL if REGISTRY[s].symplectic]
+
+# Orders measured on a separable H (every Euler substep of the splitting is then
+# an exact flow) and on H = 1/2 n(q)|p|^2, whose split parts are not exactly
+# solvable: there the paper's s2, s4, s4-9 fall to order 1 (see README).
+ORDER_SEPARABLE = {"euler": 1, "s2": 2, "s4": 4, "s4-9": 4, "s2-sym": 2, "s4-sym": 4,
+                   "gl2": 2, "gl4": 4, "gl6": 6, "rk4": 4}
+ORDER_NONSEPARABLE = dict(ORDER_SEPARABLE, s2=1, s4=1, **{"s4-9": 1})
+
+
+def test_registry_orders_are_the_measured_ones():
+    for name, s in REGISTRY.items():
+        assert s.order == ORDER_NONSEPARABLE[name]
+        assert s.order_separable == ORDER_SEPARABLE[name]
+
+
+def _fit_order(errors, steps):
+    return np.polyfit(np.log(steps), np.log(errors), 1)[0]
+
+
+def _orders_case(get_kernel, model, q0, p0, T, scheme):
+    ref = get_kernel(model, "gl6").integrate(q0, p0, dt=T / 3000, steps=3000)
+    k = get_kernel(model, scheme)
+    # gl6 reaches round-off quickly: its sweep starts from larger steps
+    ns = np.array([2, 4, 8, 16, 32]) if scheme == "gl6" else np.array([8, 16, 32, 64, 128])
+    errs = []
+    for n in ns:
+        r = k.integrate(q0, p0, dt=T / n, steps=int(n))
+        assert r.status == "ok"
+        errs.append(np.max(np.abs(np.r_[r.q - ref.q, r.p - ref.p])))
+    return _fit_order(np.array(errs), T / ns), errs
+
+
+@pytest.mark.parametrize("scheme", ALL)
+def test_convergence_order_separable(get_kernel, scheme):
+    order, errs = _orders_case(get_kernel, "henon_heiles", [0.3, 0.2], [0.5, -0.4], 2.0, scheme)
+    assert abs(order - ORDER_SEPARABLE[scheme]) <= 0.1, (order, errs)
+
+
+@pytest.mark.parametrize("scheme", ALL)
+def test_convergence_order_nonseparable(get_kernel, scheme):
+    order, errs = _orders_case(get_kernel, "optical", [0.3, 0.2], [0.5, -0.4], 2.0, scheme)
+    assert abs(order - ORDER_NONSEPARABLE[scheme]) <= 0.1, (order, errs)
+
+
+@pytest.mark.parametrize("scheme", ALL)
+def test_harmonic_oscillator_exact(get_kernel, scheme):
+    """Error at t = 10 against the exact flow is at the level the order predicts
+    and shrinks by 2^order when dt is halved."""
+    q0, p0 = np.array([1.0]), np.array([0.5])
+    k = get_kernel("harmonic", scheme)
+    errs = []
+    for dt in ((0.2, 0.1) if scheme == "gl6" else (0.02, 0.01)):
+        r = k.integrate(q0, p0, dt=dt, steps=int(round(10 / dt)))
+        qe, pe = exact.harmonic(q0, p0, 10.0)
+        errs.append(max(abs(r.q[0] - qe[0]), abs(r.p[0] - pe[0])))
+    ratio = errs[0] / errs[1]
+    assert abs(np.log2(ratio) - ORDER_SEPARABLE[scheme]) < 0.15, errs
+
+
+@pytest.mark.parametrize("scheme,tol", [("gl4", 2e-8), ("gl6", 1e-11), ("s4-sym", 6e-7),
+                                        ("rk4", 1e-6), ("s2-sym", 1e-3)])
+def test_kepler_e06_against_keplers_equation(get_kernel, scheme, tol):
+    q0, p0 = exact.kepler_initial(0.6)
+    steps = 2000
+    T = 2 * np.pi
+    r = get_kernel("kepler", scheme).integrate(q0, p0, dt=T / steps, steps=steps)
+    qe, pe = exact.kepler_state(q0, p0, T)
+    err = np.max(np.abs(np.r_[r.q - qe, r.p - pe]))
+    assert err < tol, err
+
+
+@pytest.mark.parametrize("scheme", ALL)
+def test_energy_bounded_for_symplectic_drifts_for_rk4(get_kernel, scheme):
+    """10^5 steps of the pendulum: the symplectic schemes' energy error stays
+    bounded (no trend between the first and the last tenth of the run); RK4's grows."""
+    k = get_kernel("pendulum", scheme)
+    dt = 0.25
+    r = k.integrate([0.0], [1.5], dt=dt, steps=100_000, save_every=100)
+    e = np.abs(k.energy(r.q_traj, r.p_traj) - k.energy([0.0], [1.5]))
+    first, last = e[1:11].max(), e[-100:].max()   # first 1% against last 10%
+    if REGISTRY[scheme].symplectic:
+        assert last < 1.5 * first + 1e-14, (first, last)
+    else:
+        assert last > 20 * first, (first, last)
+
+
+def _one_step(k, x, dt):
+    d = k.dim
+    r = k.integrate(x[:, :d], x[:, d:], dt=dt, steps=1)
+    return np.hstack([r.q, r.p])
+
+
+def _step_jacobian(k, x0, dt, h=2e-3):
+    """One-step Jacobian by central differences with two Richardson levels (error O(h^6))."""
+    n = len(x0)
+    def central(hh):
+        pts = np.repeat(x0[None, :], 2 * n, axis=0)
+        for i in range(n):
+            pts[2 * i, i] += hh
+            pts[2 * i + 1, i] -= hh
+        y = _one_step(k, pts, dt)
+        return np.array([(y[2 * i] - y[2 * i + 1]) / (2 * hh) for i in range(n)]).T
+    d1, d2, d4 = central(h), central(h / 2), central(h / 4)
+    r1, r2 = (4 * d2 - d1) / 3, (4 * d4 - d2) / 3
+    return (16 * r2 - r1) / 15
+
+
+@pytest.mark.parametrize("scheme", ALL)
+def test_symplecticity_of_one_step(get_kernel, scheme):
+    k = get_kernel("optical", scheme)
+    x0 = np.array([0.3, 0.2, 0.5, -0.4])
+    M = _step_jacobian(k, x0, dt=0.2)
+    d = k.dim
+    J = np.block([[np.zeros((d, d)), np.eye(d)], [-np.eye(d), np.zeros((d, d))]])
+    defect = np.max(np.abs(M.T @ J @ M - J))
+    if REGISTRY[scheme].symplectic:
+        assert defect <= 1e-12, defect
+    else:
+        assert defect > 1e-9, defect
+
+
+@pytest.mark.parametrize("scheme", ALL)
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_counts_equal_the_cost_formula(get_kernel, scheme, n):
+    k = get_kernel("optical", scheme)
+    r = k.integrate(np.tile([0.3, 0.2], (3, 1)), np.tile([0.5, -0.4], (3, 1)),
+                    dt=0.01, steps=7, newton_fixed=n)
+    assert np.all(r.evaluations == 7 * REGISTRY[scheme].cost(n))
+    if REGISTRY[scheme].implicit:
+        assert np.all(r.newton_iterations == 7 * n * REGISTRY[scheme].newton_solves)
+
+
+def test_paper_formulas_where_the_units_agree():
+    """The paper's 2n, 6n, 18n and 54n are reproduced; gl4 is 4n+2 against the
+    paper's 8n+4 (which counts dH/dq and dH/dp at a point as two)."""
+    for name, f in [("euler", lambda n: 2 * n), ("s2", lambda n: 6 * n),
+                    ("s4", lambda n: 18 * n), ("s4-9", lambda n: 54 * n),
+                    ("gl4", lambda n: (8 * n + 4) // 2)]:
+        for n in range(1, 6):
+            assert REGISTRY[name].cost(n) == f(n)
+
+
+def test_schemes_table():
+    rows = {r["name"]: r for r in schemes()}
+    assert set(rows) >= {"euler", "s2", "s4", "s4-9", "gl4", "rk4", "s2-sym", "s4-sym", "gl2", "gl6"}
+    assert rows["gl4"]["implicit"] and not rows["rk4"]["implicit"]
+    assert rows["s4"]["paper_formula"] == "18n"
