@@ -7,3 +7,7 @@ from .kernel import Kernel, Result, compile
 from .schemes import schemes
 
 __version__ = "0.1.0"
+from . import scenes
+from .render.camera import Camera
+from .render.render import render
+from .tracing import trace

@@ -203,3 +203,23 @@ def symbolic_header(ham, parts=(0,), hessian=True):
         flops[tag] = fl
     chunks.append(dispatchers(sorted(parts)))
     return "\n".join(chunks), flops
+
+
+def events_function(ham, events):
+    """sg_events(q, p, par, g): the objects a ray can meet, g_k > 0 while free.
+    events: sympy expressions in the Hamiltonian's symbols."""
+    names = c_names(ham)
+    exprs = []
+    for k, e in enumerate(events):
+        e = sp.sympify(e)
+        unknown = e.free_symbols - set(names)
+        if unknown:
+            raise UnsupportedFunctionError(
+                f"object {k} uses symbols {', '.join(sorted(map(str, unknown)))} that are not "
+                "coordinates, momenta or parameters of the Hamiltonian")
+        check_supported(e, f"object {k}")
+        exprs.append(e.xreplace(names))
+    lines, _ = _body([(f"g[{k}]", e) for k, e in enumerate(exprs)])
+    return (f"#define SG_NEVENTS {len(exprs)}\n"
+            f"static inline void sg_events({SIGNATURE}, double *restrict g)\n{{\n{UNUSED}\n"
+            + "\n".join(lines) + "\n}\n")

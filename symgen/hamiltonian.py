@@ -183,3 +183,19 @@ class Hamiltonian:
 
     def __repr__(self):
         return f"Hamiltonian({self.expr}, dim={self.dim}, params={ {str(k): v for k, v in self.params.items()} })"
+
+
+def reduce_cyclic(ham, momenta, keep_name=True):
+    """Drop cyclic coordinates: their momenta are constants of motion, so they
+    become parameters with the given values {index: value}, and the coordinates
+    (which nothing else depends on) are not integrated. Returns (reduced
+    Hamiltonian, kept indices)."""
+    for i in momenta:
+        if i not in ham.structure.cyclic:
+            raise HamiltonianError(f"coordinate {ham.q[i]} is not cyclic: H depends on it")
+    keep = [i for i in range(ham.dim) if i not in momenta]
+    params = dict(ham.params)
+    params.update({ham.p[i]: float(v) for i, v in momenta.items()})
+    split = ham.split
+    return Hamiltonian(ham.expr, [ham.q[i] for i in keep], [ham.p[i] for i in keep],
+                       params=params, split=split, name=ham.name if keep_name else ham.name + "_reduced"), keep

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import numbers
-import os
+import threading
 from dataclasses import dataclass, field
 
 import cffi
@@ -19,16 +19,23 @@ void sg_derivatives(int part, long n, const double *q, const double *p, const do
                     double *dq, double *dp, double *hqq, double *hqp, double *hpp);
 void sg_integrate(long n, const double *q0, const double *p0, const double *par,
                   double dt, long steps, long save_every,
-                  double tol, int maxiter, int fixed, int nthreads,
+                  double tol, int maxiter, int fixed, int solver, int nthreads,
                   double *q_out, double *p_out, double *traj_q, double *traj_p,
                   long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status);
+"""
+CDEF_TRACE = """
+void sg_trace(long n, const double *q0, const double *p0, const double *par,
+              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int nthreads,
+              double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
+              long *n_steps, int *status, int *event, volatile int *cancel, long *done);
 """
 # Outcome codes of templates/sg_common.h
 STATUS = {0: "ok", 1: "newton_failed", 2: "non_finite", 3: "max_steps", 4: "event"}
 
 _ffi = cffi.FFI()
-_ffi.cdef(CDEF)
+_ffi.cdef(CDEF + CDEF_TRACE)
 MODES = ("symbolic", "autodiff")
+SOLVERS = {"newton": 0, "fixed_point": 1}
 
 
 @dataclass
@@ -97,7 +104,7 @@ def _buf(a):
 class Kernel:
     """A Hamiltonian compiled with one scheme in one mode."""
 
-    def __init__(self, ham, scheme="gl4", mode="symbolic"):
+    def __init__(self, ham, scheme="gl4", mode="symbolic", events=None):
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
         if mode not in MODES:
@@ -105,6 +112,9 @@ class Kernel:
         self.mode = mode
         self.dim = ham.dim
         self.source, self.flops = generate(ham, self.scheme.parts, mode)
+        self.events = tuple(events or ())
+        if self.events:
+            self.source += "\n" + cprint.events_function(ham, self.events)
         path, self.build_info = build.build(self.source, (f"SG_SCHEME_{self.scheme.macro}",))
         self._lib = _ffi.dlopen(str(path))
         self.library = path
@@ -113,6 +123,14 @@ class Kernel:
     def _params(self, params):
         return np.array(self.hamiltonian.param_vector(params) or [0.0], dtype=np.float64)
 
+    def _solver(self, solver):
+        if solver not in SOLVERS:
+            raise InputError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
+        if solver == "fixed_point" and not self.scheme.name.startswith("gl"):
+            raise InputError(f"solver='fixed_point' is implemented for the Gauss-Legendre schemes "
+                             f"(gl2, gl4, gl6), not {self.scheme.name}")
+        return SOLVERS[solver]
+
     def _threads(self, threads):
         if threads is None:
             return 0
@@ -120,8 +138,9 @@ class Kernel:
 
     # --- public ------------------------------------------------------------------
     def integrate(self, q0, p0, dt, steps, params=None, save_every=None, newton_tol=1e-14,
-                  newton_maxiter=50, newton_fixed=None, threads=None):
-        """Integrate every trajectory for `steps` steps of size dt."""
+                  newton_maxiter=50, newton_fixed=None, threads=None, solver="newton"):
+        """Integrate every trajectory for `steps` steps of size dt. solver:
+        "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only)."""
         q, single_q = as_states(q0, "q0", self.dim)
         p, single_p = as_states(p0, "p0", self.dim)
         if q.shape != p.shape:
@@ -142,7 +161,7 @@ class Kernel:
         status = np.zeros(n, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
         self._lib.sg_integrate(n, _buf(q), _buf(p), _buf(par), dt, steps, every, tol, maxiter, fixed,
-                               self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
+                               self._solver(solver), self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
                                c_long(cnt["grad"]), c_long(cnt["hess"]), c_long(cnt["newton"]),
                                c_long(cnt["steps"]), _ffi.from_buffer("int[]", status))
         st = np.array([STATUS[int(s)] for s in status])
@@ -180,12 +199,81 @@ class Kernel:
                                  _buf(dq), _buf(dp), *[_buf(h) for h in hs])
         return (dq, dp, *hs) if hessian else (dq, dp)
 
+    def trace(self, q0, p0, dt, max_steps, params=None, newton_tol=1e-14, newton_maxiter=50,
+              newton_fixed=None, threads=None, progress=None, solver="newton"):
+        """Integrate each ray until it meets an object (an event of compile(...,
+        events=...)), at most max_steps steps. Returns a Result whose `event` is
+        the index of the object met (-1 if none) and status "event" for those.
+        progress(done, total) is called about ten times a second from this thread;
+        Ctrl-C cancels the remaining rays within a fraction of a second."""
+        if not self.events:
+            raise InputError("this kernel was compiled without objects: compile(..., events=[...])")
+        q, _ = as_states(q0, "q0", self.dim)
+        p, _ = as_states(p0, "p0", self.dim)
+        if q.shape != p.shape:
+            raise InputError(f"q0 and p0 have different shapes {np.shape(q0)} and {np.shape(p0)}")
+        dt = _as_positive_float(dt, "dt")
+        max_steps = _as_int(max_steps, "max_steps", 1)
+        tol = _as_positive_float(newton_tol, "newton_tol")
+        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1)
+        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1)
+        par = self._params(params)
+        n = q.shape[0]
+        qo, po = np.empty_like(q), np.empty_like(p)
+        cnt = {k: np.zeros(n, dtype=np.int64) for k in ("grad", "hess", "newton", "steps", "done")}
+        status = np.zeros(n, dtype=np.int32)
+        event = np.zeros(n, dtype=np.int32)
+        cancel = np.zeros(1, dtype=np.int32)
+        c_long = lambda a: _ffi.from_buffer("long[]", a)
+        args = (n, _buf(q), _buf(p), _buf(par), dt, max_steps, tol, maxiter, fixed,
+                self._solver(solver), self._threads(threads), _buf(qo), _buf(po), c_long(cnt["grad"]), c_long(cnt["hess"]),
+                c_long(cnt["newton"]), c_long(cnt["steps"]), _ffi.from_buffer("int[]", status),
+                _ffi.from_buffer("int[]", event), _ffi.from_buffer("int[]", cancel), c_long(cnt["done"]))
+        _run_cancellable(lambda: self._lib.sg_trace(*args), cancel,
+                         (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
+        st = np.array([STATUS.get(int(s), "cancelled") for s in status])
+        return Result(q=qo, p=po, evaluations=cnt["grad"] + cnt["hess"],
+                      gradient_evaluations=cnt["grad"], hessian_evaluations=cnt["hess"],
+                      newton_iterations=cnt["newton"], steps=cnt["steps"], status=st,
+                      info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt, "event": event})
+
     @property
     def openmp(self):
         return bool(self._lib.sg_openmp())
 
     def __repr__(self):
         return f"<symgen.Kernel scheme={self.scheme.name} mode={self.mode} dim={self.dim}>"
+
+
+def _run_cancellable(call, cancel, poll):
+    """Run a long C call in a worker thread (cffi releases the GIL) so that this
+    thread can report progress and turn Ctrl-C into the kernel's cancel flag."""
+    done = threading.Event()
+    error = []
+
+    def work():
+        try:
+            call()
+        except BaseException as e:   # pragma: no cover - re-raised below
+            error.append(e)
+        finally:
+            done.set()
+
+    worker = threading.Thread(target=work, daemon=True)
+    worker.start()
+    try:
+        while not done.wait(0.1):
+            if poll:
+                poll()
+    except KeyboardInterrupt:
+        cancel[0] = 1
+        worker.join()
+        raise
+    worker.join()
+    if poll:
+        poll()
+    if error:
+        raise error[0]
 
 
 def generate(ham, parts, mode):
@@ -196,9 +284,10 @@ def generate(ham, parts, mode):
     return autodiff.autodiff_header(ham, parts)
 
 
-def compile(ham, scheme="gl4", mode="symbolic"):
-    """Generate, compile (or fetch from the cache) and load a kernel."""
+def compile(ham, scheme="gl4", mode="symbolic", events=None):
+    """Generate, compile (or fetch from the cache) and load a kernel. events: sympy
+    expressions of the objects a ray can meet (see Kernel.trace)."""
     from .hamiltonian import Hamiltonian
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
-    return Kernel(ham, scheme=scheme, mode=mode)
+    return Kernel(ham, scheme=scheme, mode=mode, events=events)

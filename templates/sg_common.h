@@ -14,7 +14,10 @@ typedef struct {
     double tol;      /* Newton: stop when the scaled update falls below tol */
     int maxiter;     /* Newton: give up (SG_NEWTON_FAILED) after this many */
     int fixed;       /* > 0: exactly this many iterations per solve (cost model) */
+    int solver;      /* SG_NEWTON, or SG_FIXED_POINT (Gauss-Legendre: no Hessian, no LU) */
 } sg_options;
+
+enum { SG_NEWTON = 0, SG_FIXED_POINT = 1 };
 
 /* Per-trajectory counters. One "Hamiltonian evaluation" is one call of
  * sg_grad (the whole gradient at one point) or of sg_hess (the Hessian at one

@@ -60,37 +60,41 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
 
     double prev = INFINITY;
     for (int it = 1;; it++) {
+        const int newton = o->solver == SG_NEWTON;
         for (int i = 0; i < S; i++) {
             for (int k = 0; k < D; k++) { y[i][k] = p[k] + z[i * N + k]; y[i][D + k] = q[k] + z[i * N + D + k]; }
             sg_eval_grad(c, 0, y[i] + D, y[i], par, dq, dp);
-            sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
+            if (newton) sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
             for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
         }
         c->newton++;
-        /* residual r = -(z - h A f), Jacobian I - h A (x) df/dy */
+        /* residual r = -(z - h A f); fixed point: z <- z + r = h A f */
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {
                 double s = z[i * N + k];
                 for (int j = 0; j < S; j++) s -= h * t->a[i][j] * f[j][k];
                 r[i * N + k] = -s;
             }
-        for (int i = 0; i < S; i++)
-            for (int j = 0; j < S; j++) {
-                const double w = h * t->a[i][j];
-                for (int k = 0; k < D; k++)
-                    for (int l = 0; l < D; l++) {
-                        /* rows P: d(-dH/dq_k)/dP_l = -hqp[k][l], /dQ_l = -hqq[k][l]
-                         * rows Q: d(dH/dp_k)/dP_l = hpp[k][l],  /dQ_l = hqp[l][k] */
-                        double *row_p = jac + (i * N + k) * M + j * N;
-                        double *row_q = jac + (i * N + D + k) * M + j * N;
-                        row_p[l]     = w * hqp[j][k * D + l];
-                        row_p[D + l] = w * hqq[j][k * D + l];
-                        row_q[l]     = -w * hpp[j][k * D + l];
-                        row_q[D + l] = -w * hqp[j][l * D + k];
-                    }
-            }
-        for (int k = 0; k < M; k++) jac[k * M + k] += 1.0;
-        if (!sg_lu_solve(M, jac, r)) return SG_NEWTON_FAILED;
+        if (newton) {
+            /* Jacobian I - h A (x) df/dy */
+            for (int i = 0; i < S; i++)
+                for (int j = 0; j < S; j++) {
+                    const double w = h * t->a[i][j];
+                    for (int k = 0; k < D; k++)
+                        for (int l = 0; l < D; l++) {
+                            /* rows P: d(-dH/dq_k)/dP_l = -hqp[k][l], /dQ_l = -hqq[k][l]
+                             * rows Q: d(dH/dp_k)/dP_l = hpp[k][l],  /dQ_l = hqp[l][k] */
+                            double *row_p = jac + (i * N + k) * M + j * N;
+                            double *row_q = jac + (i * N + D + k) * M + j * N;
+                            row_p[l]     = w * hqp[j][k * D + l];
+                            row_p[D + l] = w * hqq[j][k * D + l];
+                            row_q[l]     = -w * hpp[j][k * D + l];
+                            row_q[D + l] = -w * hqp[j][l * D + k];
+                        }
+                }
+            for (int k = 0; k < M; k++) jac[k * M + k] += 1.0;
+            if (!sg_lu_solve(M, jac, r)) return SG_NEWTON_FAILED;
+        }
         double nrm = 0.0;
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {

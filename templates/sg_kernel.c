@@ -7,6 +7,9 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+#ifdef SG_NEVENTS
+#include "sg_trace.h"
+#endif
 
 /* cffi declarations: keep in sync with symgen/kernel.py CDEF */
 int sg_dim(void) { return SG_DIM; }
@@ -41,11 +44,11 @@ void sg_derivatives(int part, long n, const double *q, const double *p, const do
  * its status says why, its state is the last good one, n_steps how far it got. */
 void sg_integrate(long n, const double *q0, const double *p0, const double *par,
                   double dt, long steps, long save_every,
-                  double tol, int maxiter, int fixed, int nthreads,
+                  double tol, int maxiter, int fixed, int solver, int nthreads,
                   double *q_out, double *p_out, double *traj_q, double *traj_p,
                   long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status)
 {
-    const sg_options opts = {tol, maxiter, fixed};
+    const sg_options opts = {tol, maxiter, fixed, solver};
     sg_scheme_ctx ctx;
     sg_scheme_init(&ctx);
     const long nsave = save_every > 0 ? steps / save_every + 1 : 0;

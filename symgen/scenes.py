@@ -1,0 +1,244 @@
+"""Scenes: a Hamiltonian, a camera, how a ray starts from a pixel, the objects a
+ray can meet and what each shows. Built in: the paper's black hole (eq. 11)
+and mirage (eq. 12-13), and Maxwell's fish-eye lens."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import sympy as sp
+
+from . import models
+from .errors import InputError
+from .hamiltonian import Hamiltonian, reduce_cyclic
+from .render.camera import Camera
+from .render.shading import checker
+from .render.sky import sky_from_spec
+
+
+@dataclass
+class SceneObject:
+    """A stop condition g(q) (> 0 on the side where rays are free) and its look.
+    Rays that end on it get the status `name`. shade(scene, positions, directions)
+    gives linear RGB (N, 3); None shades black."""
+    name: str
+    expr: sp.Expr
+    shade: Callable | None = None
+
+
+@dataclass
+class Scene:
+    """What symgen.trace and symgen.render need.
+
+    hamiltonian   the physical H, as the user wrote it
+    traced        the Hamiltonian the kernel integrates (cyclic coordinates
+                  removed, time-transformed); same state variables as `start`
+    start(scene, origins, directions) -> (q0, p0) of the traced system
+    spatial       indices of the traced q that are the spatial position x, y, z
+    dt            step in the traced system's time; max_steps per ray
+    sky_lookup    "position": the sky is a sphere, looked up by where the ray
+                  ends; "direction": looked up by the ray's final direction
+    """
+    name: str
+    description: str
+    hamiltonian: Hamiltonian
+    traced: Hamiltonian
+    camera: Camera
+    objects: list
+    start: Callable
+    spatial: tuple = (0, 1, 2)
+    dt: float = 0.05
+    max_steps: int = 20000
+    sky: object = None
+    sky_lookup: str = "position"
+    time_transform: sp.Expr | None = None
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.camera, Camera):
+            raise InputError(f"camera must be a symgen.Camera, got {type(self.camera).__name__}")
+        if not self.objects:
+            raise InputError("a scene needs at least one object (e.g. a sky sphere)")
+        names = [o.name for o in self.objects]
+        if len(set(names)) != len(names):
+            raise InputError(f"object names must be unique, got {names}")
+        reserved = {"max_steps", "newton_failed", "non_finite", "cancelled"}
+        if reserved & set(names):
+            raise InputError(f"object names {sorted(reserved & set(names))} are reserved for outcomes")
+        if self.sky_lookup not in ("position", "direction"):
+            raise InputError("sky_lookup must be 'position' or 'direction'")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise InputError(f"scene dt must be finite and > 0, got {self.dt}")
+        if int(self.max_steps) < 1:
+            raise InputError(f"max_steps must be >= 1, got {self.max_steps}")
+        self.sky = sky_from_spec(self.sky)
+
+    def with_camera(self, camera):
+        return _replace(self, camera=camera)
+
+
+def _replace(scene, **kw):
+    import dataclasses
+    return dataclasses.replace(scene, **kw)
+
+
+def time_transformed(ham, g, name=None):
+    """Poincare time transformation K = g(q) (H - E) with E = 0 (light rays):
+    on H = 0 the flow of K is the flow of H with dlambda = g ds, and a
+    symplectic scheme applied to K stays symplectic, so g chooses the local
+    step size without breaking symplecticity."""
+    if g is None:
+        return ham
+    return Hamiltonian(g * ham.expr, ham.q, ham.p, params=ham.params, name=name or ham.name)
+
+
+# --- shading -----------------------------------------------------------------
+def shade_sky(scene, positions, directions):
+    d = positions if scene.sky_lookup == "position" else directions
+    return scene.sky(d)
+
+
+def shade_checker(size):
+    def shade(scene, positions, directions):
+        return checker(positions, size=size)
+    return shade
+
+
+# --- the black hole ------------------------------------------------------------
+def _null_start_quadratic(full, time_index, orientation):
+    """Initial state on H = 0 for H = 1/2 g^{mu nu}(q) p_mu p_nu: the ray moves
+    along the given spatial direction, with dt/dlambda of the given sign
+    (-1: traced into the past, as a camera sees), normalised to |p_t| = 1."""
+    from .kernel import Kernel
+    kern = {}
+
+    def start(scene, origins, directions):
+        if "k" not in kern:
+            kern["k"] = Kernel(full, scheme="rk4")
+        n = origins.shape[0]
+        d = full.dim
+        q = np.zeros((n, d))
+        space = [i for i in range(d) if i != time_index]
+        q[:, space] = origins
+        _, _, _, _, ginv = kern["k"].derivatives(q, np.zeros((n, d)))
+        metric = np.linalg.inv(ginv)
+        k = np.zeros((n, d))
+        k[:, space] = directions
+        a_tt = metric[:, time_index, time_index]
+        a_ts = np.einsum("ni,ni->n", metric[:, time_index, :], k)
+        a_ss = np.einsum("ni,nij,nj->n", k, metric, k)
+        disc = a_ts**2 - a_tt * a_ss
+        if np.any(disc < 0):
+            raise InputError("no null direction there: is the camera inside the horizon?")
+        roots = np.stack([(-a_ts + np.sqrt(disc)) / a_tt, (-a_ts - np.sqrt(disc)) / a_tt], axis=1)
+        pick = np.where(np.sign(roots[:, 0]) == orientation, roots[:, 0], roots[:, 1])
+        if np.any(np.sign(pick) != orientation):
+            raise InputError("no null direction with the requested time orientation")
+        k[:, time_index] = pick
+        p = np.einsum("nij,nj->ni", metric, k)
+        p /= np.abs(p[:, [time_index]])
+        return q, p
+    return start
+
+
+def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max_steps=4000):
+    """The paper's black hole, eq. 11, in Kerr-Schild coordinates.
+
+    Rays are traced into the past from the camera. Eq. 11 is the Kerr-Schild
+    form with g = eta + (rg/r) l l, l_mu = (-1, x/r): in these coordinates
+    the past-directed rays cross r = rg at finite affine parameter with finite
+    momenta, so captured rays end cleanly on the horizon (future-directed ones
+    would pile up at r -> rg; see tests/test_render.py). t is cyclic: p_t is
+    fixed at 1 and t is not integrated. Steps: time transformation
+    g = r^2 / (r + 5 rg): the affine step is ~ r / 5 near the hole and grows
+    like r far from it (measured: 3.3x fewer steps than a constant step at
+    equal accuracy; README, "Step control")."""
+    if not (np.isfinite(rg) and rg >= 0):
+        raise InputError(f"rg must be finite and >= 0, got {rg}")
+    camera = camera or Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
+                              fov_deg=60, width=400, height=400)
+    r_cam = float(np.linalg.norm(camera.position))
+    if not (sky_radius > r_cam):
+        raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance {r_cam:.6g}")
+    if r_cam <= rg:
+        raise InputError(f"the camera (r = {r_cam:.6g}) is inside the horizon rg = {rg}")
+    full = models.schwarzschild(rg)
+    start_full = _null_start_quadratic(full, time_index=3, orientation=-1)
+    # the reduced system: t removed, p_t = +1 (the past-directed normalisation)
+    reduced, _ = reduce_cyclic(full, {3: 1.0})
+    x, y, z = reduced.q
+    r = sp.sqrt(x**2 + y**2 + z**2)
+    g = r**2 / (r + 5 * reduced.param_symbols()[0])   # r_g is the first parameter
+    traced = time_transformed(reduced, g)
+
+    def start(scene, origins, directions):
+        q, p = start_full(scene, origins, directions)
+        return q[:, :3], p[:, :3]
+
+    objects = [SceneObject("sky", sky_radius - r, shade_sky)]
+    if rg > 0:
+        objects.append(SceneObject("captured", r - rg, None))
+    return Scene("schwarzschild", "black hole, paper eq. 11 (Kerr-Schild coordinates)", full, traced,
+                 camera, objects, start, dt=dt or 0.04, max_steps=max_steps, sky=sky,
+                 sky_lookup="position", time_transform=g, info={"rg": rg, "sky_radius": sky_radius})
+
+
+# --- the mirage ------------------------------------------------------------------
+def _optical_start(ham):
+    """H = 1/2 m(q)|p|^2: dx/dl = m p, so p points along the direction; its
+    length is 1 (H is homogeneous in p: the length only rescales time)."""
+    def start(scene, origins, directions):
+        return origins.copy(), directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    return start
+
+
+def mirage(camera=None, ground=-1.0, temperature=0.3, sky_radius=60.0, sky=None, dt=None,
+           max_steps=20000):
+    """The paper's mirage on a hot stone pavement, eq. 12-13: camera at the
+    origin, the checkered pavement at z = ground < 0, n = 0.85 - b z^3 +
+    0.03 cos(3 pi x) with b = temperature. Rays slightly below the horizon turn
+    upward before they reach the pavement (the 'escaping water')."""
+    if not (np.isfinite(ground) and ground < 0):
+        raise InputError(f"ground must be below the camera (< 0), got {ground}")
+    camera = camera or Camera(position=(0, 0, 0), look_at=(10, 0, -0.35), up=(0, 0, 1),
+                              fov_deg=50, width=400, height=300)
+    if camera.position[2] <= ground:
+        raise InputError("the camera is below the ground plane")
+    H = models.mirage(b=temperature)
+    x, y, z = H.q
+    objects = [SceneObject("ground", z - ground, shade_checker(0.5)),
+               SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky)]
+    return Scene("mirage", "mirage over a hot pavement, paper eq. 12-13", H, H, camera, objects,
+                 _optical_start(H), dt=dt or 0.02, max_steps=max_steps, sky=sky,
+                 sky_lookup="direction", info={"ground": ground, "temperature": temperature})
+
+
+# --- Maxwell's fish-eye ----------------------------------------------------------
+def fisheye(camera=None, radius=1.0, ball=0.15, sky_radius=6.0, sky=None, dt=None, max_steps=20000):
+    """Maxwell's fish-eye lens n = 1/(1 + r^2/R^2): every ray is a circle, and
+    all rays from a point x0 meet again at its conjugate -R^2 x0/|x0|^2. A
+    checkered ball sits at the conjugate of the camera, so every ray ends on
+    it or, on a circle too large, on the sky."""
+    camera = camera or Camera(position=(-2, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
+                              fov_deg=90, width=300, height=300)
+    x0 = np.array(camera.position, dtype=float)
+    if np.linalg.norm(x0) == 0:
+        raise InputError("the fish-eye camera must not sit at the lens centre")
+    c = -radius**2 * x0 / np.dot(x0, x0)
+    H = models.fisheye(radius)
+    x, y, z = H.q
+    objects = [SceneObject("ball", sp.sqrt((x - c[0])**2 + (y - c[1])**2 + (z - c[2])**2) - ball,
+                           shade_checker(ball / 3)),
+               SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky)]
+    return Scene("fisheye", "Maxwell's fish-eye lens: rays are exact circles", H, H, camera, objects,
+                 _optical_start(H), dt=dt or 0.01, max_steps=max_steps, sky=sky,
+                 sky_lookup="direction", info={"radius": radius, "conjugate": c.tolist()})
+
+
+BUILTIN = {"schwarzschild": schwarzschild, "mirage": mirage, "fisheye": fisheye}
+
+
+def describe():
+    """[(name, one-line description)] of the built-in scenes."""
+    return [(name, (f.__doc__ or "").strip().splitlines()[0]) for name, f in BUILTIN.items()]

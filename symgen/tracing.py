@@ -1,0 +1,109 @@
+"""Tracing rays through a scene with the generated kernels."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from .errors import InputError
+from .kernel import Kernel
+
+_kernels = {}
+
+
+def scene_kernel(scene, scheme, mode):
+    """The kernel of a scene's traced Hamiltonian with its objects as events,
+    built once per process (and cached on disk across processes)."""
+    key = (sp.srepr(scene.traced.expr), tuple(map(str, scene.traced.q)), tuple(map(str, scene.traced.p)),
+           tuple(sp.srepr(o.expr) for o in scene.objects), scheme, mode)
+    if key not in _kernels:
+        _kernels[key] = Kernel(scene.traced, scheme=scheme, mode=mode,
+                               events=[o.expr for o in scene.objects])
+    return _kernels[key]
+
+
+def _energy_function(scene):
+    """Physical H on the traced state (numpy), for the per-ray energy drift."""
+    ham = scene.traced
+    base = scene.hamiltonian
+    # the traced H may be time-transformed: use the physical one, reduced alike
+    expr = base.expr
+    subs = {s: v for s, v in ham.params.items()}
+    args = list(ham.q) + list(ham.p)
+    missing = expr.free_symbols - set(args) - set(subs)
+    if missing:   # cyclic coordinates (not in H) and their fixed momenta
+        expr = expr.subs({s: ham.params.get(s, 0.0) for s in missing})
+    f = sp.lambdify(args, expr.subs(subs), modules="numpy")
+
+    def energy(q, p):
+        return np.broadcast_to(np.asarray(f(*q.T, *p.T), dtype=float), (q.shape[0],))
+    return energy
+
+
+@dataclass
+class Rays:
+    """Per ray: status ("sky", "captured", an object's name, "max_steps",
+    "newton_failed", "non_finite"), where it ended (position, the spatial
+    coordinates), its final direction of motion, state and costs."""
+    status: np.ndarray
+    position: np.ndarray
+    direction: np.ndarray
+    q: np.ndarray
+    p: np.ndarray
+    evaluations: np.ndarray
+    newton_iterations: np.ndarray
+    steps: np.ndarray
+    energy_error: np.ndarray
+
+
+def _as_rays(a, name):
+    try:
+        a = np.array(a, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an (N, 3) array of numbers")
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise InputError(f"{name} must have shape (N, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} contains NaN or inf")
+    return a
+
+
+def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, max_steps=None,
+          threads=None, progress=None, newton_tol=1e-14, newton_maxiter=50, solver="auto"):
+    """Trace rays from origins (N, 3) along directions (N, 3) (normalised here).
+    solver "auto": fixed-point iteration for the Gauss-Legendre schemes (about 3x
+    faster than Newton per ray on eq. 11, same result to round-off), else Newton."""
+    origins = _as_rays(origins, "origins")
+    directions = _as_rays(directions, "directions")
+    if origins.shape != directions.shape:
+        if origins.shape[0] == 1:
+            origins = np.repeat(origins, directions.shape[0], axis=0)
+        else:
+            raise InputError(f"origins {origins.shape} and directions {directions.shape} differ")
+    norms = np.linalg.norm(directions, axis=1, keepdims=True)
+    if np.any(norms == 0):
+        raise InputError("directions contain a zero vector")
+    directions = directions / norms
+    k = scene_kernel(scene, scheme, mode)
+    if solver == "auto":
+        solver = "fixed_point" if scheme.startswith("gl") else "newton"
+    q0, p0 = scene.start(scene, origins, directions)
+    res = k.trace(q0, p0, dt=dt or scene.dt, max_steps=max_steps or scene.max_steps,
+                  threads=threads, progress=progress, newton_tol=newton_tol,
+                  newton_maxiter=newton_maxiter, solver=solver)
+    names = np.array([o.name for o in scene.objects] + ["?"])
+    ev = res.info["event"]
+    status = np.where(res.status == "event", names[np.where(ev >= 0, ev, len(names) - 1)], res.status)
+    energy = _energy_function(scene)
+    err = np.abs(energy(res.q, res.p) - energy(q0, p0))
+    sp_idx = list(scene.spatial)
+    _, dp = k.derivatives(res.q, res.p, hessian=False)   # dx/ds = dK/dp
+    vel = dp[:, sp_idx]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        direction = vel / np.linalg.norm(vel, axis=1, keepdims=True)
+    return Rays(status=status, position=res.q[:, sp_idx], direction=direction, q=res.q, p=res.p,
+                evaluations=res.evaluations, newton_iterations=res.newton_iterations,
+                steps=res.steps, energy_error=err)
