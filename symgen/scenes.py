@@ -186,31 +186,47 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
 
 # --- the mirage ------------------------------------------------------------------
 def _optical_start(ham):
-    """H = 1/2 m(q)|p|^2: dx/dl = m p, so p points along the direction; its
-    length is 1 (H is homogeneous in p: the length only rescales time)."""
+    """H = 1/2 m(q)|p|^2: dx/dl = m p, so p points along the direction, with
+    the length that makes the initial speed |dx/dl| one (H is homogeneous in
+    p, so the length only rescales time; unit speed makes dt a length)."""
+    from .kernel import Kernel
+    kern = {}
+
     def start(scene, origins, directions):
-        return origins.copy(), directions / np.linalg.norm(directions, axis=1, keepdims=True)
+        if "k" not in kern:
+            kern["k"] = Kernel(ham, scheme="rk4")
+        d = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+        _, v = kern["k"].derivatives(origins, d, hessian=False)
+        speed = np.linalg.norm(v, axis=1, keepdims=True)
+        if not np.all(np.isfinite(speed) & (speed > 0)):
+            raise InputError("the medium has zero or non-finite index at the camera")
+        return origins.copy(), d / speed
     return start
 
 
-def mirage(camera=None, ground=-1.0, temperature=0.3, sky_radius=60.0, sky=None, dt=None,
-           max_steps=20000):
+def mirage(camera=None, ground=-0.3, temperature=0.3, ripple=0.03, sky_radius=30.0, sky_height=1.0,
+           sky=None, dt=None, max_steps=20000):
     """The paper's mirage on a hot stone pavement, eq. 12-13: camera at the
     origin, the checkered pavement at z = ground < 0, n = 0.85 - b z^3 +
-    0.03 cos(3 pi x) with b = temperature. Rays slightly below the horizon turn
-    upward before they reach the pavement (the 'escaping water')."""
+    c cos(3 pi x) with b = temperature, c = ripple. Rays slightly below the horizon turn
+    upward before they reach the pavement (the 'escaping water'). The sky is
+    the plane z = sky_height and the cylinder at horizontal distance
+    sky_radius: n of eq. 13 falls below zero above z = (0.85/b)^(1/3), so the
+    medium must end before that height."""
     if not (np.isfinite(ground) and ground < 0):
         raise InputError(f"ground must be below the camera (< 0), got {ground}")
-    camera = camera or Camera(position=(0, 0, 0), look_at=(10, 0, -0.35), up=(0, 0, 1),
-                              fov_deg=50, width=400, height=300)
+    camera = camera or Camera(position=(0, 0, 0), look_at=(10, 0, -0.6), up=(0, 0, 1),
+                              fov_deg=40, width=400, height=300)
     if camera.position[2] <= ground:
         raise InputError("the camera is below the ground plane")
-    H = models.mirage(b=temperature)
+    H = models.mirage(b=temperature, c=ripple)
     x, y, z = H.q
+    if temperature > 0 and not sky_height < (0.85 / temperature) ** (1 / 3):
+        raise InputError(f"sky_height {sky_height} is where n = 0.85 - b z^3 <= 0; lower it")
     objects = [SceneObject("ground", z - ground, shade_checker(0.5)),
-               SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky)]
+               SceneObject("sky", sp.Min(sky_height - z, sky_radius - sp.sqrt(x**2 + y**2)), shade_sky)]
     return Scene("mirage", "mirage over a hot pavement, paper eq. 12-13", H, H, camera, objects,
-                 _optical_start(H), dt=dt or 0.02, max_steps=max_steps, sky=sky,
+                 _optical_start(H), dt=dt or 0.1, max_steps=max_steps, sky=sky,
                  sky_lookup="direction", info={"ground": ground, "temperature": temperature})
 
 

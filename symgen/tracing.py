@@ -91,7 +91,9 @@ def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, ma
     if solver == "auto":
         solver = "fixed_point" if scheme.startswith("gl") else "newton"
     q0, p0 = scene.start(scene, origins, directions)
+    # parameters are runtime arguments: one kernel serves every value of rg, b, ...
     res = k.trace(q0, p0, dt=dt or scene.dt, max_steps=max_steps or scene.max_steps,
+                  params={str(s): v for s, v in scene.traced.params.items()},
                   threads=threads, progress=progress, newton_tol=newton_tol,
                   newton_maxiter=newton_maxiter, solver=solver)
     names = np.array([o.name for o in scene.objects] + ["?"])
@@ -100,7 +102,8 @@ def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, ma
     energy = _energy_function(scene)
     err = np.abs(energy(res.q, res.p) - energy(q0, p0))
     sp_idx = list(scene.spatial)
-    _, dp = k.derivatives(res.q, res.p, hessian=False)   # dx/ds = dK/dp
+    _, dp = k.derivatives(res.q, res.p, params={str(s): v for s, v in scene.traced.params.items()},
+                          hessian=False)   # dx/ds = dK/dp
     vel = dp[:, sp_idx]
     with np.errstate(invalid="ignore", divide="ignore"):
         direction = vel / np.linalg.norm(vel, axis=1, keepdims=True)

@@ -29,8 +29,8 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
 {
     double lo = 0.0, hi = 1.0, glo = g0k, ghi = g1k;
     double qs[SG_DIM], ps[SG_DIM], mem[SG_MEM], g[SG_NEVENTS];
-    double qbest[SG_DIM], pbest[SG_DIM];
-    int side = 0, found = 0;
+    double qbest[SG_DIM], pbest[SG_DIM], gbest = INFINITY;
+    int side = 0;
     for (int it = 0; it < 60; it++) {
         double th = isfinite(ghi) ? (lo * ghi - hi * glo) / (ghi - glo) : 0.5 * (lo + hi);
         if (!(th > lo && th < hi)) th = 0.5 * (lo + hi);
@@ -39,20 +39,20 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
         if (st != SG_OK) return st;
         sg_events(qs, ps, par, g);
         if (!isfinite(g[k])) return SG_NON_FINITE;
+        if (fabs(g[k]) < gbest) {   /* keep the point closest to the object */
+            gbest = fabs(g[k]);
+            memcpy(qbest, qs, sizeof qs); memcpy(pbest, ps, sizeof ps);
+        }
         if (g[k] > 0.0) {
             lo = th; glo = g[k];
             if (side == 1) ghi *= 0.5;   /* Illinois: halve the stale end's weight */
             side = 1;
         } else {
             hi = th; ghi = g[k];
-            memcpy(qbest, qs, sizeof qs); memcpy(pbest, ps, sizeof ps); found = 1;
             if (side == -1) glo *= 0.5;
             side = -1;
         }
-        if (fabs(g[k]) <= 1e-14 * (1.0 + fabs(g0k)) || (hi - lo) <= 1e-15) break;
-    }
-    if (!found) {   /* converged from the free side: take the last point */
-        memcpy(qbest, qs, sizeof qs); memcpy(pbest, ps, sizeof ps);
+        if (gbest <= 1e-14 * (1.0 + fabs(g0k)) || (hi - lo) <= 1e-15) break;
     }
     memcpy(q, qbest, sizeof qbest);
     memcpy(p, pbest, sizeof pbest);

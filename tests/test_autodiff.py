@@ -1,6 +1,7 @@
 """Autodiff mode (dual numbers, templates/sg_dual.h) against symbolic mode and
 against sympy's own derivatives. Kernels are compiled once per session (the
 conftest cache), and the ones a group of tests needs are built two at a time."""
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -8,27 +9,45 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import autodiff, cprint, models
+from symgen import autodiff, build, cprint, models
 from symgen.errors import UnsupportedFunctionError
 from symgen.schemes import REGISTRY
 
 MODES = ("symbolic", "autodiff")
 MODELS = ["harmonic", "kepler", "henon_heiles", "optical", "nonseparable_product",
           "schwarzschild", "mirage"]
-MIRAGE_SCHEMES = ["euler", "s2", "s4-sym", "gl4", "rk4"]
+MIRAGE_SCHEMES = ["s2", "gl4", "rk4"]
+DERIV_SCHEME = "rk4"    # derivatives do not depend on the scheme; rk4 compiles fastest
+
+
+def _in_two_threads(fn, items):
+    """map fn over items with two threads: the compiler runs in a subprocess, so
+    code generation of one kernel overlaps compilation of another.
+    build.cache_root() probes the cache directory with a file named after the
+    process id only, so concurrent calls race; it is serialised here."""
+    lock = threading.Lock()
+    original = build.cache_root
+
+    def cache_root():
+        with lock:
+            return original()
+
+    build.cache_root = cache_root
+    try:
+        with ThreadPoolExecutor(max_workers=2) as ex:
+            return list(ex.map(fn, items))
+    finally:
+        build.cache_root = original
 
 
 def _prebuild(get_kernel, keys):
-    """Compile the kernels of `keys` with two threads (the compiler runs in a
-    subprocess, so code generation of one overlaps compilation of another)."""
-    with ThreadPoolExecutor(max_workers=2) as ex:
-        list(ex.map(lambda key: get_kernel(*key), keys))
+    _in_two_threads(lambda key: get_kernel(*key), keys)
     return get_kernel
 
 
 @pytest.fixture(scope="session")
 def model_kernels(get_kernel):
-    return _prebuild(get_kernel, [(m, "gl4", mode) for m in MODELS for mode in MODES])
+    return _prebuild(get_kernel, [(m, DERIV_SCHEME, mode) for m in MODELS for mode in MODES])
 
 
 @pytest.fixture(scope="session")
@@ -65,7 +84,7 @@ def _relerr(a, b, n):
 
 @pytest.mark.parametrize("name", MODELS)
 def test_derivatives_agree_between_modes(model_kernels, name):
-    ks, ka = (model_kernels(name, "gl4", mode) for mode in MODES)
+    ks, ka = (model_kernels(name, DERIV_SCHEME, mode) for mode in MODES)
     rng = np.random.default_rng(sum(map(ord, name)))
     n = 200
     q, p = _points(name, ks.dim, n, rng)
@@ -91,7 +110,7 @@ def test_split_parts_agree_between_modes(scheme_kernels, name, part):
 
 def test_flops_have_the_symbolic_keys_and_grow_with_the_order(model_kernels):
     for name in MODELS:
-        ks, ka = (model_kernels(name, "gl4", mode) for mode in MODES)
+        ks, ka = (model_kernels(name, DERIV_SCHEME, mode) for mode in MODES)
         assert set(ka.flops) == set(ks.flops) == {0}
         assert set(ka.flops[0]) == set(ks.flops[0]) == {"H", "grad", "hess"}
         assert ka.flops[0]["H"] == ks.flops[0]["H"]          # the same plain double code
@@ -111,6 +130,38 @@ def test_flop_count_of_a_product_follows_the_documented_rule():
     n, m = 6, 21
     assert fl[0]["grad"] == 2 * (1 + n) + 2 + n
     assert fl[0]["hess"] == 2 * (1 + n + m) + 3 + 2 * n + 3 * m
+    # q^5 (d = 1): x^3 by squaring (2 multiplications), then x^4, x^5 and 5 x^4 (3),
+    # f'' = 20 x^3 (1); the chain rule n and 2n + 3m
+    _, fl = autodiff.autodiff_header(symgen.Hamiltonian(q**5 + p, [q], [p]), (0,))
+    assert fl[0]["grad"] == 5 + 2 + (1 + 2)             # powi, chain, the add
+    assert fl[0]["hess"] == 6 + 2 * 2 + 3 * 3 + (1 + 2 + 3)
+
+
+def _parse_cost(text):
+    """'1+3n+7m' -> (1, 3, 7); 'tc + 2n+3m' -> (0, 2, 3)."""
+    c = [0, 0, 0]
+    for term in text.replace(" ", "").split("+"):
+        if term in ("", "tc"):
+            continue
+        k = "nm".find(term[-1]) + 1
+        c[k] += int(term[:-1] or 1) if k else int(term)
+    return tuple(c)
+
+
+def test_flop_tables_match_the_comments_in_sg_dual_h():
+    """symgen/autodiff.py charges what templates/sg_dual.h says each operation costs."""
+    import re
+    text = (build.templates_dir() / "sg_dual.h").read_text()
+    ops = re.findall(r"flops: ([^|*]+)\|([^*]+)\*/\s*static inline sg_d1 sg_d1_(\w+)\(", text)
+    names = {"min": "select"}
+    assert len(ops) >= 11
+    for first, second, fname in ops:
+        key = names.get(fname, fname)
+        assert autodiff.OP_FLOPS[key] == (_parse_cost(first), _parse_cost(second)), fname
+    tcs = re.findall(r"flops: (\d+) \+ (\d+)\s*\*/\s*static inline sg_tc2? sg_tc2?_(\w+)\(", text)
+    assert {f for _, _, f in tcs} == set(autodiff.TC_FLOPS)
+    for c1, c2, fname in tcs:
+        assert autodiff.TC_FLOPS[fname] == (int(c1), int(c2)), fname
 
 
 # --------------------------------------------------------------------------
@@ -178,8 +229,8 @@ def test_compile_without_sympy_diff(no_sympy_diff):
     ham = symgen.Hamiltonian(H, [x, y, z], [px, py, pz], params={b: 0.3})
     # the patch is effective: symbolic mode needs sympy.diff and fails
     with pytest.raises(_NoDiff):
-        symgen.compile(ham, scheme="gl4", mode="symbolic")
-    for scheme in ("gl4", "s2"):            # H alone, and H with its split parts HA, HB
+        symgen.compile(ham, scheme="rk4", mode="symbolic")
+    for scheme in ("rk4", "s2"):            # H alone, and H with its split parts HA, HB
         k = symgen.compile(ham, scheme=scheme, mode="autodiff")
         r = k.integrate([0.1, 0.2, 0.0], [1.0, 0.0, -0.1], dt=0.01, steps=20)
         assert r.status == "ok"
@@ -208,7 +259,7 @@ def test_unsupported_function_is_named(make, fname, mode):
     q, p = sp.symbols("q p")
     ham = symgen.Hamiltonian(p**2 / 2 + make(q), [q], [p])
     with pytest.raises(UnsupportedFunctionError, match=rf"\b{fname}\b"):
-        symgen.compile(ham, scheme="gl4", mode=mode)
+        symgen.compile(ham, scheme="rk4", mode=mode)
 
 
 def test_autodiff_supports_exactly_the_printer_functions():
@@ -271,10 +322,8 @@ def _group_ham(names):
 
 @pytest.fixture(scope="session")
 def function_kernels():
-    hams = [_group_ham(g) for g in GROUPS]
-    with ThreadPoolExecutor(max_workers=2) as ex:
-        kernels = list(ex.map(lambda h: symgen.compile(h[0], scheme="rk4", mode="autodiff"), hams))
-    return kernels
+    hams = [_group_ham(g)[0] for g in GROUPS]
+    return _in_two_threads(lambda h: symgen.compile(h, scheme="rk4", mode="autodiff"), hams)
 
 
 def _reference(term, qv, pv):

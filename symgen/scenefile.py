@@ -1,0 +1,147 @@
+"""Scenes from TOML files. Expressions are strings parsed by a small
+whitelisting translator of Python's own syntax tree into sympy: nothing in a
+scene file is ever evaluated as Python (no eval, no sympify of strings)."""
+from __future__ import annotations
+
+import ast
+import operator
+import tomllib
+from pathlib import Path
+
+import sympy as sp
+
+from .errors import InputError
+from .hamiltonian import Hamiltonian, reduce_cyclic
+
+FUNCTIONS = {name: getattr(sp, name) for name in (
+    "sqrt", "exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
+    "tanh", "asinh", "acosh", "atanh", "Abs", "sign", "Min", "Max", "erf")}
+FUNCTIONS.update({"abs": sp.Abs, "min": sp.Min, "max": sp.Max})
+CONSTANTS = {"pi": sp.pi, "E": sp.E}
+_BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+MAX_LENGTH = 20000
+
+
+def parse_expression(text, symbols):
+    """A sympy expression from text, using only numbers, the given symbols
+    {name: Symbol}, + - * / ** and the functions in FUNCTIONS."""
+    if not isinstance(text, str):
+        raise InputError(f"expression must be a string, got {type(text).__name__}")
+    if len(text) > MAX_LENGTH:
+        raise InputError(f"expression longer than {MAX_LENGTH} characters")
+    try:
+        tree = ast.parse(text.replace("^", "**"), mode="eval")
+    except SyntaxError as e:
+        raise InputError(f"cannot parse expression {text!r}: {e.msg}")
+
+    def conv(node):
+        if isinstance(node, ast.Expression):
+            return conv(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
+                and not isinstance(node.value, bool):
+            return sp.Integer(node.value) if isinstance(node.value, int) else sp.Float(node.value)
+        if isinstance(node, ast.Name):
+            if node.id in symbols:
+                return symbols[node.id]
+            if node.id in CONSTANTS:
+                return CONSTANTS[node.id]
+            raise InputError(f"unknown name {node.id!r} in {text!r}; declare it as a coordinate, "
+                             "momentum or parameter")
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+            return _BINOPS[type(node.op)](conv(node.left), conv(node.right))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            v = conv(node.operand)
+            return -v if isinstance(node.op, ast.USub) else v
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and not node.keywords:
+            f = FUNCTIONS.get(node.func.id)
+            if f is None:
+                raise InputError(f"function {node.func.id!r} is not allowed in scene files; "
+                                 f"allowed: {', '.join(sorted(FUNCTIONS))}")
+            return f(*[conv(a) for a in node.args])
+        raise InputError(f"{type(node).__name__} is not allowed in scene expressions ({text!r})")
+
+    return conv(tree)
+
+
+def _get(table, key, kind, where, default=None, required=True):
+    if key not in table:
+        if required and default is None:
+            raise InputError(f"{where}: missing '{key}'")
+        return default
+    value = table[key]
+    if not isinstance(value, kind):
+        raise InputError(f"{where}: '{key}' must be {kind.__name__ if isinstance(kind, type) else kind}")
+    return value
+
+
+def load_scene(path):
+    """Build a Scene from a TOML file (format: README, "Scene files")."""
+    from . import scenes
+    from .render.camera import Camera
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"scene file {path} does not exist")
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{path}: not valid TOML: {e}")
+    hm = _get(data, "hamiltonian", dict, str(path))
+    qn = _get(hm, "q", list, "[hamiltonian]")
+    pn = _get(hm, "p", list, "[hamiltonian]")
+    params = _get(hm, "params", dict, "[hamiltonian]", default={}, required=False)
+    names = [str(n) for n in qn + pn + list(params)]
+    for n in names:
+        if not n.isidentifier():
+            raise InputError(f"[hamiltonian]: {n!r} is not a valid symbol name")
+    if len(set(names)) != len(names):
+        raise InputError("[hamiltonian]: a name is used twice among q, p and params")
+    symbols = {n: sp.Symbol(n) for n in names}
+    H = Hamiltonian(parse_expression(_get(hm, "H", str, "[hamiltonian]"), symbols),
+                    [symbols[n] for n in qn], [symbols[n] for n in pn],
+                    params={symbols[k]: v for k, v in params.items()}, name=data.get("name", path.stem))
+    cam = _get(data, "camera", dict, str(path))
+    try:
+        camera = Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in cam.items()})
+    except TypeError as e:
+        raise InputError(f"[camera]: {e}")
+    integ = data.get("integration", {})
+    start_rule = integ.get("start", "optical")
+    traced, spatial = H, list(range(3))
+    if start_rule == "optical":
+        start = scenes._optical_start(H)
+        if H.dim != 3:
+            raise InputError("start = 'optical' needs exactly three coordinates x, y, z")
+    elif start_rule == "null":
+        tname = _get(integ, "time", str, "[integration]")
+        if tname not in qn:
+            raise InputError(f"[integration]: time coordinate {tname!r} is not in q")
+        ti = qn.index(tname)
+        full_start = scenes._null_start_quadratic(H, ti, -1)
+        traced, keep = reduce_cyclic(H, {ti: 1.0})
+
+        def start(scene, origins, directions):
+            q, p = full_start(scene, origins, directions)
+            return q[:, keep], p[:, keep]
+    else:
+        raise InputError(f"[integration]: start must be 'optical' or 'null', got {start_rule!r}")
+    tsym = {str(s): s for s in traced.q + traced.p + tuple(traced.params)}
+    if "step_function" in integ:
+        traced = scenes.time_transformed(traced, parse_expression(integ["step_function"], tsym))
+    objects = []
+    shades = {"sky": scenes.shade_sky, "black": None}
+    for i, obj in enumerate(_get(data, "objects", list, str(path))):
+        where = f"[[objects]] #{i + 1}"
+        shade = obj.get("shade", "black")
+        if shade == "checker":
+            fn = scenes.shade_checker(float(obj.get("checker_size", 1.0)))
+        elif shade in shades:
+            fn = shades[shade]
+        else:
+            raise InputError(f"{where}: shade must be 'sky', 'checker' or 'black'")
+        objects.append(scenes.SceneObject(_get(obj, "name", str, where),
+                                          parse_expression(_get(obj, "g", str, where), tsym), fn))
+    return scenes.Scene(data.get("name", path.stem), data.get("description", str(path)), H, traced,
+                        camera, objects, start, dt=float(integ.get("dt", 0.01)),
+                        max_steps=int(integ.get("max_steps", 20000)), sky=data.get("sky"),
+                        sky_lookup=integ.get("sky_lookup", "direction"))
