@@ -24,6 +24,21 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
     dp[1] = p[1];
 }
 
+#define SG_HAVE_GRAD_LANES 1
+static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    (void)par;
+#pragma omp simd
+    for (int l = 0; l < SG_W; l++) {
+        const double t0 = par[0]/((((q[0 * SG_W + l]*q[0 * SG_W + l]) + (q[1 * SG_W + l]*q[1 * SG_W + l])))*sqrt((q[0 * SG_W + l]*q[0 * SG_W + l]) + (q[1 * SG_W + l]*q[1 * SG_W + l])));
+        dq[0 * SG_W + l] = q[0 * SG_W + l]*t0;
+        dq[1 * SG_W + l] = q[1 * SG_W + l]*t0;
+        dp[0 * SG_W + l] = p[0 * SG_W + l];
+        dp[1 * SG_W + l] = p[1 * SG_W + l];
+    }
+}
+
 static inline void sg_hess_0(const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict hqq, double *restrict hqp, double *restrict hpp)
 {

@@ -28,6 +28,25 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
     dp[2] = p[2]*t2;
 }
 
+#define SG_HAVE_GRAD_LANES 1
+static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    (void)par;
+#pragma omp simd
+    for (int l = 0; l < SG_W; l++) {
+        const double t0 = 3*3.141592653589793*q[0 * SG_W + l];
+        const double t1 = (3.0/2.0)*(p[0 * SG_W + l]*p[0 * SG_W + l]) + (3.0/2.0)*(p[1 * SG_W + l]*p[1 * SG_W + l]) + (3.0/2.0)*(p[2 * SG_W + l]*p[2 * SG_W + l]);
+        const double t2 = par[0] - par[1]*(q[2 * SG_W + l]*q[2 * SG_W + l]*q[2 * SG_W + l]) + par[2]*cos(t0);
+        dq[0 * SG_W + l] = -3.141592653589793*par[2]*t1*sin(t0);
+        dq[1 * SG_W + l] = 0;
+        dq[2 * SG_W + l] = -par[1]*(q[2 * SG_W + l]*q[2 * SG_W + l])*t1;
+        dp[0 * SG_W + l] = p[0 * SG_W + l]*t2;
+        dp[1 * SG_W + l] = p[1 * SG_W + l]*t2;
+        dp[2 * SG_W + l] = p[2 * SG_W + l]*t2;
+    }
+}
+
 static inline void sg_hess_0(const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict hqq, double *restrict hqp, double *restrict hpp)
 {

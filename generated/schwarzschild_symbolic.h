@@ -62,6 +62,51 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
     dp[3] = p[3]*(-par[0]/sqrt(t4) - 1) - t12*t16;
 }
 
+#define SG_HAVE_GRAD_LANES 1
+static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    (void)par;
+#pragma omp simd
+    for (int l = 0; l < SG_W; l++) {
+        const double t0 = (p[0 * SG_W + l]*p[0 * SG_W + l]);
+        const double t1 = (q[0 * SG_W + l]*q[0 * SG_W + l]);
+        const double t2 = (q[1 * SG_W + l]*q[1 * SG_W + l]);
+        const double t3 = (q[2 * SG_W + l]*q[2 * SG_W + l]);
+        const double t4 = t1 + t2 + t3;
+        const double t5 = par[0]/((t4)*sqrt(t4));
+        const double t6 = 2*t5;
+        const double t7 = par[0]/((t4*t4)*sqrt(t4));
+        const double t8 = 3*t7;
+        const double t9 = p[1 * SG_W + l]*q[1 * SG_W + l];
+        const double t10 = p[2 * SG_W + l]*q[2 * SG_W + l];
+        const double t11 = (1.0/2.0)*(p[3 * SG_W + l]*p[3 * SG_W + l])*t5;
+        const double t12 = par[0]/t4;
+        const double t13 = p[3 * SG_W + l]*t12;
+        const double t14 = p[0 * SG_W + l]*q[0 * SG_W + l];
+        const double t15 = t8*(t10*t14 + t10*t9 + t14*t9);
+        const double t16 = t10 + t14 + t9;
+        const double t17 = 2*p[3 * SG_W + l]*par[0]*t16/(t4*t4);
+        const double t18 = (3.0/2.0)*t7;
+        const double t19 = q[0 * SG_W + l]*t18;
+        const double t20 = (p[1 * SG_W + l]*p[1 * SG_W + l]);
+        const double t21 = t2*t20;
+        const double t22 = (p[2 * SG_W + l]*p[2 * SG_W + l]);
+        const double t23 = t22*t3;
+        const double t24 = q[1 * SG_W + l]*t18;
+        const double t25 = t0*t1;
+        const double t26 = q[2 * SG_W + l]*t18;
+        dq[0 * SG_W + l] = -p[0 * SG_W + l]*t13 + q[0 * SG_W + l]*t11 + q[0 * SG_W + l]*t15 + q[0 * SG_W + l]*t17 + (1.0/2.0)*t0*((q[0 * SG_W + l]*q[0 * SG_W + l]*q[0 * SG_W + l])*t8 - q[0 * SG_W + l]*t6) + t19*t21 + t19*t23 - t5*(p[0 * SG_W + l]*t10 + p[0 * SG_W + l]*t9);
+        dq[1 * SG_W + l] = -p[1 * SG_W + l]*t13 + q[1 * SG_W + l]*t11 + q[1 * SG_W + l]*t15 + q[1 * SG_W + l]*t17 + (1.0/2.0)*t20*((q[1 * SG_W + l]*q[1 * SG_W + l]*q[1 * SG_W + l])*t8 - q[1 * SG_W + l]*t6) + t23*t24 + t24*t25 - t5*(p[1 * SG_W + l]*t10 + p[1 * SG_W + l]*t14);
+        dq[2 * SG_W + l] = -p[2 * SG_W + l]*t13 + q[2 * SG_W + l]*t11 + q[2 * SG_W + l]*t15 + q[2 * SG_W + l]*t17 + t21*t26 + (1.0/2.0)*t22*((q[2 * SG_W + l]*q[2 * SG_W + l]*q[2 * SG_W + l])*t8 - q[2 * SG_W + l]*t6) + t25*t26 - t5*(p[2 * SG_W + l]*t14 + p[2 * SG_W + l]*t9);
+        dq[3 * SG_W + l] = 0;
+        dp[0 * SG_W + l] = p[0 * SG_W + l]*(-t1*t5 + 1) - q[0 * SG_W + l]*t13 - t5*(q[0 * SG_W + l]*t10 + q[0 * SG_W + l]*t9);
+        dp[1 * SG_W + l] = p[1 * SG_W + l]*(-t2*t5 + 1) - q[1 * SG_W + l]*t13 - t5*(q[1 * SG_W + l]*t10 + q[1 * SG_W + l]*t14);
+        dp[2 * SG_W + l] = p[2 * SG_W + l]*(-t3*t5 + 1) - q[2 * SG_W + l]*t13 - t5*(q[2 * SG_W + l]*t14 + q[2 * SG_W + l]*t9);
+        dp[3 * SG_W + l] = p[3 * SG_W + l]*(-par[0]/sqrt(t4) - 1) - t12*t16;
+    }
+}
+
 static inline void sg_hess_0(const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict hqq, double *restrict hqp, double *restrict hpp)
 {

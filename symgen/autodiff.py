@@ -93,16 +93,23 @@ assert HANDLED == cprint.SUPPORTED_FUNCTIONS, "autodiff must support exactly cpr
 
 _printer = cprint._printer
 
+# Numbers of dual variables SG_NV for which sg_d2 stores and computes the whole
+# square Hessian (SG_DUAL_FULL) rather than its upper triangle: with SG_NV = 8
+# a row is one AVX-512 vector and the square code ran the Schwarzschild Hessian
+# about 2.5 times faster than the triangle (docs/autodiff.md); for other sizes
+# the triangle was as fast or faster.
+FULL_HESSIAN_NV = frozenset({8})
+
 
 class DualCode:
     """Straight-line dual-number code for one expression (already in symgen's
     names q[i], p[i], par[k]) at one order: 1 (sg_d1) or 2 (sg_d2)."""
 
-    def __init__(self, expr, q, p, order, indent="    "):
+    def __init__(self, expr, q, p, order, full=False, indent="    "):
         self.order = order
         self.T = "sg_d1" if order == 1 else "sg_d2"
         self.n = 2 * len(q)
-        self.m = self.n * (self.n + 1) // 2
+        self.m = self.n * self.n if full else self.n * (self.n + 1) // 2
         self.indent = indent
         self.lines = []
         self.flops = 0
@@ -369,9 +376,10 @@ class DualCode:
             self.lines.append(f"{self.indent}const {self.T} {target} = {name};")
 
 
-def part_functions(expr, q, p, tag, hessian=True):
+def part_functions(expr, q, p, tag, hessian=True, full=False):
     """sg_H_<tag>, sg_grad_<tag>, sg_hess_<tag> for one expression in symgen's
-    names, the derivatives by dual numbers. Returns (source, flops dict)."""
+    names, the derivatives by dual numbers (full: the header defines
+    SG_DUAL_FULL). Returns (source, flops dict)."""
     sig, unused = cprint.SIGNATURE, cprint.UNUSED
     out, flops = [], {}
     lines, flops["H"] = cprint._body([("return_value", expr)])
@@ -388,7 +396,7 @@ def part_functions(expr, q, p, tag, hessian=True):
     out.append("    sg_d1_gradient(&r, dq, dp);\n}\n")
 
     if hessian:
-        h = DualCode(expr, q, p, order=2)
+        h = DualCode(expr, q, p, order=2, full=full)
         flops["hess"] = h.flops
         out.append(f"static inline void sg_hess_{tag}({sig},\n"
                    f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{unused}")
@@ -397,21 +405,26 @@ def part_functions(expr, q, p, tag, hessian=True):
     return "\n".join(out), flops
 
 
-def autodiff_header(ham, parts=(0,), hessian=True):
+def autodiff_header(ham, parts=(0,), hessian=True, full_hessian=None):
     """The generated header for autodiff mode; the same contract as
-    cprint.symbolic_header: (C source, {part: {"H", "grad", "hess": flops}})."""
+    cprint.symbolic_header: (C source, {part: {"H", "grad", "hess": flops}}).
+    full_hessian: store the whole square Hessian in sg_d2 (SG_DUAL_FULL) instead
+    of the upper triangle; default: when 2 d is in FULL_HESSIAN_NV."""
     names = cprint.c_names(ham)
     exprs = {0: ham.expr}
     if 1 in parts or 2 in parts:
         exprs[1], exprs[2] = ham.parts()
     q = [names[s] for s in ham.q]
     p = [names[s] for s in ham.p]
-    chunks = [cprint.header_preamble(ham, "autodiff", parts) + '#include "sg_dual.h"\n']
+    full = (2 * ham.dim in FULL_HESSIAN_NV) if full_hessian is None else bool(full_hessian)
+    layout = ("#define SG_DUAL_FULL 1   /* sg_d2 holds the whole square Hessian */\n"
+              if full else "")
+    chunks = [cprint.header_preamble(ham, "autodiff", parts) + layout + '#include "sg_dual.h"\n']
     flops = {}
     for tag in sorted(parts):
         cprint.check_supported(exprs[tag], "H" if tag == 0 else ("HA" if tag == 1 else "HB"))
         e = sp.sympify(exprs[tag]).xreplace(names)
-        src, fl = part_functions(e, q, p, tag, hessian=hessian)
+        src, fl = part_functions(e, q, p, tag, hessian=hessian, full=full)
         chunks.append(f"/* part {tag}: flops H {fl['H']}, gradient {fl['grad']}"
                       + (f", Hessian {fl['hess']}" if hessian else "")
                       + f" (dual numbers, SG_NV = {2 * ham.dim}) */\n" + src)

@@ -65,6 +65,26 @@ def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
 
 
 @functools.lru_cache(maxsize=None)
+def simd_width() -> int:
+    """Doubles per SIMD register of the target: $SYMGEN_SIMD_WIDTH, else detected
+    from the compiler's predefined macros under -march (8 with AVX-512)."""
+    env = os.environ.get("SYMGEN_SIMD_WIDTH")
+    if env:
+        if env not in ("1", "2", "4", "8", "16"):
+            raise ValueError(f"SYMGEN_SIMD_WIDTH must be 1, 2, 4, 8 or 16, got {env!r}")
+        return int(env)
+    cc, _ = compiler()
+    march = [f for f in base_flags() if f.startswith("-march")]
+    r = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"], capture_output=True, text=True)
+    macros = r.stdout
+    if "__AVX512F__" in macros:
+        return 8
+    if "__AVX__" in macros:
+        return 4
+    return 2
+
+
+@functools.lru_cache(maxsize=None)
 def base_flags() -> tuple:
     """Optimisation flags, $SYMGEN_MARCH (default native) and OpenMP when it works."""
     cc, _ = compiler()
@@ -72,6 +92,9 @@ def base_flags() -> tuple:
     flags = ["-O3", "-std=gnu11", "-fPIC", "-fno-math-errno"]
     if march and _try_compile(cc, [f"-march={march}"]):
         flags.append(f"-march={march}")
+        if _try_compile(cc, [f"-march={march}", "-mprefer-vector-width=512"]):
+            flags.append("-mprefer-vector-width=512")   # gcc keeps AVX-512 at 256 bits otherwise
+    flags.append("-fopenmp-simd")
     omp_src = "#include <omp.h>\nint main(void){return omp_get_max_threads() > 0 ? 0 : 1;}\n"
     if _try_compile(cc, ["-fopenmp", "-shared", "-fPIC"], omp_src) or _try_compile(cc, ["-fopenmp"], omp_src):
         flags.append("-fopenmp")
@@ -102,7 +125,7 @@ def cache_root() -> Path:
 def cache_key(source: str, defines: tuple) -> str:
     cc, ver = compiler()
     h = hashlib.sha256()
-    for part in (VERSION, cc, ver, " ".join(base_flags()), " ".join(defines), source):
+    for part in (VERSION, cc, ver, " ".join(base_flags()), str(simd_width()), " ".join(defines), source):
         h.update(part.encode())
         h.update(b"\0")
     for name, text in template_sources().items():
@@ -148,7 +171,7 @@ def build(generated: str, defines: tuple) -> tuple:
         main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
         cc, _ = compiler()
         tmp = entry / f".{LIBNAME}.{os.getpid()}.tmp"
-        cmd = [cc, *base_flags(), "-shared", *[f"-D{d}" for d in defines],
+        cmd = [cc, *base_flags(), "-shared", *[f"-D{d}" for d in defines], f"-DSG_W={simd_width()}",
                f"-I{entry}", f"-I{templates_dir()}", str(main), "-o", str(tmp), "-lm"]
         r = subprocess.run(cmd, capture_output=True, text=True)
         logfile = entry / "build.log"

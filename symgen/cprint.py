@@ -11,6 +11,8 @@ the user's symbol names are replaced before printing and never reach C.
 """
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
@@ -139,6 +141,8 @@ def part_functions(expr, q, p, tag, hessian=True):
                f"    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}")
     out.extend(lines)
     out.append("}\n")
+    if tag == 0:
+        out.append(lanes_function(lines))
 
     if hessian:
         hqq, hqp, hpp = derivatives.hessian_blocks(expr, q, p)
@@ -156,6 +160,21 @@ def part_functions(expr, q, p, tag, hessian=True):
         out.extend(lines)
         out.append("}\n")
     return "\n".join(out), flops
+
+
+_LANE_REF = re.compile(r"(?<![\w\]])(q|p|dq|dp)\[(\d+)\]")
+
+
+def lanes_function(body_lines):
+    """The gradient over a packet of SG_W rays in structure-of-arrays layout
+    (q[i * SG_W + lane]): the same straight-line code inside an `omp simd` loop,
+    so that the compiler runs it on all lanes of a vector register at once."""
+    body = "\n".join("    " + line for line in body_lines)
+    body = _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * SG_W + l]", body)
+    return ("#define SG_HAVE_GRAD_LANES 1\n"
+            f"static inline void sg_grad_lanes({SIGNATURE},\n"
+            "    double *restrict dq, double *restrict dp)\n{\n    (void)par;\n"
+            "#pragma omp simd\n    for (int l = 0; l < SG_W; l++) {\n" + body + "\n    }\n}\n")
 
 
 def dispatchers(tags):

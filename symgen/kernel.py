@@ -28,6 +28,10 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
               double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done);
+void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
+              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int nthreads,
+              double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
+              long *n_steps, int *status, int *event, volatile int *cancel, long *done);
 """
 # Outcome codes of templates/sg_common.h
 STATUS = {0: "ok", 1: "newton_failed", 2: "non_finite", 3: "max_steps", 4: "event"}
@@ -200,12 +204,16 @@ class Kernel:
         return (dq, dp, *hs) if hessian else (dq, dp)
 
     def trace(self, q0, p0, dt, max_steps, params=None, newton_tol=1e-14, newton_maxiter=50,
-              newton_fixed=None, threads=None, progress=None, solver="newton"):
+              newton_fixed=None, threads=None, progress=None, solver="newton", packets=None):
         """Integrate each ray until it meets an object (an event of compile(...,
         events=...)), at most max_steps steps. Returns a Result whose `event` is
         the index of the object met (-1 if none) and status "event" for those.
         progress(done, total) is called about ten times a second from this thread;
-        Ctrl-C cancels the remaining rays within a fraction of a second."""
+        Ctrl-C cancels the remaining rays within a fraction of a second.
+        packets: trace SIMD packets of rays (default: whenever possible, i.e.
+        Gauss-Legendre with solver="fixed_point"); the results are those of
+        the one-ray-at-a-time loop, up to the compiler's choice of fused
+        multiply-adds."""
         if not self.events:
             raise InputError("this kernel was compiled without objects: compile(..., events=[...])")
         q, _ = as_states(q0, "q0", self.dim)
@@ -229,7 +237,11 @@ class Kernel:
                 self._solver(solver), self._threads(threads), _buf(qo), _buf(po), c_long(cnt["grad"]), c_long(cnt["hess"]),
                 c_long(cnt["newton"]), c_long(cnt["steps"]), _ffi.from_buffer("int[]", status),
                 _ffi.from_buffer("int[]", event), _ffi.from_buffer("int[]", cancel), c_long(cnt["done"]))
-        _run_cancellable(lambda: self._lib.sg_trace(*args), cancel,
+        can_pack = self.scheme.name.startswith("gl") and solver == "fixed_point"
+        if packets and not can_pack:
+            raise InputError("packets=True needs a Gauss-Legendre scheme with solver='fixed_point'")
+        fn = self._lib.sg_trace_packets if (can_pack and packets is not False) else self._lib.sg_trace
+        _run_cancellable(lambda: fn(*args), cancel,
                          (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
         st = np.array([STATUS.get(int(s), "cancelled") for s in status])
         return Result(q=qo, p=po, evaluations=cnt["grad"] + cnt["hess"],

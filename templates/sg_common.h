@@ -7,6 +7,10 @@
 #include <math.h>
 #include <string.h>
 
+#ifndef SG_W   /* rays per packet: doubles per SIMD register (build.py passes it) */
+#define SG_W 4
+#endif
+
 /* Outcome of a trajectory (mirrored in symgen/kernel.py STATUS). */
 enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 

@@ -7,8 +7,9 @@
  *
  *   sg_d1   value and the SG_NV first partials: gradients (sg_grad)
  *   sg_d2   value, first partials and the SG_NV x SG_NV Hessian, of which only
- *           the upper triangle is stored (SG_NH = SG_NV (SG_NV + 1) / 2 entries,
- *           row-major, index SG_HIDX(i, j) for i <= j): the Newton Jacobian
+ *           the upper triangle is stored and computed (SG_NH = SG_NV (SG_NV + 1) / 2
+ *           entries, row-major, index SG_HIDX(i, j) for i <= j): the Newton
+ *           Jacobian. With SG_DUAL_FULL defined, the whole square instead.
  *
  * Every operation is `static inline`, takes its dual operands by const pointer
  * and returns the result by value; the generated code is a sequence of
@@ -28,7 +29,8 @@
  * sync). Counting rule: every +, -, *, /, negation and libm call on a double is
  * one flop; comparisons, copies, seeds and branch selection are free; products
  * with the literals 1 and 0 do not exist in the code. With n = SG_NV and
- * m = SG_NH the costs are written next to each function as
+ * m = SG_NH (n (n + 1) / 2, or n^2 with SG_DUAL_FULL) the costs are written
+ * next to each function as
  *     "flops: <sg_d1 cost> | <sg_d2 cost>".
  * The Taylor-coefficient functions are written "flops: c1 + c2": c1 to get f
  * and f', c2 more for f''. In sg_d1 code f'' is dead and removed by the
@@ -45,9 +47,20 @@
 #endif
 
 #define SG_NV (2 * SG_DIM)
+#ifndef SG_DUAL_FULL
+/* the packed upper triangle: position of the entry (i, j), i <= j */
 #define SG_NH (SG_NV * (SG_NV + 1) / 2)
-/* position of the Hessian entry (i, j), i <= j, in the packed upper triangle */
 #define SG_HIDX(i, j) ((i) * SG_NV - ((i) * ((i) - 1)) / 2 + (j) - (i))
+#define SG_J0(i) (i)
+#else
+/* SG_DUAL_FULL: the whole square, row-major. Every entry is computed (almost
+ * twice the flops), but each row is a regular loop of SG_NV doubles, which
+ * the compiler vectorises well when SG_NV is the vector width (see
+ * symgen/autodiff.py FULL_HESSIAN_NV). */
+#define SG_NH (SG_NV * SG_NV)
+#define SG_HIDX(i, j) ((i) * SG_NV + (j))
+#define SG_J0(i) 0
+#endif
 
 typedef struct { double v; double d[SG_NV]; } sg_d1;
 typedef struct { double v; double d[SG_NV]; double h[SG_NH]; } sg_d2;
@@ -216,7 +229,7 @@ static inline sg_d2 sg_d2_mul(const sg_d2 *a, const sg_d2 *b)
     y.v = a->v * b->v;
     for (int i = 0; i < SG_NV; i++) y.d[i] = a->v * b->d[i] + b->v * a->d[i];
     for (int i = 0, k = 0; i < SG_NV; i++)
-        for (int j = i; j < SG_NV; j++, k++)
+        for (int j = SG_J0(i); j < SG_NV; j++, k++)
             y.h[k] = a->v * b->h[k] + b->v * a->h[k] + a->d[i] * b->d[j] + a->d[j] * b->d[i];
     return y;
 }
@@ -240,7 +253,7 @@ static inline sg_d2 sg_d2_div(const sg_d2 *a, const sg_d2 *b)
     y.v = a->v / b->v;
     for (int i = 0; i < SG_NV; i++) y.d[i] = (a->d[i] - y.v * b->d[i]) * inv;
     for (int i = 0, k = 0; i < SG_NV; i++)
-        for (int j = i; j < SG_NV; j++, k++)
+        for (int j = SG_J0(i); j < SG_NV; j++, k++)
             y.h[k] = (a->h[k] - y.v * b->h[k] - y.d[i] * b->d[j] - y.d[j] * b->d[i]) * inv;
     return y;
 }
@@ -267,7 +280,7 @@ static inline sg_d2 sg_d2_chain(const sg_d2 *x, sg_tc f)
         g[i] = f.f2 * x->d[i];
     }
     for (int i = 0, k = 0; i < SG_NV; i++)
-        for (int j = i; j < SG_NV; j++, k++)
+        for (int j = SG_J0(i); j < SG_NV; j++, k++)
             y.h[k] = f.f1 * x->h[k] + g[i] * x->d[j];
     return y;
 }
@@ -295,7 +308,7 @@ static inline sg_d2 sg_d2_chain2(const sg_d2 *a, const sg_d2 *b, sg_tc2 f)
         gb[i] = f.fab * a->d[i] + f.fbb * b->d[i];
     }
     for (int i = 0, k = 0; i < SG_NV; i++)
-        for (int j = i; j < SG_NV; j++, k++)
+        for (int j = SG_J0(i); j < SG_NV; j++, k++)
             y.h[k] = f.fa * a->h[k] + f.fb * b->h[k] + ga[i] * a->d[j] + gb[i] * b->d[j];
     return y;
 }

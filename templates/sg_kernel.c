@@ -9,6 +9,9 @@
 #endif
 #ifdef SG_NEVENTS
 #include "sg_trace.h"
+#ifdef SG_GAUSS_S
+#include "sg_packet.h"
+#endif
 #endif
 
 /* cffi declarations: keep in sync with symgen/kernel.py CDEF */

@@ -32,8 +32,11 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     memory for huge images). progress(done_rays, total_rays) is called while
     rendering."""
     from ..tracing import trace
-    if client is not None:
-        raise InputError("distributed rendering (client=...) is not available in this version")
+    if client is not None:   # tiles on a Dask cluster (the optional extra symgen[dask])
+        from ..distributed import render_distributed
+        return render_distributed(scene, client, scheme=scheme, mode=mode, supersample=supersample,
+                                  threads=threads, progress=progress, tile_rows=tile_rows, dt=dt,
+                                  max_steps=max_steps, solver=solver)
     if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
         raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
     cam = scene.camera

@@ -1,0 +1,493 @@
+"""Rendering on a Dask cluster: the tiles of one image, or many frames, as tasks.
+
+``symgen.render(scene, ..., client=client)`` splits the image into bands of rows
+("tiles"), runs each band as one Dask task and assembles the image;
+``render_many(scenes, client=client, ...)`` renders each frame of a batch as one
+task. Without a client both run locally and nothing changes. See docs/dask.md.
+
+How a worker gets the scene and the compiled kernel
+---------------------------------------------------
+The scene is pickled once per render (cloudpickle: its sympy expressions,
+closures and the procedural sky's star table, about 0.5 MB) into a payload
+task; each worker fetches it once and keeps the unpickled scene for the next
+tiles (a small per-process cache keyed by a hash of the payload). A Kernel in
+the scene (the traced kernel, and the start rule's kernel that the client has
+just used) is not pickled as a loaded library: it travels as its *generated C
+source* and the worker builds it with ``symgen.build.build`` -- a lookup in the
+worker's own symgen cache, a compilation only the first time the worker's
+machine sees that source. So a worker neither repeats the sympy code
+generation (the slow part, seconds) nor recompiles per task, and the C is the
+very text the client compiled. The built ``.so`` itself is not shipped: it is
+compiled with ``-march=native`` (``$SYMGEN_MARCH``) and a SIMD width detected
+on the building machine, so it may not even load on another CPU, and the
+cache key already includes the compiler and flags of the worker's machine.
+On one machine (a LocalCluster) the cache directory is shared and the
+library built by the client is found at once.
+
+A scene that does not pickle (it holds an open file, a lock, ...) can be
+given as a ``SceneRecipe("schwarzschild", rg=1.0, camera=...)``: a built-in
+scene name (or a .toml scene file path visible to the workers) and keyword
+arguments; every worker then builds the scene itself.
+
+Dask is optional (``pip install symgen[dask]``): it is imported inside the
+functions here, never when symgen is imported.
+"""
+from __future__ import annotations
+
+import contextlib
+import copyreg
+import hashlib
+import io
+import os
+import pickle
+import threading
+import time
+from collections import OrderedDict
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["render_distributed", "render_many", "SceneRecipe", "client_for", "connect",
+           "measure_tile_sizes"]
+
+_DASK_HINT = "install the optional extra: pip install 'symgen[dask]' (dask[distributed])"
+_FAILED = ["max_steps", "newton_failed", "non_finite", "cancelled"]
+
+
+def _require_distributed():
+    try:
+        import distributed
+    except ImportError as e:   # pragma: no cover - exercised only without dask
+        raise InputError(f"distributed rendering needs dask: {_DASK_HINT}") from e
+    return distributed
+
+
+# --- scenes that do not pickle: a recipe --------------------------------------------
+class SceneRecipe:
+    """How to build a scene on a worker instead of pickling it: a built-in scene
+    name (symgen.scenes.BUILTIN) with keyword arguments, or the path of a .toml
+    scene file (which every worker must be able to read)."""
+
+    def __init__(self, name, **kwargs):
+        self.name = str(name)
+        self.kwargs = kwargs
+
+    def build(self):
+        from . import scenes
+        if self.name in scenes.BUILTIN:
+            return scenes.BUILTIN[self.name](**self.kwargs)
+        if self.name.endswith(".toml"):
+            if self.kwargs:
+                raise InputError("a scene file recipe takes no keyword arguments")
+            from .scenefile import load_scene
+            return load_scene(self.name)
+        raise InputError(f"unknown scene {self.name!r}: a recipe names one of "
+                         f"{', '.join(scenes.BUILTIN)} or a .toml scene file")
+
+    def __repr__(self):
+        args = "".join(f", {k}={v!r}" for k, v in self.kwargs.items())
+        return f"SceneRecipe({self.name!r}{args})"
+
+
+# --- shipping kernels as source ------------------------------------------------------
+_rebuilt = {}            # (source hash, defines) -> Kernel, per worker process
+_rebuilt_lock = threading.Lock()
+
+
+def _kernel_defines(kern):
+    return (f"SG_SCHEME_{kern.scheme.macro}",)
+
+
+def _reduce_kernel(kern):
+    """Pickle a Kernel as its generated source (+ the attributes that are not the
+    loaded library); the worker compiles or finds it in its own cache. If the
+    source/defines do not reproduce the kernel's cache key (build.py changed in a
+    way this module does not know), fall back to regenerating it on the worker."""
+    from . import build
+    defines = _kernel_defines(kern)
+    try:
+        same = build.cache_key(kern.source, defines) == kern.build_info.get("key")
+    except Exception:
+        same = False
+    if not same:
+        return _regenerate_kernel, (kern.hamiltonian, kern.scheme.name, kern.mode, tuple(kern.events))
+    state = {k: v for k, v in vars(kern).items() if k not in ("_lib", "library", "build_info")}
+    state["scheme"] = kern.scheme.name   # Scheme holds lambdas; the name is enough
+    return _rebuild_kernel, (state, defines)
+
+
+def _regenerate_kernel(ham, scheme, mode, events):
+    from .kernel import Kernel
+    return Kernel(ham, scheme=scheme, mode=mode, events=list(events) or None)
+
+
+def _rebuild_kernel(state, defines):
+    """A Kernel from shipped source, without sympy: build (cached) and load."""
+    from . import build, schemes
+    from . import kernel as kmod
+    key = (hashlib.sha256(state["source"].encode()).hexdigest(), tuple(defines), state.get("mode"))
+    with _rebuilt_lock:
+        if key in _rebuilt:
+            return _rebuilt[key]
+        k = kmod.Kernel.__new__(kmod.Kernel)
+        k.__dict__.update(state)
+        k.scheme = schemes.get(state["scheme"])
+        path, info = build.build(state["source"], tuple(defines))
+        k._lib = kmod._ffi.dlopen(str(path))
+        k.library = path
+        k.build_info = dict(info, shipped=True)
+        _rebuilt[key] = k
+        return k
+
+
+def _dumps(obj):
+    """cloudpickle, with Kernel objects reduced to their source (see above)."""
+    import cloudpickle
+
+    from .kernel import Kernel
+    buf = io.BytesIO()
+    p = cloudpickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+    table = dict(copyreg.dispatch_table)
+    table.update(getattr(cloudpickle.Pickler, "dispatch_table", {}))
+    table[Kernel] = _reduce_kernel
+    p.dispatch_table = table
+    p.dump(obj)
+    return buf.getvalue()
+
+
+def _tracing_key(kern):
+    """The key under which symgen.tracing caches this kernel, so that a worker can
+    put the shipped kernel there (None if tracing's cache is not a dict)."""
+    from . import tracing
+    cache = getattr(tracing, "_kernels", None)
+    if not isinstance(cache, dict):
+        return None
+    return next((k for k, v in cache.items() if v is kern), None)
+
+
+def _pack(scene, scheme, mode, warm=True):
+    """(token, payload bytes, scene on the client). Builds the traced kernel here
+    (it is needed to ship its source) and, with warm, runs the start rule on one
+    ray so that its kernel is built too and errors show up before any task runs."""
+    from . import tracing
+    if isinstance(scene, SceneRecipe):
+        recipe, scene = scene, scene.build()
+        blob = _dumps(("recipe", recipe, None, None))
+    else:
+        recipe = None
+    kern = tracing.scene_kernel(scene, scheme, mode)
+    if warm:
+        cam = scene.camera
+        scene.start(scene, cam.origins(1), cam.directions(rows=[0])[:1])
+    if recipe is None:
+        try:
+            blob = _dumps(("scene", scene, kern, _tracing_key(kern)))
+        except Exception as e:
+            raise InputError(
+                f"scene {scene.name!r} does not pickle ({type(e).__name__}: {e}); "
+                "render a symgen.distributed.SceneRecipe(name, **kwargs) instead, "
+                "which every worker builds itself") from e
+    return hashlib.sha256(blob).hexdigest()[:20], blob, scene
+
+
+_scenes = OrderedDict()   # token -> Scene, per worker process (a few recent ones)
+_scenes_lock = threading.Lock()
+_MAX_SCENES = 16
+
+
+def _worker_scene(token, blob):
+    """The scene of a payload, unpickled once per worker process."""
+    with _scenes_lock:
+        if token in _scenes:
+            _scenes.move_to_end(token)
+            return _scenes[token]
+        kind, obj, kern, key = pickle.loads(blob)
+        scene = obj.build() if kind == "recipe" else obj
+        if kern is not None and key is not None:
+            from . import tracing
+            cache = getattr(tracing, "_kernels", None)
+            if isinstance(cache, dict):
+                cache.setdefault(key, kern)
+        _scenes[token] = scene
+        while len(_scenes) > _MAX_SCENES:
+            _scenes.popitem(last=False)
+        return scene
+
+
+def _payload(blob):
+    return blob
+
+
+# --- one tile -----------------------------------------------------------------------
+def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver):
+    """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
+    from .render.camera import average_samples
+    from .render.render import shade
+    from .tracing import trace
+    cam = scene.camera
+    w, s2 = cam.width, supersample * supersample
+    rows = range(r0, r1)
+    nr = len(rows)
+    dirs = cam.directions(supersample=supersample, rows=rows)
+    rays = trace(scene, cam.origins(len(dirs)), dirs, scheme=scheme, mode=mode, threads=threads,
+                 dt=dt, max_steps=max_steps, solver=solver)
+    colours = average_samples(shade(scene, rays), supersample)
+    centre = s2 // 2
+    return {
+        "rgb": colours.reshape(nr, w, 3),
+        "status": rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w),
+        "exit": rays.position.reshape(nr * w, s2, 3)[:, centre].reshape(nr, w, 3),
+        "energy_error": rays.energy_error.reshape(nr * w, s2).max(axis=1).reshape(nr, w),
+        "evaluations": rays.evaluations.reshape(nr * w, s2).sum(axis=1).reshape(nr, w),
+    }
+
+
+def _tile_task(blob, token, r0, r1, opts):
+    t0 = time.perf_counter()
+    scene = _worker_scene(token, blob)
+    out = _render_rows(scene, r0, r1, **opts)
+    out["seconds"] = time.perf_counter() - t0
+    out["pid"] = os.getpid()
+    return out
+
+
+def _frame_task(blob, token, kwargs):
+    from .render.render import render
+    scene = _worker_scene(token, blob)
+    return render(scene, **kwargs)
+
+
+# --- the client side ------------------------------------------------------------------
+def _default_tile_rows(h, w, s2, nthreads):
+    """About 8 tiles per worker thread (balance: a tile across the hole costs many
+    times a tile of sky; measured in docs/dask.md), at most 2e6 rays per tile."""
+    rows = max(1, -(-h // (8 * max(1, nthreads))))
+    return max(1, min(rows, 2_000_000 // (w * s2)))
+
+
+def _check_supersample(supersample):
+    if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
+        raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
+
+
+def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample=1, threads=None,
+                       progress=None, tile_rows=None, dt=None, max_steps=None, solver="auto"):
+    """symgen.render(scene, ..., client=client): the same image, bit for bit, traced
+    in bands of tile_rows rows (default: about 8 bands per worker thread), one Dask
+    task per band. client: a distributed.Client or a scheduler address. threads:
+    kernel threads per task (default 1: the parallelism is Dask's worker threads).
+    progress(done_rays, total_rays) is called as tiles arrive. A worker that dies
+    loses nothing: Dask reruns its tiles elsewhere (at most
+    distributed.scheduler.allowed-failures times per tile)."""
+    if isinstance(client, str):
+        with client_for(client) as c:
+            return render_distributed(scene, c, scheme=scheme, mode=mode, supersample=supersample,
+                                      threads=threads, progress=progress, tile_rows=tile_rows, dt=dt,
+                                      max_steps=max_steps, solver=solver)
+    distributed = _require_distributed()
+    _check_supersample(supersample)
+    if tile_rows is not None and (isinstance(tile_rows, bool) or not isinstance(tile_rows, int)
+                                  or tile_rows < 1):
+        raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
+    t0 = time.perf_counter()
+    token, blob, scene = _pack(scene, scheme, mode)
+    cam = scene.camera
+    h, w, s2 = cam.height, cam.width, supersample * supersample
+    nthreads = sum(client.nthreads().values()) or 1
+    if tile_rows is None:
+        tile_rows = _default_tile_rows(h, w, s2, nthreads)
+    opts = {"scheme": scheme, "mode": mode, "supersample": supersample,
+            "threads": 1 if threads is None else threads, "dt": dt, "max_steps": max_steps,
+            "solver": solver}
+    job = hashlib.sha256((token + repr(sorted(opts.items())) + str(tile_rows)).encode()).hexdigest()[:12]
+    payload = client.submit(_payload, blob, key=f"symgen-scene-{token}", pure=False)
+    bands = [(r0, min(h, r0 + tile_rows)) for r0 in range(0, h, tile_rows)]
+    futures = {client.submit(_tile_task, payload, token, r0, r1, opts, key=f"symgen-tile-{job}-{r0}"):
+               (r0, r1) for r0, r1 in bands}
+    rgb = np.zeros((h, w, 3))
+    status = np.empty((h, w), dtype=object)
+    exit_ = np.zeros((h, w, 3))
+    energy = np.zeros((h, w))
+    evals = np.zeros((h, w), dtype=np.int64)
+    total, done = h * w * s2, 0
+    tile_seconds, pids = [], set()
+    try:
+        for fut in distributed.as_completed(list(futures)):
+            r0, r1 = futures[fut]
+            out = fut.result()
+            rgb[r0:r1], status[r0:r1], exit_[r0:r1] = out["rgb"], out["status"], out["exit"]
+            energy[r0:r1], evals[r0:r1] = out["energy_error"], out["evaluations"]
+            tile_seconds.append((r0, r1, out["seconds"], out["pid"]))
+            pids.add(out["pid"])
+            fut.release()
+            done += (r1 - r0) * w * s2
+            if progress:
+                progress(done, total)
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+    finally:
+        payload.release()
+    from .render.image import RenderImage
+    meta = {"scene": scene.name, "scheme": scheme, "mode": mode, "seconds": time.perf_counter() - t0,
+            "width": w, "height": h, "supersample": supersample,
+            "scheduler": getattr(getattr(client, "scheduler", None), "address", None),
+            "tiles": len(bands), "tile_rows": tile_rows, "worker_processes": len(pids),
+            "tile_seconds": sorted(tile_seconds)}
+    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
+                       evaluations=evals, meta=meta)
+
+
+def render_many(scenes, client=None, progress=None, **render_kwargs):
+    """Render every scene (frames of an animation, values of a parameter sweep):
+    a list of RenderImage in the order given. With a Dask client (or scheduler
+    address) each frame is one task, rendered on a worker by symgen.render with
+    render_kwargs (threads defaults to 1 per task there); without one, frame after
+    frame here. Items may be Scenes or SceneRecipes. progress(done_frames,
+    total_frames) is called as frames arrive."""
+    from .render.render import render
+    scenes = list(scenes)
+    if "client" in render_kwargs:
+        raise InputError("render_many takes client= itself, not inside render_kwargs")
+    if client is None:
+        out = []
+        for i, s in enumerate(scenes):
+            out.append(render(s.build() if isinstance(s, SceneRecipe) else s, **render_kwargs))
+            if progress:
+                progress(i + 1, len(scenes))
+        return out
+    if isinstance(client, str):
+        with client_for(client) as c:
+            return render_many(scenes, client=c, progress=progress, **render_kwargs)
+    distributed = _require_distributed()
+    if callable(render_kwargs.get("progress")):
+        raise InputError("a per-frame progress callback cannot run on the workers")
+    kwargs = dict(render_kwargs)
+    kwargs.setdefault("threads", 1)
+    _check_supersample(kwargs.get("supersample", 1))
+    scheme, mode = kwargs.get("scheme", "gl4"), kwargs.get("mode", "symbolic")
+    payloads, futures = {}, {}
+    for i, s in enumerate(scenes):
+        token, blob, _ = _pack(s, scheme, mode)
+        if token not in payloads:
+            payloads[token] = client.submit(_payload, blob, key=f"symgen-scene-{token}", pure=False)
+        job = hashlib.sha256((token + repr(sorted(kwargs.items()))).encode()).hexdigest()[:12]
+        fut = client.submit(_frame_task, payloads[token], token, kwargs, key=f"symgen-frame-{job}-{i}",
+                            pure=False)
+        futures[fut] = i
+    images = [None] * len(scenes)
+    try:
+        for n, fut in enumerate(distributed.as_completed(list(futures)), 1):
+            images[futures[fut]] = fut.result()
+            fut.release()
+            if progress:
+                progress(n, len(scenes))
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+    finally:
+        for p in payloads.values():
+            p.release()
+    return images
+
+
+# --- connecting (the CLI's --scheduler) -----------------------------------------------
+def connect(address):
+    """A distributed.Client for a scheduler address ("tcp://host:8786", a scheduler
+    file *.json), or "local" / "local:N" for a LocalCluster of N single-threaded
+    worker processes on this machine (default: one per core)."""
+    distributed = _require_distributed()
+    address = str(address)
+    if address == "local" or address.startswith("local:"):
+        n = address.partition(":")[2]
+        try:
+            n = int(n) if n else (os.cpu_count() or 1)
+        except ValueError:
+            raise InputError(f"--scheduler local:N needs an integer N, got {address!r}")
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                           dashboard_address=None)
+        client = distributed.Client(cluster)
+        client._symgen_cluster = cluster   # closed with the client by client_for
+        return client
+    try:
+        if address.endswith(".json"):
+            return distributed.Client(scheduler_file=address, timeout="30s")
+        return distributed.Client(address, timeout="30s")
+    except (OSError, TimeoutError) as e:
+        raise InputError(f"cannot reach the Dask scheduler at {address}: {e}") from e
+
+
+@contextlib.contextmanager
+def client_for(address):
+    """with client_for(args.scheduler) as client: None (and no dask import) for a
+    None address, else connect(address), closed on exit."""
+    if address is None:
+        yield None
+        return
+    client = connect(address)
+    try:
+        yield client
+    finally:
+        cluster = getattr(client, "_symgen_cluster", None)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --- measuring tile sizes -------------------------------------------------------------
+def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_workers=2, repeat=3,
+                       fov_deg=20.0, scheme="gl4", out=print):
+    """Wall time of a size x size schwarzschild render on a LocalCluster of
+    n_workers single-threaded workers for each tile size, against one local
+    process with threads=1; prints a markdown table (best of `repeat`) and checks
+    that every image is identical to the local one. Returns the rows."""
+    distributed = _require_distributed()
+    from . import scenes
+    from .render.camera import Camera
+    from .render.render import render
+    cam = Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=fov_deg,
+                 width=size, height=size)
+    scene = scenes.schwarzschild(rg=1.0, camera=cam)
+    render(scene, scheme=scheme, threads=1, tile_rows=1)          # warm: kernels built
+    local = []
+    for _ in range(repeat):
+        ref = render(scene, scheme=scheme, threads=1)
+        local.append(ref.meta["seconds"])
+    t_local = min(local)
+    rows = []
+    with distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        render_distributed(scene, client, scheme=scheme, tile_rows=size)   # warm the workers
+        out(f"{size}x{size} schwarzschild, fov {fov_deg:g} deg, {scheme}: "
+            f"{int(ref.evaluations.sum()):,} evaluations, {ref.counts()}")
+        out(f"one process, threads=1: {t_local:.2f} s (best of {repeat})")
+        out("")
+        out("| tile rows | tiles | wall (s) | speed-up | slowest tile (s) | busy per worker (s) |")
+        out("|---:|---:|---:|---:|---:|---|")
+        for tr in tile_rows:
+            best = None
+            for _ in range(repeat):
+                img = render_distributed(scene, client, scheme=scheme, tile_rows=tr)
+                if not all(np.array_equal(getattr(img, f), getattr(ref, f)) for f in
+                           ("rgb", "status", "exit", "energy_error", "evaluations")):
+                    raise AssertionError(f"tile_rows={tr}: image differs from the local render")
+                if best is None or img.meta["seconds"] < best.meta["seconds"]:
+                    best = img
+            per_worker = {}
+            for _, _, s, pid in best.meta["tile_seconds"]:
+                per_worker[pid] = per_worker.get(pid, 0.0) + s
+            wall = best.meta["seconds"]
+            row = {"tile_rows": tr, "tiles": best.meta["tiles"], "seconds": wall,
+                   "speedup": t_local / wall, "slowest_tile": max(s for _, _, s, _ in best.meta["tile_seconds"]),
+                   "busy": sorted(per_worker.values(), reverse=True)}
+            rows.append(row)
+            out(f"| {tr} | {row['tiles']} | {wall:.2f} | {row['speedup']:.2f} | {row['slowest_tile']:.2f} | "
+                + " / ".join(f"{b:.2f}" for b in row["busy"]) + " |")
+    return rows
+
+
+if __name__ == "__main__":   # python -m symgen.distributed [SIZE] [REPEAT]
+    import sys
+    measure_tile_sizes(size=int(sys.argv[1]) if len(sys.argv) > 1 else 128,
+                       repeat=int(sys.argv[2]) if len(sys.argv) > 2 else 3)

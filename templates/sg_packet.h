@@ -1,0 +1,231 @@
+/* Ray tracing on packets of SG_W rays, one ray per SIMD lane (the paper's
+ * Fig. 5b: vectorise across rays, not within one). Structure-of-arrays
+ * layout: component i of lane l is x[i * SG_W + l]. Gauss-Legendre with
+ * fixed-point iteration: every lane iterates until its own update stops
+ * shrinking; a converged lane is frozen (its values and counts are exactly
+ * those of a ray traced alone) while the packet goes on for the others.
+ * When a lane's ray ends, the lane takes the next ray: threads pull rays one
+ * at a time from a shared counter, so the work is balanced dynamically. */
+#ifndef SG_PACKET_H
+#define SG_PACKET_H
+
+#ifndef SG_HAVE_GRAD_LANES
+/* autodiff headers have no lane routine: gather, call the scalar one, scatter */
+static inline void sg_grad_lanes(const double *q, const double *p, const double *par,
+                                 double *dq, double *dp)
+{
+    for (int l = 0; l < SG_W; l++) {
+        double qs[SG_DIM], ps[SG_DIM], a[SG_DIM], b[SG_DIM];
+        for (int i = 0; i < SG_DIM; i++) { qs[i] = q[i * SG_W + l]; ps[i] = p[i * SG_W + l]; }
+        sg_grad(0, qs, ps, par, a, b);
+        for (int i = 0; i < SG_DIM; i++) { dq[i * SG_W + l] = a[i]; dp[i * SG_W + l] = b[i]; }
+    }
+}
+#endif
+
+enum { SG_LANE_IDLE = 0, SG_LANE_RUN = 1, SG_LANE_DONE = 2 };
+
+/* One Gauss-Legendre step on the lanes with run[l]; st[l] gets each lane's outcome. */
+static void sg_gauss_lanes(double *q, double *p, const double *par, double h, const sg_options *o,
+                           const sg_tableau *t, double *mem, const int *run, int *st,
+                           long *ngrad, long *niter)
+{
+    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N, W = SG_W };
+    double z[M * W], f[S * N * W], yq[D * W], yp[D * W], dq[D * W], dp[D * W];
+    double prev[W], nrm[W];
+    int live[W];
+    for (int l = 0; l < W; l++) {
+        live[l] = run[l];
+        st[l] = SG_OK;
+        prev[l] = INFINITY;
+        const int guess = mem[M * W + l] != 0.0;
+        for (int k = 0; k < M; k++) z[k * W + l] = guess ? mem[k * W + l] : 0.0;
+    }
+    for (int it = 1;; it++) {
+        for (int i = 0; i < S; i++) {
+            for (int k = 0; k < D; k++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    yp[k * W + l] = p[k * W + l] + z[(i * N + k) * W + l];
+                    yq[k * W + l] = q[k * W + l] + z[(i * N + D + k) * W + l];
+                }
+            sg_grad_lanes(yq, yp, par, dq, dp);
+            for (int k = 0; k < D; k++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    f[(i * N + k) * W + l] = -dq[k * W + l];
+                    f[(i * N + D + k) * W + l] = dp[k * W + l];
+                }
+        }
+        for (int l = 0; l < W; l++) nrm[l] = 0.0;
+        for (int i = 0; i < S; i++)
+            for (int k = 0; k < N; k++) {
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    double s = z[(i * N + k) * W + l];
+                    for (int j = 0; j < S; j++) s -= h * t->a[i][j] * f[(j * N + k) * W + l];
+                    const double r = -s;
+                    const double y0 = k < D ? p[k * W + l] : q[(k - D) * W + l];
+                    const double sc = fabs(y0) > 1.0 ? fabs(y0) : 1.0;
+                    const double e = fabs(r) / sc;
+                    if (live[l]) {
+                        z[(i * N + k) * W + l] += r;
+                        if (!(e <= nrm[l])) nrm[l] = e;
+                    }
+                }
+            }
+        int any = 0;
+        for (int l = 0; l < W; l++) {
+            if (!live[l]) continue;
+            ngrad[l] += S;
+            niter[l] += 1;
+            int v = sg_newton_verdict(o, it, nrm[l], prev[l]);
+            if (v < 0) { st[l] = SG_NEWTON_FAILED; live[l] = 0; }
+            else if (v > 0) live[l] = 0;
+            else { prev[l] = nrm[l]; any = 1; }
+        }
+        if (!any) break;
+    }
+    /* eq. 10's last lines, for every lane that converged */
+    double pn[D * W], qn[D * W];
+    for (int k = 0; k < D * W; k++) { pn[k] = 0.0; qn[k] = 0.0; }
+    for (int i = 0; i < S; i++) {
+        for (int k = 0; k < D; k++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) {
+                yp[k * W + l] = p[k * W + l] + z[(i * N + k) * W + l];
+                yq[k * W + l] = q[k * W + l] + z[(i * N + D + k) * W + l];
+            }
+        sg_grad_lanes(yq, yp, par, dq, dp);
+        for (int k = 0; k < D; k++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) {
+                pn[k * W + l] -= t->b[i] * dq[k * W + l];
+                qn[k * W + l] += t->b[i] * dp[k * W + l];
+            }
+    }
+    for (int l = 0; l < W; l++) {
+        if (!run[l] || st[l] != SG_OK) continue;
+        ngrad[l] += S;
+        double step[N];
+        for (int k = 0; k < D; k++) {
+            step[k] = h * pn[k * W + l]; step[D + k] = h * qn[k * W + l];
+            p[k * W + l] += step[k]; q[k * W + l] += step[D + k];
+        }
+        for (int i = 0; i < S; i++)
+            for (int k = 0; k < N; k++) {
+                double s = -step[k];
+                for (int j = 0; j < S; j++) s += t->e[i][j] * z[(j * N + k) * W + l];
+                mem[(i * N + k) * W + l] = s;
+            }
+        mem[M * W + l] = 1.0;
+    }
+}
+
+static inline void sg_lane_get(const double *x, int l, double *out)
+{
+    for (int i = 0; i < SG_DIM; i++) out[i] = x[i * SG_W + l];
+}
+
+static inline void sg_lane_put(double *x, int l, const double *in)
+{
+    for (int i = 0; i < SG_DIM; i++) x[i * SG_W + l] = in[i];
+}
+
+/* Same contract as sg_trace, for the Gauss-Legendre schemes with fixed-point iteration. */
+void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
+                      double dt, long max_steps, double tol, int maxiter, int fixed, int solver,
+                      int nthreads, double *q_out, double *p_out, long *n_grad, long *n_hess,
+                      long *n_newton, long *n_steps, int *status, int *event, volatile int *cancel,
+                      long *done)
+{
+    enum { D = SG_DIM, M = SG_S * SG_N, W = SG_W };
+    const sg_options opts = {tol, maxiter, fixed, solver};
+    sg_tableau tab;
+    sg_tableau_init(&tab);
+    long next = 0;
+    for (long i = 0; i < n; i++) { status[i] = -1; event[i] = -1; }
+#ifdef _OPENMP
+    if (nthreads < 1) nthreads = omp_get_max_threads();
+#pragma omp parallel num_threads(nthreads)
+#endif
+    {
+        double q[D * W], p[D * W], q1[D * W], p1[D * W], mem[(M + 1) * W], mem1[(M + 1) * W];
+        double g0[SG_NEVENTS * W];
+        long ray[W], steps[W], ngrad[W], niter[W];
+        int run[W], st[W];
+        for (int l = 0; l < W; l++) { ray[l] = -1; run[l] = 0; }
+        for (;;) {
+            int active = 0;
+            for (int l = 0; l < W; l++) {
+                if (!run[l] && !*cancel) {   /* refill the lane with the next ray */
+                    long i;
+#ifdef _OPENMP
+#pragma omp atomic capture
+#endif
+                    i = next++;
+                    if (i < n) {
+                        ray[l] = i; run[l] = 1; steps[l] = 0; ngrad[l] = 0; niter[l] = 0;
+                        sg_lane_put(q, l, q0 + i * D);
+                        sg_lane_put(p, l, p0 + i * D);
+                        for (int k = 0; k <= M; k++) mem[k * W + l] = 0.0;
+                        double gs[SG_NEVENTS];
+                        sg_events(q0 + i * D, p0 + i * D, par, gs);
+                        for (int k = 0; k < SG_NEVENTS; k++) g0[k * W + l] = gs[k];
+                    }
+                }
+                active += run[l];
+            }
+            if (!active) break;
+            memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
+            sg_gauss_lanes(q1, p1, par, dt, &opts, &tab, mem1, run, st, ngrad, niter);
+            for (int l = 0; l < W; l++) {
+                if (!run[l]) continue;
+                double qa[D], pa[D], qb[D], pb[D], g1[SG_NEVENTS], ga[SG_NEVENTS];
+                int fin = -2, ev = -1;
+                sg_lane_get(q1, l, qb); sg_lane_get(p1, l, pb);
+                if (st[l] == SG_OK && !(sg_all_finite(qb, D) && sg_all_finite(pb, D))) st[l] = SG_NON_FINITE;
+                sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
+                if (st[l] != SG_OK) {
+                    fin = st[l];
+                } else {
+                    sg_events(qb, pb, par, g1);
+                    for (int k = 0; k < SG_NEVENTS; k++) ga[k] = g0[k * W + l];
+                    int e = sg_first_crossing(ga, g1);
+                    if (e >= 0) {   /* rare: once per ray, so locate it with the scalar step */
+                        double m0[M + 1];
+                        sg_counters c = {0, 0, 0};
+                        for (int k = 0; k <= M; k++) m0[k] = mem[k * W + l];
+                        fin = sg_locate(e, qa, pa, par, dt, &opts, &c, &tab, m0, ga[e], g1[e]);
+                        ngrad[l] += c.grad; niter[l] += c.newton;
+                        ev = e;
+                        steps[l]++;
+                    } else {
+                        memcpy(qa, qb, sizeof qa); memcpy(pa, pb, sizeof pa);
+                        sg_lane_put(q, l, qa); sg_lane_put(p, l, pa);
+                        for (int k = 0; k <= M; k++) mem[k * W + l] = mem1[k * W + l];
+                        for (int k = 0; k < SG_NEVENTS; k++) g0[k * W + l] = g1[k];
+                        if (++steps[l] >= max_steps) fin = SG_MAX_STEPS;
+                        else if ((steps[l] & 255) == 0 && *cancel) fin = -1;
+                    }
+                }
+                if (fin != -2) {   /* the ray is finished: write it out, free the lane */
+                    const long i = ray[l];
+                    memcpy(q_out + i * D, qa, sizeof qa);
+                    memcpy(p_out + i * D, pa, sizeof pa);
+                    n_grad[i] = ngrad[l]; n_hess[i] = 0; n_newton[i] = niter[l];
+                    n_steps[i] = steps[l];
+                    status[i] = fin;
+                    event[i] = ev;
+                    run[l] = 0;
+#ifdef _OPENMP
+#pragma omp atomic
+#endif
+                    (*done)++;
+                }
+            }
+        }
+    }
+}
+
+#endif
