@@ -6,6 +6,7 @@ import contextlib
 import fcntl
 import functools
 import hashlib
+import json
 import logging
 import os
 import shutil
@@ -15,6 +16,8 @@ import time
 import warnings
 from importlib import resources
 from pathlib import Path
+
+import sympy as sp
 
 from .errors import BuildError, CompilerNotFoundError
 
@@ -36,10 +39,12 @@ def template_sources() -> dict:
     return {p.name: p.read_text() for p in sorted(d.glob("*.[ch]"))}
 
 
-@functools.lru_cache(maxsize=None)
-def compiler() -> tuple:
-    """(path, version line) of the C compiler: $CC, else cc, gcc, clang."""
-    names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+def _compiler_names():
+    return [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+
+
+def _probe_compiler():
+    names = _compiler_names()
     for name in names:
         path = shutil.which(name)
         if path:
@@ -64,30 +69,7 @@ def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
         return r.returncode == 0
 
 
-@functools.lru_cache(maxsize=None)
-def simd_width() -> int:
-    """Doubles per SIMD register of the target: $SYMGEN_SIMD_WIDTH, else detected
-    from the compiler's predefined macros under -march (8 with AVX-512)."""
-    env = os.environ.get("SYMGEN_SIMD_WIDTH")
-    if env:
-        if env not in ("1", "2", "4", "8", "16"):
-            raise ValueError(f"SYMGEN_SIMD_WIDTH must be 1, 2, 4, 8 or 16, got {env!r}")
-        return int(env)
-    cc, _ = compiler()
-    march = [f for f in base_flags() if f.startswith("-march")]
-    r = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"], capture_output=True, text=True)
-    macros = r.stdout
-    if "__AVX512F__" in macros:
-        return 8
-    if "__AVX__" in macros:
-        return 4
-    return 2
-
-
-@functools.lru_cache(maxsize=None)
-def base_flags() -> tuple:
-    """Optimisation flags, $SYMGEN_MARCH (default native) and OpenMP when it works."""
-    cc, _ = compiler()
+def _probe_flags(cc):
     march = os.environ.get("SYMGEN_MARCH", "native")
     flags = ["-O3", "-std=gnu11", "-fPIC", "-fno-math-errno"]
     if march and _try_compile(cc, [f"-march={march}"]):
@@ -98,10 +80,68 @@ def base_flags() -> tuple:
     omp_src = "#include <omp.h>\nint main(void){return omp_get_max_threads() > 0 ? 0 : 1;}\n"
     if _try_compile(cc, ["-fopenmp", "-shared", "-fPIC"], omp_src) or _try_compile(cc, ["-fopenmp"], omp_src):
         flags.append("-fopenmp")
-    else:
-        warnings.warn(f"the C compiler {cc} has no OpenMP support: kernels run single-threaded "
-                      "(install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
-    return tuple(flags)
+    return flags
+
+
+def _probe_simd(cc, flags):
+    env = os.environ.get("SYMGEN_SIMD_WIDTH")
+    if env:
+        if env not in ("1", "2", "4", "8", "16"):
+            raise ValueError(f"SYMGEN_SIMD_WIDTH must be 1, 2, 4, 8 or 16, got {env!r}")
+        return int(env)
+    march = [f for f in flags if f.startswith("-march")]
+    macros = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"],
+                            capture_output=True, text=True).stdout
+    return 8 if "__AVX512F__" in macros else 4 if "__AVX__" in macros else 2
+
+
+@functools.lru_cache(maxsize=None)
+def toolchain() -> dict:
+    """Compiler, flags and SIMD width, probed once and remembered on disk (keyed by
+    the compiler binary and the environment that steers the probes), so that
+    loading a cached kernel runs no compiler at all."""
+    ident = [os.environ.get(v, "") for v in ("CC", "SYMGEN_MARCH", "SYMGEN_SIMD_WIDTH")]
+    for name in _compiler_names():
+        path = shutil.which(name)
+        if path:
+            st = os.stat(path)
+            ident += [os.path.realpath(path), str(st.st_mtime_ns), str(st.st_size)]
+            break
+    key = hashlib.sha256("\0".join(ident).encode()).hexdigest()[:16]
+    f = cache_root() / f"toolchain-{key}.json"
+    try:
+        tc = json.loads(f.read_text())
+    except (OSError, ValueError):
+        cc, ver = _probe_compiler()
+        flags = _probe_flags(cc)
+        tc = {"cc": cc, "version": ver, "flags": flags, "simd": _probe_simd(cc, flags)}
+        tmp = f.with_name(f".{f.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(tc))
+        os.replace(tmp, f)
+    if "-fopenmp" not in tc["flags"]:
+        warnings.warn(f"the C compiler {tc['cc']} has no OpenMP support: kernels run "
+                      "single-threaded (install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
+    return tc
+
+
+@functools.lru_cache(maxsize=None)
+def compiler() -> tuple:
+    """(path, version line) of the C compiler: $CC, else cc, gcc, clang."""
+    tc = toolchain()
+    return tc["cc"], tc["version"]
+
+
+@functools.lru_cache(maxsize=None)
+def base_flags() -> tuple:
+    """Optimisation flags, -march=$SYMGEN_MARCH (default native), OpenMP when it works."""
+    return tuple(toolchain()["flags"])
+
+
+@functools.lru_cache(maxsize=None)
+def simd_width() -> int:
+    """Doubles per SIMD register of the target: $SYMGEN_SIMD_WIDTH, else detected
+    from the compiler's predefined macros under -march (8 with AVX-512)."""
+    return int(toolchain()["simd"])
 
 
 def cache_root() -> Path:
@@ -131,6 +171,41 @@ def cache_key(source: str, defines: tuple) -> str:
     for name, text in template_sources().items():
         h.update(name.encode() + b"\0" + text.encode() + b"\0")
     return h.hexdigest()[:24]
+
+
+def source_key(ham, parts, mode, events) -> str:
+    """Hash of everything the generated source depends on: the expressions (and
+    split), the variables, the parameter names, the parts, the mode, the events
+    and the code generator's own files."""
+    h = hashlib.sha256()
+    items = [VERSION, mode, repr(tuple(parts)), sp.srepr(ham.expr), repr([str(s) for s in ham.q]),
+             repr([str(s) for s in ham.p]), repr([str(s) for s in ham.params]),
+             sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
+             repr([sp.srepr(sp.sympify(e)) for e in events])]
+    here = Path(__file__).resolve().parent
+    items += [(here / f).read_text() for f in ("cprint.py", "derivatives.py", "autodiff.py",
+                                               "hamiltonian.py") if (here / f).exists()]
+    for it in items:
+        h.update(it.encode() + b"\0")
+    return h.hexdigest()[:24]
+
+
+def load_source(key):
+    """(source, flops) stored by store_source, or None."""
+    f = cache_root() / "sources" / f"{key}.json"
+    try:
+        data = json.loads(f.read_text())
+        return data["source"], {int(k): v for k, v in data["flops"].items()}
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def store_source(key, source, flops):
+    d = cache_root() / "sources"
+    d.mkdir(parents=True, exist_ok=True)
+    tmp = d / f".{key}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps({"source": source, "flops": flops}))
+    os.replace(tmp, d / f"{key}.json")
 
 
 def _digest(path: Path) -> str:
@@ -191,7 +266,7 @@ def build(generated: str, defines: tuple) -> tuple:
 
 def cache_info() -> dict:
     root = cache_root()
-    entries = [p for p in root.iterdir() if p.is_dir()]
+    entries = [p for p in root.iterdir() if p.is_dir() and p.name != "sources"]
     size = sum(f.stat().st_size for p in entries for f in p.iterdir() if f.is_file())
     return {"path": str(root), "entries": len(entries), "bytes": size}
 
@@ -202,7 +277,7 @@ def cache_clear() -> int:
     for p in root.iterdir():
         if p.is_dir():
             shutil.rmtree(p, ignore_errors=True)
-            n += 1
+            n += p.name != "sources"
         elif p.suffix == ".lock":
             p.unlink(missing_ok=True)
     return n

@@ -19,17 +19,18 @@ void sg_derivatives(int part, long n, const double *q, const double *p, const do
                     double *dq, double *dp, double *hqq, double *hqp, double *hpp);
 void sg_integrate(long n, const double *q0, const double *p0, const double *par,
                   double dt, long steps, long save_every,
-                  double tol, int maxiter, int fixed, int solver, int nthreads,
+                  double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
                   double *q_out, double *p_out, double *traj_q, double *traj_p,
                   long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status);
 """
 CDEF_TRACE = """
 void sg_trace(long n, const double *q0, const double *p0, const double *par,
-              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int nthreads,
+              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
-              long *n_steps, int *status, int *event, volatile int *cancel, long *done);
+              long *n_steps, int *status, int *event, volatile int *cancel, long *done,
+              long static_chunk);
 void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
-              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int nthreads,
+              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done);
 """
@@ -115,10 +116,19 @@ class Kernel:
             raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         self.mode = mode
         self.dim = ham.dim
-        self.source, self.flops = generate(ham, self.scheme.parts, mode)
         self.events = tuple(events or ())
-        if self.events:
-            self.source += "\n" + cprint.events_function(ham, self.events)
+        # the generated source is cached under a hash of its inputs, so that a
+        # kernel already built loads without running sympy at all
+        key = build.source_key(ham, self.scheme.parts, mode, self.events)
+        cached = build.load_source(key)
+        if cached is None:
+            source, flops = generate(ham, self.scheme.parts, mode)
+            if self.events:
+                source += "\n" + cprint.events_function(ham, self.events)
+            build.store_source(key, source, flops)
+        else:
+            source, flops = cached
+        self.source, self.flops = source, flops
         path, self.build_info = build.build(self.source, (f"SG_SCHEME_{self.scheme.macro}",))
         self._lib = _ffi.dlopen(str(path))
         self.library = path
@@ -142,9 +152,11 @@ class Kernel:
 
     # --- public ------------------------------------------------------------------
     def integrate(self, q0, p0, dt, steps, params=None, save_every=None, newton_tol=1e-14,
-                  newton_maxiter=50, newton_fixed=None, threads=None, solver="newton"):
+                  newton_maxiter=50, newton_fixed=None, threads=None, solver="newton", guess=True):
         """Integrate every trajectory for `steps` steps of size dt. solver:
-        "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only)."""
+        "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only). guess:
+        start Gauss-Legendre's iteration from the previous step's collocation
+        polynomial (True) or from the current state (False)."""
         q, single_q = as_states(q0, "q0", self.dim)
         p, single_p = as_states(p0, "p0", self.dim)
         if q.shape != p.shape:
@@ -165,7 +177,7 @@ class Kernel:
         status = np.zeros(n, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
         self._lib.sg_integrate(n, _buf(q), _buf(p), _buf(par), dt, steps, every, tol, maxiter, fixed,
-                               self._solver(solver), self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
+                               self._solver(solver), int(bool(guess)), self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
                                c_long(cnt["grad"]), c_long(cnt["hess"]), c_long(cnt["newton"]),
                                c_long(cnt["steps"]), _ffi.from_buffer("int[]", status))
         st = np.array([STATUS[int(s)] for s in status])
@@ -204,7 +216,8 @@ class Kernel:
         return (dq, dp, *hs) if hessian else (dq, dp)
 
     def trace(self, q0, p0, dt, max_steps, params=None, newton_tol=1e-14, newton_maxiter=50,
-              newton_fixed=None, threads=None, progress=None, solver="newton", packets=None):
+              newton_fixed=None, threads=None, progress=None, solver="newton", packets=None,
+              guess=True, static_chunk=0):
         """Integrate each ray until it meets an object (an event of compile(...,
         events=...)), at most max_steps steps. Returns a Result whose `event` is
         the index of the object met (-1 if none) and status "event" for those.
@@ -213,7 +226,8 @@ class Kernel:
         packets: trace SIMD packets of rays (default: whenever possible, i.e.
         Gauss-Legendre with solver="fixed_point"); the results are those of
         the one-ray-at-a-time loop, up to the compiler's choice of fused
-        multiply-adds."""
+        multiply-adds. static_chunk > 0 (one ray at a time only): hand out
+        blocks of that many rays in order instead of one ray at a time."""
         if not self.events:
             raise InputError("this kernel was compiled without objects: compile(..., events=[...])")
         q, _ = as_states(q0, "q0", self.dim)
@@ -234,14 +248,18 @@ class Kernel:
         cancel = np.zeros(1, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
         args = (n, _buf(q), _buf(p), _buf(par), dt, max_steps, tol, maxiter, fixed,
-                self._solver(solver), self._threads(threads), _buf(qo), _buf(po), c_long(cnt["grad"]), c_long(cnt["hess"]),
+                self._solver(solver), int(bool(guess)), self._threads(threads), _buf(qo), _buf(po), c_long(cnt["grad"]), c_long(cnt["hess"]),
                 c_long(cnt["newton"]), c_long(cnt["steps"]), _ffi.from_buffer("int[]", status),
                 _ffi.from_buffer("int[]", event), _ffi.from_buffer("int[]", cancel), c_long(cnt["done"]))
         can_pack = self.scheme.name.startswith("gl") and solver == "fixed_point"
         if packets and not can_pack:
             raise InputError("packets=True needs a Gauss-Legendre scheme with solver='fixed_point'")
-        fn = self._lib.sg_trace_packets if (can_pack and packets is not False) else self._lib.sg_trace
-        _run_cancellable(lambda: fn(*args), cancel,
+        static_chunk = _as_int(static_chunk, "static_chunk", 0)
+        if can_pack and packets is not False and not static_chunk:
+            call = lambda: self._lib.sg_trace_packets(*args)
+        else:
+            call = lambda: self._lib.sg_trace(*args, static_chunk)
+        _run_cancellable(call, cancel,
                          (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
         st = np.array([STATUS.get(int(s), "cancelled") for s in status])
         return Result(q=qo, p=po, evaluations=cnt["grad"] + cnt["hess"],

@@ -19,6 +19,7 @@ typedef struct {
     int maxiter;     /* Newton: give up (SG_NEWTON_FAILED) after this many */
     int fixed;       /* > 0: exactly this many iterations per solve (cost model) */
     int solver;      /* SG_NEWTON, or SG_FIXED_POINT (Gauss-Legendre: no Hessian, no LU) */
+    int guess;       /* Gauss-Legendre: 1 = extrapolate the last collocation polynomial, 0 = zero */
 } sg_options;
 
 enum { SG_NEWTON = 0, SG_FIXED_POINT = 1 };

@@ -54,7 +54,7 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
     double z[M], f[S][N], r[M], jac[M * M], y[S][N];
     double hqq[S][D * D], hqp[S][D * D], hpp[S][D * D], dq[D], dp[D];
     double scale[N];
-    const int have_guess = mem[M] != 0.0;
+    const int have_guess = o->guess && mem[M] != 0.0;
     for (int k = 0; k < M; k++) z[k] = have_guess ? mem[k] : 0.0;
     for (int k = 0; k < D; k++) { scale[k] = p[k]; scale[D + k] = q[k]; }
 

@@ -47,11 +47,11 @@ void sg_derivatives(int part, long n, const double *q, const double *p, const do
  * its status says why, its state is the last good one, n_steps how far it got. */
 void sg_integrate(long n, const double *q0, const double *p0, const double *par,
                   double dt, long steps, long save_every,
-                  double tol, int maxiter, int fixed, int solver, int nthreads,
+                  double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
                   double *q_out, double *p_out, double *traj_q, double *traj_p,
                   long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status)
 {
-    const sg_options opts = {tol, maxiter, fixed, solver};
+    const sg_options opts = {tol, maxiter, fixed, solver, guess};
     sg_scheme_ctx ctx;
     sg_scheme_init(&ctx);
     const long nsave = save_every > 0 ? steps / save_every + 1 : 0;

@@ -38,7 +38,7 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, double h, co
         live[l] = run[l];
         st[l] = SG_OK;
         prev[l] = INFINITY;
-        const int guess = mem[M * W + l] != 0.0;
+        const int guess = o->guess && mem[M * W + l] != 0.0;
         for (int k = 0; k < M; k++) z[k * W + l] = guess ? mem[k * W + l] : 0.0;
     }
     for (int it = 1;; it++) {
@@ -135,12 +135,12 @@ static inline void sg_lane_put(double *x, int l, const double *in)
 /* Same contract as sg_trace, for the Gauss-Legendre schemes with fixed-point iteration. */
 void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
                       double dt, long max_steps, double tol, int maxiter, int fixed, int solver,
-                      int nthreads, double *q_out, double *p_out, long *n_grad, long *n_hess,
+                      int guess, int nthreads, double *q_out, double *p_out, long *n_grad, long *n_hess,
                       long *n_newton, long *n_steps, int *status, int *event, volatile int *cancel,
                       long *done)
 {
     enum { D = SG_DIM, M = SG_S * SG_N, W = SG_W };
-    const sg_options opts = {tol, maxiter, fixed, solver};
+    const sg_options opts = {tol, maxiter, fixed, solver, guess};
     sg_tableau tab;
     sg_tableau_init(&tab);
     long next = 0;

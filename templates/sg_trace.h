@@ -63,16 +63,21 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
  * SG_NEWTON_FAILED, SG_NON_FINITE. *cancel != 0 stops the remaining rays
  * (their status stays -1); *done counts finished rays for a progress bar. */
 void sg_trace(long n, const double *q0, const double *p0, const double *par,
-              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int nthreads,
+              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
-              long *n_steps, int *status, int *event, volatile int *cancel, long *done)
+              long *n_steps, int *status, int *event, volatile int *cancel, long *done,
+              long static_chunk)
 {
-    const sg_options opts = {tol, maxiter, fixed, solver};
+    const sg_options opts = {tol, maxiter, fixed, solver, guess};
     sg_scheme_ctx ctx;
     sg_scheme_init(&ctx);
 #ifdef _OPENMP
     if (nthreads < 1) nthreads = omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
+    /* dynamic, one ray at a time (default); static_chunk > 0 hands out fixed
+     * blocks of rays in order (e.g. scanlines), as the paper did */
+    if (static_chunk > 0) omp_set_schedule(omp_sched_static, (int)static_chunk);
+    else omp_set_schedule(omp_sched_dynamic, 1);
+#pragma omp parallel for schedule(runtime) num_threads(nthreads)
 #endif
     for (long i = 0; i < n; i++) {
         status[i] = -1;
