@@ -77,6 +77,12 @@ def cmd_generate(args):
         print(path)
 
 
+def cmd_figures(args):
+    from . import figures
+    for path in figures.make_all(args.out, size=args.size):
+        print(path)
+
+
 def cmd_cache(args):
     from . import build
     if args.action == "info":
@@ -111,6 +117,11 @@ def main(argv=None):
     g.add_argument("directory", nargs="?", default="generated")
     g.add_argument("--modes", nargs="+", default=["symbolic"])
     g.set_defaults(func=cmd_generate)
+
+    f = sub.add_parser("figures", help="render the README's pictures (paper Fig. 2, 3, 4, 6)")
+    f.add_argument("--out", default="docs")
+    f.add_argument("--size", type=int, default=400)
+    f.set_defaults(func=cmd_figures)
 
     c = sub.add_parser("cache", help="the compiled-kernel cache")
     c.add_argument("action", choices=["info", "clear"])
