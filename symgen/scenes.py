@@ -105,6 +105,23 @@ def shade_checker(size):
     return shade
 
 
+def shade_globe(centre, cells=12):
+    """A latitude-longitude checker on a ball around centre, so that one can see
+    which part of the ball each pixel shows."""
+    c = np.asarray(centre, dtype=float)
+    pal = np.array([[0.9, 0.85, 0.7], [0.15, 0.35, 0.6]])
+
+    def shade(scene, positions, directions):
+        v = positions - c
+        lon = np.arctan2(v[:, 1], v[:, 0])
+        lat = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
+        k = np.floor(lon / (2 * np.pi) * 2 * cells).astype(int) + np.floor(lat / np.pi * cells).astype(int)
+        rgb = pal[k & 1].copy()
+        rgb[np.abs(lat) < np.pi / (4 * cells)] = (0.8, 0.1, 0.1)   # the equator
+        return rgb
+    return shade
+
+
 # --- the black hole ------------------------------------------------------------
 def _null_start_quadratic(full, time_index, orientation):
     """Initial state on H = 0 for H = 1/2 g^{mu nu}(q) p_mu p_nu: the ray moves
@@ -245,7 +262,7 @@ def fisheye(camera=None, radius=1.0, ball=0.15, sky_radius=6.0, sky=None, dt=Non
     H = models.fisheye(radius)
     x, y, z = H.q
     objects = [SceneObject("ball", sp.sqrt((x - c[0])**2 + (y - c[1])**2 + (z - c[2])**2) - ball,
-                           shade_checker(ball / 3)),
+                           shade_globe(c)),
                SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky)]
     return Scene("fisheye", "Maxwell's fish-eye lens: rays are exact circles", H, H, camera, objects,
                  _optical_start(H), dt=dt or 0.01, max_steps=max_steps, sky=sky,
