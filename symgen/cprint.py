@@ -177,11 +177,12 @@ def lanes_function(body_lines):
             "#pragma omp simd\n    for (int l = 0; l < SG_W; l++) {\n" + body + "\n    }\n}\n")
 
 
-def dispatchers(tags):
+def dispatchers(tags, hessian=True):
     """sg_H / sg_grad / sg_hess(int part, ...) switching on the generated parts;
-    with a constant part the switch folds away after inlining."""
-    def switch(ret, call, fill):
-        cases = "".join(f"    case {t}: {ret}{call.format(t=t)}; {'' if ret else 'return;'}\n" for t in tags)
+    with a constant part the switch folds away after inlining. Without Hessians
+    (kernels that only iterate by fixed point) sg_hess returns NaN."""
+    def switch(ret, call, fill, which=tags):
+        cases = "".join(f"    case {t}: {ret}{call.format(t=t)}; {'' if ret else 'return;'}\n" for t in which)
         return f"    switch (part) {{\n{cases}    default: {fill}\n    }}\n"
     nan = "__builtin_nan(\"\")"
     src = [f"static inline double sg_H(int part, {SIGNATURE})\n{{\n"
@@ -191,7 +192,8 @@ def dispatchers(tags):
                     f"for (int i = 0; i < SG_DIM; i++) dq[i] = dp[i] = {nan};") + "}\n",
            f"static inline void sg_hess(int part, {SIGNATURE},\n    double *hqq, double *hqp, double *hpp)\n{{\n"
            + switch("", "sg_hess_{t}(q, p, par, hqq, hqp, hpp)",
-                    f"for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = {nan};") + "}\n"]
+                    f"for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = {nan};",
+                    tags if hessian else ()) + "}\n"]
     return "\n".join(src)
 
 
@@ -220,7 +222,7 @@ def symbolic_header(ham, parts=(0,), hessian=True):
         chunks.append(f"/* part {tag}: flops H {fl['H']}, gradient {fl['grad']}"
                       + (f", Hessian {fl['hess']}" if hessian else "") + " */\n" + src)
         flops[tag] = fl
-    chunks.append(dispatchers(sorted(parts)))
+    chunks.append(dispatchers(sorted(parts), hessian=hessian))
     return "\n".join(chunks), flops
 
 

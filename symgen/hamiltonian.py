@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .errors import HamiltonianError
+from .errors import ExpressionTooLargeError, HamiltonianError, InputError
 
 
 def _as_symbol_list(items, what):
@@ -25,10 +25,27 @@ def _as_symbol_list(items, what):
 
 
 def _free_of_complex(expr, what):
-    for atom in expr.atoms(sp.Number, sp.NumberSymbol, type(sp.I)):
+    for atom in expr.atoms(sp.Number, sp.NumberSymbol, type(sp.I), type(sp.zoo)):
+        if atom is sp.nan or atom.is_finite is False:
+            raise HamiltonianError(
+                f"{what} contains the non-finite constant {atom}; a Hamiltonian must be finite "
+                "(look for a division by zero or a limit sympy could not take)")
+        if atom.is_Number and abs(float(atom)) == float("inf"):
+            raise HamiltonianError(
+                f"{what} contains the constant {atom}, too large for a double; rescale H")
         if atom.is_real is False or atom == sp.I:
             raise HamiltonianError(
                 f"{what} contains the complex constant {atom}; a Hamiltonian must be real")
+
+
+def _check_size(expr, what):
+    from . import cprint   # the limit lives with the printer; read it at call time
+    nops = sp.count_ops(expr)
+    if nops > cprint.MAX_OPS:
+        raise ExpressionTooLargeError(
+            f"{what} has {nops} operations, more than the limit of {cprint.MAX_OPS}; compiling it "
+            "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
+            "or raise symgen.cprint.MAX_OPS")
 
 
 @dataclass(frozen=True)
@@ -70,9 +87,16 @@ class Hamiltonian:
         if len(set(allvars)) != len(allvars):
             dup = sorted({str(s) for s in allvars if allvars.count(s) > 1})
             raise HamiltonianError(f"symbols appear more than once in q and p: {', '.join(dup)}")
+        names = [str(s) for s in allvars]
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise HamiltonianError(
+                f"different symbols share the name {', '.join(dup)} in q and p (e.g. with different "
+                "assumptions); give every coordinate and momentum its own name")
         self.params = self._check_params(params or {})
         self.dim = len(self.q)
         _free_of_complex(expr, "H")
+        _check_size(expr, "H")   # before anything below that can be slow on a huge H
         self.expr = expr
         self._check_free_symbols(expr, "H")
         self.name = str(name)
@@ -85,12 +109,16 @@ class Hamiltonian:
             raise HamiltonianError("params must be a dict {Symbol: value}")
         out = {}
         taken = set(self.q + self.p)
+        taken_names = {str(s) for s in taken}
         for k, v in params.items():
             sym = sp.Symbol(k) if isinstance(k, str) else k
             if not isinstance(sym, sp.Symbol):
                 raise HamiltonianError(f"parameter key {k!r} is not a sympy Symbol or a name")
-            if sym in taken:
-                raise HamiltonianError(f"parameter {sym} is also a coordinate or momentum")
+            if sym in taken or str(sym) in taken_names:
+                raise HamiltonianError(f"parameter {sym} is also a coordinate or momentum; "
+                                       "rename one of them")
+            if str(sym) in {str(s) for s in out}:
+                raise HamiltonianError(f"parameter {sym} is given twice")
             try:
                 val = float(v)
             except (TypeError, ValueError):
@@ -130,7 +158,13 @@ class Hamiltonian:
         cyclic = tuple(i for i, qi in enumerate(self.q) if not e.has(qi))
         t_part, v_part = [], []
         mixed = False
-        for term in sp.Add.make_args(sp.expand(e) if e.is_polynomial(*self.p) else e):
+        terms = sp.Add.make_args(e)
+        both = [t for t in terms if t.has(*self.q) and t.has(*self.p)]
+        if both and e.is_polynomial(*self.p):
+            # Only terms in both q and p can cancel on expansion; expanding all of
+            # H can blow up (nested powers of q) and hang before any size check.
+            terms = [t for t in terms if t not in both] + list(sp.Add.make_args(sp.expand(sp.Add(*both))))
+        for term in terms:
             has_q = any(term.has(s) for s in self.q)
             has_p = any(term.has(s) for s in self.p)
             if has_q and has_p:
@@ -162,23 +196,34 @@ class Hamiltonian:
             return (sp.Add(*ha), sp.Add(*hb))
         return (self.expr / 2, self.expr / 2)
 
+    def with_params_folded(self):
+        """The same H with its parameters replaced by their values (constants in C)."""
+        sub = {s: sp.Float(v, 17) for s, v in self.params.items()}
+        split = None if self.split is None else [e.xreplace(sub) for e in self.split]
+        return Hamiltonian(self.expr.xreplace(sub), self.q, self.p, split=split, name=self.name)
+
     def param_symbols(self):
         return tuple(self.params)
 
     def param_vector(self, overrides=None):
         """Parameter values in declaration order, with overrides by Symbol or name."""
         vals = dict(self.params)
+        if overrides is not None and not isinstance(overrides, dict):
+            raise InputError(f"params must be a dict {{name or Symbol: value}}, got {type(overrides).__name__}")
+        by_name = {str(s): s for s in self.params}
         for k, v in (overrides or {}).items():
-            sym = sp.Symbol(k) if isinstance(k, str) else k
+            sym = by_name.get(k) if isinstance(k, str) else k
             if sym not in vals:
                 known = ", ".join(str(s) for s in self.params) or "none"
-                raise HamiltonianError(f"unknown parameter {k!r}; this Hamiltonian has: {known}")
+                raise InputError(f"unknown parameter {k!r}; this Hamiltonian has: {known}")
+            if isinstance(v, (str, bytes, complex)):
+                raise InputError(f"parameter {k} must be a real number, got {v!r}")
             try:
                 vals[sym] = float(v)
             except (TypeError, ValueError):
-                raise HamiltonianError(f"parameter {k} has non-numeric value {v!r}")
+                raise InputError(f"parameter {k} must be a real number, got {v!r}")
             if vals[sym] != vals[sym] or abs(vals[sym]) == float("inf"):
-                raise HamiltonianError(f"parameter {k} has non-finite value {v!r}")
+                raise InputError(f"parameter {k} has non-finite value {v!r}; give a finite number")
         return [vals[s] for s in self.params]
 
     def __repr__(self):

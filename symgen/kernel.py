@@ -109,7 +109,7 @@ def _buf(a):
 class Kernel:
     """A Hamiltonian compiled with one scheme in one mode."""
 
-    def __init__(self, ham, scheme="gl4", mode="symbolic", events=None):
+    def __init__(self, ham, scheme="gl4", mode="symbolic", events=None, hessian=True):
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
         if mode not in MODES:
@@ -119,10 +119,13 @@ class Kernel:
         self.events = tuple(events or ())
         # the generated source is cached under a hash of its inputs, so that a
         # kernel already built loads without running sympy at all
-        key = build.source_key(ham, self.scheme.parts, mode, self.events)
+        # hessian=False: only fixed-point iteration and explicit schemes can run
+        # (symbolic mode; autodiff Hessians cost nothing until called)
+        self.hessian = bool(hessian) or mode != "symbolic"
+        key = build.source_key(ham, self.scheme.parts, mode, self.events) + ("" if self.hessian else "-nohess")
         cached = build.load_source(key)
         if cached is None:
-            source, flops = generate(ham, self.scheme.parts, mode)
+            source, flops = generate(ham, self.scheme.parts, mode, hessian=self.hessian)
             if self.events:
                 source += "\n" + cprint.events_function(ham, self.events)
             build.store_source(key, source, flops)
@@ -140,6 +143,9 @@ class Kernel:
     def _solver(self, solver):
         if solver not in SOLVERS:
             raise InputError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
+        if solver == "newton" and self.scheme.implicit and not self.hessian:
+            raise InputError("this kernel was compiled without Hessians (hessian=False): "
+                             "use solver='fixed_point' or compile with hessian=True")
         if solver == "fixed_point" and not self.scheme.name.startswith("gl"):
             raise InputError(f"solver='fixed_point' is implemented for the Gauss-Legendre schemes "
                              f"(gl2, gl4, gl6), not {self.scheme.name}")
@@ -306,18 +312,23 @@ def _run_cancellable(call, cancel, poll):
         raise error[0]
 
 
-def generate(ham, parts, mode):
+def generate(ham, parts, mode, hessian=True):
     """The generated header for a Hamiltonian: (C source, flops per part)."""
     if mode == "symbolic":
-        return cprint.symbolic_header(ham, parts)
+        return cprint.symbolic_header(ham, parts, hessian=hessian)
     from . import autodiff
     return autodiff.autodiff_header(ham, parts)
 
 
-def compile(ham, scheme="gl4", mode="symbolic", events=None):
+def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_params=False):
     """Generate, compile (or fetch from the cache) and load a kernel. events: sympy
-    expressions of the objects a ray can meet (see Kernel.trace)."""
+    expressions of the objects a ray can meet (see Kernel.trace). hessian=False
+    skips the Hessian code (fixed-point iteration and explicit schemes only).
+    fold_params=True prints the parameters' values into the code as constants
+    (then they cannot be changed without recompiling)."""
     from .hamiltonian import Hamiltonian
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
-    return Kernel(ham, scheme=scheme, mode=mode, events=events)
+    if fold_params:
+        ham = ham.with_params_folded()
+    return Kernel(ham, scheme=scheme, mode=mode, events=events, hessian=hessian)

@@ -6,20 +6,21 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from .schemes import get as get_scheme
 from .errors import InputError
 from .kernel import Kernel
 
 _kernels = {}
 
 
-def scene_kernel(scene, scheme, mode):
+def scene_kernel(scene, scheme, mode, hessian=True):
     """The kernel of a scene's traced Hamiltonian with its objects as events,
     built once per process (and cached on disk across processes)."""
     key = (sp.srepr(scene.traced.expr), tuple(map(str, scene.traced.q)), tuple(map(str, scene.traced.p)),
-           tuple(sp.srepr(o.expr) for o in scene.objects), scheme, mode)
+           tuple(sp.srepr(o.expr) for o in scene.objects), scheme, mode, hessian)
     if key not in _kernels:
         _kernels[key] = Kernel(scene.traced, scheme=scheme, mode=mode,
-                               events=[o.expr for o in scene.objects])
+                               events=[o.expr for o in scene.objects], hessian=hessian)
     return _kernels[key]
 
 
@@ -87,9 +88,10 @@ def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, ma
     if np.any(norms == 0):
         raise InputError("directions contain a zero vector")
     directions = directions / norms
-    k = scene_kernel(scene, scheme, mode)
     if solver == "auto":
         solver = "fixed_point" if scheme.startswith("gl") else "newton"
+    # only what the render needs: no Hessian code when nothing will call it
+    k = scene_kernel(scene, scheme, mode, hessian=get_scheme(scheme).implicit and solver == "newton")
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
     res = k.trace(q0, p0, dt=dt or scene.dt, max_steps=max_steps or scene.max_steps,

@@ -157,3 +157,24 @@ def test_user_symbol_names_never_reach_c():
     assert "rm -rf" not in k.source and "reboot" not in k.source and "stdio" not in k.source
     r = k.integrate([1.0], [0.0], dt=0.01, steps=100)
     assert abs(k.energy(r.q, r.p) - 1.0) < 1e-12
+
+
+def test_folded_parameters_give_the_same_numbers(readme_ham):
+    H, lam = readme_ham
+    runtime = symgen.compile(H, scheme="gl4")
+    folded = symgen.compile(H, scheme="gl4", fold_params=True)
+    assert "par[0]" in runtime.source and "par[0]" not in folded.source
+    q0, p0 = np.array([[0.1, 0.2]]), np.array([[0.0, 0.1]])
+    a = runtime.integrate(q0, p0, dt=0.01, steps=200)
+    b = folded.integrate(q0, p0, dt=0.01, steps=200)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-14)
+
+
+def test_kernel_without_hessians_refuses_newton(readme_ham):
+    k = symgen.compile(readme_ham[0], scheme="gl4", hessian=False)
+    assert "sg_hess_0" not in k.source
+    r = k.integrate([0.1, 0.2], [0.0, 0.1], dt=0.01, steps=100, solver="fixed_point")
+    ref = symgen.compile(readme_ham[0], scheme="gl4").integrate([0.1, 0.2], [0.0, 0.1], dt=0.01, steps=100)
+    np.testing.assert_allclose(r.q, ref.q, atol=1e-14)
+    with pytest.raises(symgen.InputError, match="without Hessians"):
+        k.integrate([0.1, 0.2], [0.0, 0.1], dt=0.01, steps=10)
