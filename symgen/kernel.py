@@ -112,6 +112,8 @@ class Kernel:
     def __init__(self, ham, scheme="gl4", mode="symbolic", events=None, hessian=True):
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
+        if self.scheme.requires_separable:
+            _check_separable(ham, self.scheme.name)
         if mode not in MODES:
             raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         self.mode = mode
@@ -310,6 +312,17 @@ def _run_cancellable(call, cancel, poll):
         poll()
     if error:
         raise error[0]
+
+
+def _check_separable(ham, name):
+    """The explicit splitting schemes drift with dT/dp of part 1 and kick with
+    dV/dq of part 2: both must be what Hamiltonian.parts() returns."""
+    ha, hb = ham.parts()
+    if not (ham.structure.separable and not ha.has(*ham.q) and not hb.has(*ham.p)):
+        raise InputError(
+            f"scheme {name!r} is explicit and needs a separable H = T(p) + V(q), split as "
+            f"(T, V) with both parts nonzero; {ham.name} is not: use gl4 or s4-sym, "
+            f"which work for any H")
 
 
 def generate(ham, parts, mode, hessian=True):

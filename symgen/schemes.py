@@ -33,6 +33,7 @@ class Scheme:
     macro: str
     description: str
     paper_order: int | None = None  # the order the paper claims, where it claims one
+    requires_separable: bool = False  # explicit splitting: only for H = T(p) + V(q)
 
     @property
     def implicit(self):
@@ -60,6 +61,18 @@ _SCHEMES = [
            "3-stage Gauss-Legendre"),
     Scheme("rk4", 4, 4, 4, 0, False, lambda n: 4, "4", "", (0,), "RK4",
            "classical Runge-Kutta, the non-symplectic reference of Fig. 2"),
+    # Explicit splitting methods for H = T(p) + V(q) only (templates/sg_explicit.h):
+    # one evaluation per drift and per kick, nothing merged; stages = kicks per step.
+    Scheme("sv", 2, 2, 1, 0, True, lambda n: 3, "3", "", (0, 1, 2), "SV",
+           "Stormer-Verlet (leapfrog) drift-kick-drift; explicit, needs H = T(p) + V(q)", requires_separable=True),
+    Scheme("yoshida4", 4, 4, 3, 0, True, lambda n: 7, "7", "", (0, 1, 2), "YOSHIDA4",
+           "Forest-Ruth/Yoshida (1990) triple jump of Stormer-Verlet; explicit, needs H = T(p) + V(q)", requires_separable=True),
+    Scheme("bm4", 4, 4, 6, 0, True, lambda n: 13, "13", "", (0, 1, 2), "BM4",
+           "Blanes-Moan (2002) 6-stage order-4 PRK S6; explicit, needs H = T(p) + V(q)", requires_separable=True),
+    Scheme("yoshida6", 6, 6, 7, 0, True, lambda n: 15, "15", "", (0, 1, 2), "YOSHIDA6",
+           "Yoshida (1990) 7-stage order-6 solution A over Stormer-Verlet; explicit, needs H = T(p) + V(q)", requires_separable=True),
+    Scheme("kl6", 6, 6, 9, 0, True, lambda n: 19, "19", "", (0, 1, 2), "KL6",
+           "Kahan-Li (1997) s9odr6a, 9-stage order 6 over Stormer-Verlet; explicit, needs H = T(p) + V(q)", requires_separable=True),
 ]
 REGISTRY = {s.name: s for s in _SCHEMES}
 

@@ -32,6 +32,17 @@ static inline int sg_step(double *q, double *p, const double *par, double h, con
     (void)o; (void)t; (void)mem;
     return sg_rk4_step(q, p, par, h, c);
 }
+#elif defined(SG_SCHEME_SV) || defined(SG_SCHEME_YOSHIDA4) || defined(SG_SCHEME_BM4) || \
+      defined(SG_SCHEME_YOSHIDA6) || defined(SG_SCHEME_KL6)
+#  include "sg_explicit.h"
+typedef int sg_scheme_ctx;
+static void sg_scheme_init(sg_scheme_ctx *t) { *t = 0; }
+static inline int sg_step(double *q, double *p, const double *par, double h, const sg_options *o,
+                          sg_counters *c, const sg_scheme_ctx *t, double *mem)
+{
+    (void)o; (void)t; (void)mem;
+    return sg_explicit_step(q, p, par, h, c);
+}
 #else
 #  include "sg_compose.h"
 typedef int sg_scheme_ctx;

@@ -8,12 +8,14 @@ from symgen.schemes import REGISTRY
 
 ALL = list(REGISTRY)
 SYMPLECTIC = [s for s in ALL if REGISTRY[s].symplectic]
+ANY_H = [s for s in ALL if not REGISTRY[s].requires_separable]
 
 # Orders measured on a separable H (every Euler substep of the splitting is then
 # an exact flow) and on H = 1/2 n(q)|p|^2, whose split parts are not exactly
 # solvable: there the paper's s2, s4, s4-9 fall to order 1 (see README).
 ORDER_SEPARABLE = {"euler": 1, "s2": 2, "s4": 4, "s4-9": 4, "s2-sym": 2, "s4-sym": 4,
-                   "gl2": 2, "gl4": 4, "gl6": 6, "rk4": 4}
+                   "gl2": 2, "gl4": 4, "gl6": 6, "rk4": 4,
+                   "sv": 2, "yoshida4": 4, "bm4": 4, "yoshida6": 6, "kl6": 6}
 ORDER_NONSEPARABLE = dict(ORDER_SEPARABLE, s2=1, s4=1, **{"s4-9": 1})
 
 
@@ -46,7 +48,7 @@ def test_convergence_order_separable(get_kernel, scheme):
     assert abs(order - ORDER_SEPARABLE[scheme]) <= 0.1, (order, errs)
 
 
-@pytest.mark.parametrize("scheme", ALL)
+@pytest.mark.parametrize("scheme", ANY_H)
 def test_convergence_order_nonseparable(get_kernel, scheme):
     order, errs = _orders_case(get_kernel, "optical", [0.3, 0.2], [0.5, -0.4], 2.0, scheme)
     assert abs(order - ORDER_NONSEPARABLE[scheme]) <= 0.1, (order, errs)
@@ -59,7 +61,7 @@ def test_harmonic_oscillator_exact(get_kernel, scheme):
     q0, p0 = np.array([1.0]), np.array([0.5])
     k = get_kernel("harmonic", scheme)
     errs = []
-    for dt in ((0.2, 0.1) if scheme == "gl6" else (0.02, 0.01)):
+    for dt in ((0.2, 0.1) if ORDER_SEPARABLE[scheme] == 6 else (0.02, 0.01)):
         r = k.integrate(q0, p0, dt=dt, steps=int(round(10 / dt)))
         qe, pe = exact.harmonic(q0, p0, 10.0)
         errs.append(max(abs(r.q[0] - qe[0]), abs(r.p[0] - pe[0])))
@@ -117,7 +119,7 @@ def _step_jacobian(k, x0, dt, h=2e-3):
 
 @pytest.mark.parametrize("scheme", ALL)
 def test_symplecticity_of_one_step(get_kernel, scheme):
-    k = get_kernel("optical", scheme)
+    k = get_kernel("henon_heiles" if REGISTRY[scheme].requires_separable else "optical", scheme)
     x0 = np.array([0.3, 0.2, 0.5, -0.4])
     M = _step_jacobian(k, x0, dt=0.2)
     d = k.dim
@@ -132,7 +134,7 @@ def test_symplecticity_of_one_step(get_kernel, scheme):
 @pytest.mark.parametrize("scheme", ALL)
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_counts_equal_the_cost_formula(get_kernel, scheme, n):
-    k = get_kernel("optical", scheme)
+    k = get_kernel("henon_heiles" if REGISTRY[scheme].requires_separable else "optical", scheme)
     r = k.integrate(np.tile([0.3, 0.2], (3, 1)), np.tile([0.5, -0.4], (3, 1)),
                     dt=0.01, steps=7, newton_fixed=n)
     assert np.all(r.evaluations == 7 * REGISTRY[scheme].cost(n))
