@@ -17,7 +17,8 @@ checks, the copies of q and p and the allocation (first touch) of fresh output
 arrays; the "C loop" columns call the same C entry point, sg_derivatives,
 through cffi on buffers allocated once, so they time the loop over the points
 (and the stores of the results) alone. One thread: sg_derivatives is a plain
-loop. Flops per point are the
+loop. Without --quick a last table gives the seconds to generate each header
+(sympy) and to compile it, with an empty cache. Flops per point are the
 counts of the generated code (Kernel.flops, see symgen/autodiff.py for the
 counting rule of the dual code and symgen/cprint.py for the symbolic one).
 """
@@ -29,6 +30,7 @@ import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import symgen  # noqa: E402
 from symgen import build, models  # noqa: E402
+from symgen.schemes import get as get_scheme  # noqa: E402
 from symgen import kernel as kernel_mod  # noqa: E402
 
 
@@ -118,6 +121,8 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=None)
     ap.add_argument("--scheme", default="gl4", help="scheme compiled into the kernels (default gl4)")
+    ap.add_argument("--build-scheme", default="s2",
+                    help="scheme for the generation/compile time table (default s2: H, HA, HB)")
     args = ap.parse_args(argv)
     n = args.points or (20000 if args.quick else 100000)
     repeats = args.repeats or (3 if args.quick else 11)
@@ -166,6 +171,35 @@ def main(argv=None):
         print(f"| {label} | " + " | ".join(f"{x:.2f}" for x in r) + " |")
     print()
     print("ratios are autodiff / symbolic: above 1, autodiff is slower or does more flops")
+    if not args.quick:
+        print()
+        build_times(args.build_scheme)
+
+
+def build_times(scheme_name):
+    """Seconds to generate the header (sympy) and to compile it (cold cache)."""
+    sch = get_scheme(scheme_name)
+    print(f"# time to a kernel for scheme {scheme_name} (parts {list(sch.parts)}), "
+          "one run each, empty cache")
+    print("| Hamiltonian | mode | generate s | compile s |")
+    print("| --- | --- | ---: | ---: |")
+    old = os.environ.get("SYMGEN_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="sg-bench-") as tmp:
+        os.environ["SYMGEN_CACHE_DIR"] = tmp
+        try:
+            for label, ham in cases():
+                for mode in ("symbolic", "autodiff"):
+                    t0 = time.perf_counter()
+                    src, _ = kernel_mod.generate(ham, sch.parts, mode)
+                    t1 = time.perf_counter()
+                    build.build(src, (f"SG_SCHEME_{sch.macro}",))
+                    t2 = time.perf_counter()
+                    print(f"| {label} | {mode} | {t1 - t0:.2f} | {t2 - t1:.2f} |")
+        finally:
+            if old is None:
+                os.environ.pop("SYMGEN_CACHE_DIR", None)
+            else:
+                os.environ["SYMGEN_CACHE_DIR"] = old
 
 
 if __name__ == "__main__":

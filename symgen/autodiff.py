@@ -394,6 +394,10 @@ def part_functions(expr, q, p, tag, hessian=True, full=False):
                f"    double *restrict dq, double *restrict dp)\n{{\n{unused}")
     out.extend(g.lines)
     out.append("    sg_d1_gradient(&r, dq, dp);\n}\n")
+    # No sg_grad_lanes: inside an `omp simd` loop over the rays of a packet gcc
+    # 12 does not vectorise the dual code (it ran slower, 40 against 27 ns per
+    # Schwarzschild gradient, than templates/sg_packet.h's gather / scalar call
+    # / scatter fallback, which is therefore used).
 
     if hessian:
         h = DualCode(expr, q, p, order=2, full=full)
@@ -429,5 +433,5 @@ def autodiff_header(ham, parts=(0,), hessian=True, full_hessian=None):
                       + (f", Hessian {fl['hess']}" if hessian else "")
                       + f" (dual numbers, SG_NV = {2 * ham.dim}) */\n" + src)
         flops[tag] = fl
-    chunks.append(cprint.dispatchers(sorted(parts)))
+    chunks.append(cprint.dispatchers(sorted(parts), hessian=hessian))
     return "\n".join(chunks), flops

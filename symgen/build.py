@@ -111,7 +111,10 @@ def toolchain() -> dict:
     f = cache_root() / f"toolchain-{key}.json"
     try:
         tc = json.loads(f.read_text())
-    except (OSError, ValueError):
+        if not (os.access(tc["cc"], os.X_OK) and isinstance(tc["flags"], list)
+                and int(tc["simd"]) in (1, 2, 4, 8, 16) and isinstance(tc["version"], str)):
+            raise ValueError("stale or corrupted toolchain record: probe again")
+    except (OSError, ValueError, KeyError, TypeError):
         cc, ver = _probe_compiler()
         flags = _probe_flags(cc)
         tc = {"cc": cc, "version": ver, "flags": flags, "simd": _probe_simd(cc, flags)}
@@ -150,9 +153,9 @@ def cache_root() -> Path:
     root = Path(os.environ.get("SYMGEN_CACHE_DIR") or Path.home() / ".cache" / "symgen")
     try:
         root.mkdir(parents=True, exist_ok=True)
-        probe = root / f".write-test-{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
+        fd, probe = tempfile.mkstemp(dir=root, prefix=".write-test-")
+        os.close(fd)
+        os.unlink(probe)
         return root
     except OSError as e:
         fallback = Path(tempfile.gettempdir()) / f"symgen-cache-{os.getuid()}"
@@ -195,8 +198,10 @@ def load_source(key):
     f = cache_root() / "sources" / f"{key}.json"
     try:
         data = json.loads(f.read_text())
+        if hashlib.sha256(data["source"].encode()).hexdigest() != data["sha256"]:
+            return None   # corrupted: regenerate (and overwrite)
         return data["source"], {int(k): v for k, v in data["flops"].items()}
-    except (OSError, ValueError, KeyError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
 
 
@@ -204,7 +209,8 @@ def store_source(key, source, flops):
     d = cache_root() / "sources"
     d.mkdir(parents=True, exist_ok=True)
     tmp = d / f".{key}.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps({"source": source, "flops": flops}))
+    tmp.write_text(json.dumps({"source": source, "flops": flops,
+                               "sha256": hashlib.sha256(source.encode()).hexdigest()}))
     os.replace(tmp, d / f"{key}.json")
 
 
@@ -253,7 +259,10 @@ def build(generated: str, defines: tuple) -> tuple:
         logfile.write_text(" ".join(cmd) + "\n\n" + r.stdout + r.stderr)
         if r.returncode != 0:
             tmp.unlink(missing_ok=True)
-            tail = "\n".join((r.stderr or r.stdout).splitlines()[-20:])
+            lines = (r.stderr or r.stdout).splitlines()   # from the first error: later ones follow from it
+            first = next((i for i, line in enumerate(lines) if "error" in line.lower()), 0)
+            more = len(lines) - first - 20
+            tail = "\n".join(lines[first:first + 20]) + (f"\n... ({more} more lines in the log)" if more > 0 else "")
             raise BuildError(f"the C compiler failed on the generated kernel; full log: {logfile}\n{tail}")
         os.replace(tmp, entry / LIBNAME)
         digest_tmp = entry / f".sha256.{os.getpid()}.tmp"

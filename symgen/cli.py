@@ -115,7 +115,7 @@ def main(argv=None):
 
     g = sub.add_parser("generate", help="write the generated C of the built-in models")
     g.add_argument("directory", nargs="?", default="generated")
-    g.add_argument("--modes", nargs="+", default=["symbolic"])
+    g.add_argument("--modes", nargs="+", default=["symbolic", "autodiff"])
     g.set_defaults(func=cmd_generate)
 
     f = sub.add_parser("figures", help="render the README's pictures (paper Fig. 2, 3, 4, 6)")

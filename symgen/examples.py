@@ -11,7 +11,7 @@ from . import kernel, models
 EXAMPLES = [("schwarzschild", (0,)), ("mirage", (0, 1, 2)), ("fisheye", (0,)), ("kepler", (0,))]
 
 
-def generated_files(modes=("symbolic",)) -> dict:
+def generated_files(modes=("symbolic", "autodiff")) -> dict:
     out = {}
     for name, parts in EXAMPLES:
         for mode in modes:
@@ -20,7 +20,7 @@ def generated_files(modes=("symbolic",)) -> dict:
     return out
 
 
-def write_generated(directory="generated", modes=("symbolic",)) -> list:
+def write_generated(directory="generated", modes=("symbolic", "autodiff")) -> list:
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     written = []

@@ -122,8 +122,7 @@ class Kernel:
         # the generated source is cached under a hash of its inputs, so that a
         # kernel already built loads without running sympy at all
         # hessian=False: only fixed-point iteration and explicit schemes can run
-        # (symbolic mode; autodiff Hessians cost nothing until called)
-        self.hessian = bool(hessian) or mode != "symbolic"
+        self.hessian = bool(hessian)
         key = build.source_key(ham, self.scheme.parts, mode, self.events) + ("" if self.hessian else "-nohess")
         cached = build.load_source(key)
         if cached is None:
@@ -330,7 +329,7 @@ def generate(ham, parts, mode, hessian=True):
     if mode == "symbolic":
         return cprint.symbolic_header(ham, parts, hessian=hessian)
     from . import autodiff
-    return autodiff.autodiff_header(ham, parts)
+    return autodiff.autodiff_header(ham, parts, hessian=hessian)
 
 
 def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_params=False):
