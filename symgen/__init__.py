@@ -10,4 +10,5 @@ __version__ = "0.1.0"
 from . import scenes
 from .render.camera import Camera
 from .render.render import render
+from .report import cost_report
 from .tracing import trace

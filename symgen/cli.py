@@ -127,16 +127,21 @@ def main(argv=None):
     c.add_argument("action", choices=["info", "clear"])
     c.set_defaults(func=cmd_cache)
 
+    from .bench import add_bench_parser
+    from .report import add_cost_parser
+    add_cost_parser(sub)
+    add_bench_parser(sub)
+
     args = ap.parse_args(argv)
     try:
-        args.func(args)
+        code = args.func(args)
     except SymgenError as e:
         print(f"symgen: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("\nsymgen: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return code or 0
 
 
 if __name__ == "__main__":

@@ -48,6 +48,13 @@ def _check_size(expr, what):
             "or raise symgen.cprint.MAX_OPS")
 
 
+def _cheap_to_expand(exprs, max_power=16):
+    """False if expanding would multiply out a sum raised to a large power
+    ((x + p)**10**9 from a scene file would hang sympy.expand)."""
+    return not any(isinstance(a, sp.Pow) and a.base.is_Add and a.exp.is_Integer and abs(a.exp) > max_power
+                   for e in exprs for a in sp.preorder_traversal(e))
+
+
 @dataclass(frozen=True)
 class Structure:
     """What the code generator may exploit."""
@@ -160,7 +167,7 @@ class Hamiltonian:
         mixed = False
         terms = sp.Add.make_args(e)
         both = [t for t in terms if t.has(*self.q) and t.has(*self.p)]
-        if both and e.is_polynomial(*self.p):
+        if both and e.is_polynomial(*self.p) and _cheap_to_expand(both):
             # Only terms in both q and p can cancel on expansion; expanding all of
             # H can blow up (nested powers of q) and hang before any size check.
             terms = [t for t in terms if t not in both] + list(sp.Add.make_args(sp.expand(sp.Add(*both))))
@@ -188,7 +195,8 @@ class Hamiltonian:
         st = self.structure
         if st.separable and st.kinetic != 0 and st.potential != 0:
             return (st.kinetic, st.potential)
-        terms = sp.Add.make_args(sp.expand(self.expr)) if self.expr.is_polynomial(*self.p) \
+        terms = sp.Add.make_args(sp.expand(self.expr)) \
+            if self.expr.is_polynomial(*self.p) and _cheap_to_expand([self.expr]) \
             else sp.Add.make_args(self.expr)
         ha = [t for t in terms if t.has(self.p[0])]
         hb = [t for t in terms if not t.has(self.p[0])]

@@ -34,8 +34,14 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done);
 """
-# Outcome codes of templates/sg_common.h
+# Outcome codes of templates/sg_common.h; -1: not traced (cancelled)
 STATUS = {0: "ok", 1: "newton_failed", 2: "non_finite", 3: "max_steps", 4: "event"}
+_STATUS_NAMES = np.array(["cancelled", "ok", "newton_failed", "non_finite", "max_steps", "event"])
+
+
+def status_names(codes):
+    """Outcome names for an int array of codes (vectorised: renders have millions)."""
+    return _STATUS_NAMES[np.asarray(codes) + 1]
 
 _ffi = cffi.FFI()
 _ffi.cdef(CDEF + CDEF_TRACE)
@@ -65,12 +71,23 @@ class Result:
         return np.asarray(self.status) == "ok"
 
 
-def _as_int(value, name, minimum):
+C_INT_MAX, C_LONG_MAX = 2**31 - 1, 2**63 - 1
+
+
+def _as_int(value, name, minimum, maximum=C_LONG_MAX):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InputError(f"{name} must be an integer, got {value!r}")
     if value < minimum:
         raise InputError(f"{name} must be >= {minimum}, got {value}")
+    if value > maximum:
+        raise InputError(f"{name} must be <= {maximum}, got {value}")
     return int(value)
+
+
+def _real(v):
+    if v is None or isinstance(v, (str, bytes, complex)):
+        raise TypeError(f"not a real number: {v!r}")
+    return float(v)
 
 
 def _as_positive_float(value, name):
@@ -86,11 +103,20 @@ def _as_positive_float(value, name):
 def as_states(x, name, dim):
     """(N, d) C-contiguous float64 copy of x given as (d,) or (N, d); (array, single?)."""
     try:
-        a = np.array(x, dtype=np.float64, order="C", copy=True)
+        raw = np.asarray(x)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be an array of real numbers, got {type(x).__name__}")
-    if np.iscomplexobj(np.asarray(x)):
+    if raw.dtype.kind == "c":
         raise InputError(f"{name} must be real, got a complex array")
+    if raw.dtype.kind == "O":   # e.g. sympy Floats: converted one by one; None, text, complex refused
+        try:
+            raw = np.array([_real(v) for v in raw.ravel()], dtype=np.float64).reshape(raw.shape)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} must be an array of real numbers; it holds {type(x).__name__} "
+                             "with non-numbers (None, text, ...)")
+    elif raw.dtype.kind not in "biuf":
+        raise InputError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
+    a = np.array(raw, dtype=np.float64, order="C", copy=True)
     single = a.ndim == 1
     if single:
         a = a[None, :]
@@ -155,7 +181,7 @@ class Kernel:
     def _threads(self, threads):
         if threads is None:
             return 0
-        return _as_int(threads, "threads", 1)
+        return _as_int(threads, "threads", 1, C_INT_MAX)
 
     # --- public ------------------------------------------------------------------
     def integrate(self, q0, p0, dt, steps, params=None, save_every=None, newton_tol=1e-14,
@@ -172,8 +198,8 @@ class Kernel:
         steps = _as_int(steps, "steps", 0)
         every = 0 if save_every is None else _as_int(save_every, "save_every", 1)
         tol = _as_positive_float(newton_tol, "newton_tol")
-        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1)
-        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1)
+        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX)
+        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX)
         par = self._params(params)
         n = q.shape[0]
         qo, po = np.empty_like(q), np.empty_like(p)
@@ -187,7 +213,7 @@ class Kernel:
                                self._solver(solver), int(bool(guess)), self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
                                c_long(cnt["grad"]), c_long(cnt["hess"]), c_long(cnt["newton"]),
                                c_long(cnt["steps"]), _ffi.from_buffer("int[]", status))
-        st = np.array([STATUS[int(s)] for s in status])
+        st = status_names(status)
         one = (lambda a: a[0]) if single_q else (lambda a: a)
         res = Result(q=one(qo), p=one(po), evaluations=one(cnt["grad"] + cnt["hess"]),
                      gradient_evaluations=one(cnt["grad"]), hessian_evaluations=one(cnt["hess"]),
@@ -244,8 +270,8 @@ class Kernel:
         dt = _as_positive_float(dt, "dt")
         max_steps = _as_int(max_steps, "max_steps", 1)
         tol = _as_positive_float(newton_tol, "newton_tol")
-        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1)
-        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1)
+        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX)
+        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX)
         par = self._params(params)
         n = q.shape[0]
         qo, po = np.empty_like(q), np.empty_like(p)
@@ -268,7 +294,7 @@ class Kernel:
             call = lambda: self._lib.sg_trace(*args, static_chunk)
         _run_cancellable(call, cancel,
                          (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
-        st = np.array([STATUS.get(int(s), "cancelled") for s in status])
+        st = status_names(status)
         return Result(q=qo, p=po, evaluations=cnt["grad"] + cnt["hess"],
                       gradient_evaluations=cnt["grad"], hessian_evaluations=cnt["hess"],
                       newton_iterations=cnt["newton"], steps=cnt["steps"], status=st,

@@ -21,6 +21,21 @@ CONSTANTS = {"pi": sp.pi, "E": sp.E}
 _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
            ast.Div: operator.truediv, ast.Pow: operator.pow}
 MAX_LENGTH = 20000
+MAX_FILE_BYTES = 1_000_000
+MAX_POWER_BITS = 4096   # a numeric power b**e with |e| log2|b| beyond this is refused (9**9**9)
+
+
+def _power(base, exp, text):
+    if isinstance(base, sp.Number) and isinstance(exp, sp.Number) and base not in (0, 1, -1):
+        import math
+        try:
+            bits = abs(float(exp)) * abs(math.log2(abs(float(base))))
+        except (OverflowError, ValueError, TypeError):
+            bits = float("inf")
+        if not bits <= MAX_POWER_BITS:
+            raise InputError(f"the number {base}**{exp} in {text!r} is too large to compute; "
+                             "write the value as a float")
+    return base**exp
 
 
 def parse_expression(text, symbols):
@@ -34,6 +49,8 @@ def parse_expression(text, symbols):
         tree = ast.parse(text.replace("^", "**"), mode="eval")
     except SyntaxError as e:
         raise InputError(f"cannot parse expression {text!r}: {e.msg}")
+    except (RecursionError, MemoryError):
+        raise InputError(f"expression {text[:60]!r}... is nested too deeply to parse; split it up")
 
     def conv(node):
         if isinstance(node, ast.Expression):
@@ -48,6 +65,8 @@ def parse_expression(text, symbols):
                 return CONSTANTS[node.id]
             raise InputError(f"unknown name {node.id!r} in {text!r}; declare it as a coordinate, "
                              "momentum or parameter")
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+            return _power(conv(node.left), conv(node.right), text)
         if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
             return _BINOPS[type(node.op)](conv(node.left), conv(node.right))
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
@@ -58,10 +77,24 @@ def parse_expression(text, symbols):
             if f is None:
                 raise InputError(f"function {node.func.id!r} is not allowed in scene files; "
                                  f"allowed: {', '.join(sorted(FUNCTIONS))}")
-            return f(*[conv(a) for a in node.args])
+            args = [conv(a) for a in node.args]
+            try:
+                return f(*args)
+            except (TypeError, ValueError) as e:
+                raise InputError(f"bad call {node.func.id}(...) in {text!r}: {e}")
         raise InputError(f"{type(node).__name__} is not allowed in scene expressions ({text!r})")
 
-    return conv(tree)
+    try:
+        expr = conv(tree)
+    except RecursionError:
+        raise InputError(f"expression {text[:60]!r}... is nested too deeply; split it up")
+    from .errors import HamiltonianError
+    from .hamiltonian import _free_of_complex
+    try:   # 1/0, 1e400, sqrt(-1): refuse here, with the text, for objects as well as H
+        _free_of_complex(expr, f"expression {text!r}")
+    except HamiltonianError as e:
+        raise InputError(str(e))
+    return expr
 
 
 def _get(table, key, kind, where, default=None, required=True):
@@ -75,15 +108,28 @@ def _get(table, key, kind, where, default=None, required=True):
     return value
 
 
+def _number(table, key, default, where, integer=False):
+    v = table.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int if integer else (int, float)) \
+            or not (abs(v) < float("inf")) or v <= 0:
+        raise InputError(f"{where}: '{key}' must be a positive {'integer' if integer else 'number'}, "
+                         f"got {v!r}")
+    return v if integer else float(v)
+
+
 def load_scene(path):
     """Build a Scene from a TOML file (format: README, "Scene files")."""
     from . import scenes
     from .render.camera import Camera
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise InputError(f"scene file {path} is larger than {MAX_FILE_BYTES} bytes")
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"scene file {path} does not exist")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read scene file {path}: {e}")
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{path}: not valid TOML: {e}")
     hm = _get(data, "hamiltonian", dict, str(path))
@@ -105,7 +151,7 @@ def load_scene(path):
         camera = Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in cam.items()})
     except TypeError as e:
         raise InputError(f"[camera]: {e}")
-    integ = data.get("integration", {})
+    integ = _get(data, "integration", dict, str(path), default={}, required=False)
     start_rule = integ.get("start", "optical")
     traced, spatial = H, list(range(3))
     if start_rule == "optical":
@@ -132,9 +178,11 @@ def load_scene(path):
     shades = {"sky": scenes.shade_sky, "black": None}
     for i, obj in enumerate(_get(data, "objects", list, str(path))):
         where = f"[[objects]] #{i + 1}"
+        if not isinstance(obj, dict):
+            raise InputError(f"{where}: must be a table with 'name' and 'g'")
         shade = obj.get("shade", "black")
         if shade == "checker":
-            fn = scenes.shade_checker(float(obj.get("checker_size", 1.0)))
+            fn = scenes.shade_checker(_number(obj, "checker_size", 1.0, where))
         elif shade in shades:
             fn = shades[shade]
         else:
@@ -142,6 +190,7 @@ def load_scene(path):
         objects.append(scenes.SceneObject(_get(obj, "name", str, where),
                                           parse_expression(_get(obj, "g", str, where), tsym), fn))
     return scenes.Scene(data.get("name", path.stem), data.get("description", str(path)), H, traced,
-                        camera, objects, start, dt=float(integ.get("dt", 0.01)),
-                        max_steps=int(integ.get("max_steps", 20000)), sky=data.get("sky"),
+                        camera, objects, start, dt=_number(integ, "dt", 0.01, "[integration]"),
+                        max_steps=_number(integ, "max_steps", 20000, "[integration]", integer=True),
+                        sky=data.get("sky"),
                         sky_lookup=integ.get("sky_lookup", "direction"))

@@ -3,6 +3,7 @@ ray can meet and what each shows. Built in: the paper's black hole (eq. 11)
 and mirage (eq. 12-13), and Maxwell's fish-eye lens."""
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -68,14 +69,33 @@ class Scene:
             raise InputError(f"object names {sorted(reserved & set(names))} are reserved for outcomes")
         if self.sky_lookup not in ("position", "direction"):
             raise InputError("sky_lookup must be 'position' or 'direction'")
-        if not (np.isfinite(self.dt) and self.dt > 0):
+        if not (_finite("scene dt", self.dt) > 0):
             raise InputError(f"scene dt must be finite and > 0, got {self.dt}")
-        if int(self.max_steps) < 1:
-            raise InputError(f"max_steps must be >= 1, got {self.max_steps}")
-        self.sky = sky_from_spec(self.sky)
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, numbers.Integral) \
+                or self.max_steps < 1:
+            raise InputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        try:
+            self.sky = sky_from_spec(self.sky)
+        except (ValueError, TypeError, OSError) as e:   # InputError is a ValueError: kept as is
+            raise e if isinstance(e, InputError) else InputError(f"sky: {e}") from e
 
     def with_camera(self, camera):
         return _replace(self, camera=camera)
+
+
+def _finite(name, value):
+    """value as a float, or InputError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _camera(camera, default):
+    if camera is None:
+        return default()
+    if not isinstance(camera, Camera):
+        raise InputError(f"camera must be a symgen.Camera, got {type(camera).__name__}")
+    return camera
 
 
 def _replace(scene, **kw):
@@ -171,12 +191,12 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     g = r^2 / (r + 5 rg): the affine step is ~ r / 5 near the hole and grows
     like r far from it (measured: 3.3x fewer steps than a constant step at
     equal accuracy; README, "Step control")."""
-    if not (np.isfinite(rg) and rg >= 0):
+    if not (_finite("rg", rg) >= 0):
         raise InputError(f"rg must be finite and >= 0, got {rg}")
-    camera = camera or Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
-                              fov_deg=60, width=400, height=400)
+    camera = _camera(camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
+                                            fov_deg=60, width=400, height=400))
     r_cam = float(np.linalg.norm(camera.position))
-    if not (sky_radius > r_cam):
+    if not (_finite("sky_radius", sky_radius) > r_cam):
         raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance {r_cam:.6g}")
     if r_cam <= rg:
         raise InputError(f"the camera (r = {r_cam:.6g}) is inside the horizon rg = {rg}")
@@ -197,7 +217,7 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     if rg > 0:
         objects.append(SceneObject("captured", r - rg, None))
     return Scene("schwarzschild", "black hole, paper eq. 11 (Kerr-Schild coordinates)", full, traced,
-                 camera, objects, start, dt=dt or 0.04, max_steps=max_steps, sky=sky,
+                 camera, objects, start, dt=0.04 if dt is None else dt, max_steps=max_steps, sky=sky,
                  sky_lookup="position", time_transform=g, info={"rg": rg, "sky_radius": sky_radius})
 
 
@@ -230,12 +250,19 @@ def mirage(camera=None, ground=-0.3, temperature=0.3, ripple=0.03, sky_radius=30
     the plane z = sky_height and the cylinder at horizontal distance
     sky_radius: n of eq. 13 falls below zero above z = (0.85/b)^(1/3), so the
     medium must end before that height."""
-    if not (np.isfinite(ground) and ground < 0):
+    if not (_finite("ground", ground) < 0):
         raise InputError(f"ground must be below the camera (< 0), got {ground}")
-    camera = camera or Camera(position=(0, 0, 0), look_at=(10, 0, -0.6), up=(0, 0, 1),
-                              fov_deg=40, width=400, height=300)
+    for name, v in (("temperature", temperature), ("ripple", ripple), ("sky_height", sky_height)):
+        _finite(name, v)
+    if not (_finite("sky_radius", sky_radius) > 0):
+        raise InputError(f"sky_radius must be > 0, got {sky_radius}")
+    camera = _camera(camera, lambda: Camera(position=(0, 0, 0), look_at=(10, 0, -0.6), up=(0, 0, 1),
+                                            fov_deg=40, width=400, height=300))
     if camera.position[2] <= ground:
         raise InputError("the camera is below the ground plane")
+    if not (camera.position[2] < sky_height and np.hypot(*camera.position[:2]) < sky_radius):
+        raise InputError(f"the camera must be inside the sky (below z = sky_height = {sky_height}, "
+                         f"within sky_radius = {sky_radius} of the z axis)")
     H = models.mirage(b=temperature, c=ripple)
     x, y, z = H.q
     if temperature > 0 and not sky_height < (0.85 / temperature) ** (1 / 3):
@@ -243,7 +270,7 @@ def mirage(camera=None, ground=-0.3, temperature=0.3, ripple=0.03, sky_radius=30
     objects = [SceneObject("ground", z - ground, shade_checker(0.5)),
                SceneObject("sky", sp.Min(sky_height - z, sky_radius - sp.sqrt(x**2 + y**2)), shade_sky)]
     return Scene("mirage", "mirage over a hot pavement, paper eq. 12-13", H, H, camera, objects,
-                 _optical_start(H), dt=dt or 0.1, max_steps=max_steps, sky=sky,
+                 _optical_start(H), dt=0.1 if dt is None else dt, max_steps=max_steps, sky=sky,
                  sky_lookup="direction", info={"ground": ground, "temperature": temperature})
 
 
@@ -253,19 +280,27 @@ def fisheye(camera=None, radius=1.0, ball=0.15, sky_radius=6.0, sky=None, dt=Non
     all rays from a point x0 meet again at its conjugate -R^2 x0/|x0|^2. A
     checkered ball sits at the conjugate of the camera, so every ray ends on
     it or, on a circle too large, on the sky."""
-    camera = camera or Camera(position=(-2, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
-                              fov_deg=90, width=300, height=300)
+    for name, v in (("radius", radius), ("ball", ball)):
+        if not (_finite(name, v) > 0):
+            raise InputError(f"{name} must be > 0, got {v}")
+    camera = _camera(camera, lambda: Camera(position=(-2, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
+                                            fov_deg=90, width=300, height=300))
     x0 = np.array(camera.position, dtype=float)
     if np.linalg.norm(x0) == 0:
         raise InputError("the fish-eye camera must not sit at the lens centre")
+    if not (_finite("sky_radius", sky_radius) > np.linalg.norm(x0)):
+        raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance "
+                         f"{np.linalg.norm(x0):.6g} from the lens centre")
     c = -radius**2 * x0 / np.dot(x0, x0)
+    if not np.linalg.norm(x0 - c) > ball:
+        raise InputError(f"the camera is inside the ball (radius {ball}) at the conjugate point {c.tolist()}")
     H = models.fisheye(radius)
     x, y, z = H.q
     objects = [SceneObject("ball", sp.sqrt((x - c[0])**2 + (y - c[1])**2 + (z - c[2])**2) - ball,
                            shade_globe(c)),
                SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky)]
     return Scene("fisheye", "Maxwell's fish-eye lens: rays are exact circles", H, H, camera, objects,
-                 _optical_start(H), dt=dt or 0.01, max_steps=max_steps, sky=sky,
+                 _optical_start(H), dt=0.01 if dt is None else dt, max_steps=max_steps, sky=sky,
                  sky_lookup="direction", info={"radius": radius, "conjugate": c.tolist()})
 
 

@@ -24,8 +24,20 @@ def scene_kernel(scene, scheme, mode, hessian=True):
     return _kernels[key]
 
 
+_energies = {}
+
+
 def _energy_function(scene):
-    """Physical H on the traced state (numpy), for the per-ray energy drift."""
+    """Physical H on the traced state (numpy), for the per-ray energy drift;
+    lambdified once per Hamiltonian and parameter set."""
+    key = (sp.srepr(scene.hamiltonian.expr), sp.srepr(scene.traced.expr),
+           tuple(sorted((str(s), v) for s, v in scene.traced.params.items())))
+    if key not in _energies:
+        _energies[key] = _make_energy_function(scene)
+    return _energies[key]
+
+
+def _make_energy_function(scene):
     ham = scene.traced
     base = scene.hamiltonian
     # the traced H may be time-transformed: use the physical one, reduced alike
@@ -94,7 +106,8 @@ def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, ma
     k = scene_kernel(scene, scheme, mode, hessian=get_scheme(scheme).implicit and solver == "newton")
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
-    res = k.trace(q0, p0, dt=dt or scene.dt, max_steps=max_steps or scene.max_steps,
+    res = k.trace(q0, p0, dt=scene.dt if dt is None else dt,
+                  max_steps=scene.max_steps if max_steps is None else max_steps,
                   params={str(s): v for s, v in scene.traced.params.items()},
                   threads=threads, progress=progress, newton_tol=newton_tol,
                   newton_maxiter=newton_maxiter, solver=solver)

@@ -84,17 +84,22 @@ static inline int sg_lu_solve(int n, double *a, double *b)
 }
 
 /* Newton stopping rule. nrm: the update's max-norm scaled by max(1, |x|).
- * Returns 1 converged, 0 go on, -1 failed. Converged when the update falls
+ * Returns 1 converged, 0 go on, -1 failed, -2 the update is not finite. Converged when the update falls
  * below tol, or when it stops shrinking at round-off level (Hairer's rule:
  * further iterations would only stir round-off). */
 static inline int sg_newton_verdict(const sg_options *o, int it, double nrm, double prev)
 {
+    if (!isfinite(nrm)) return -2;
     if (o->fixed > 0) return it >= o->fixed ? 1 : 0;
-    if (!isfinite(nrm)) return -1;
     if (nrm <= o->tol) return 1;
     if (it >= 2 && nrm >= prev && nrm < 1e-10) return 1;
     if (it >= o->maxiter) return -1;
     return 0;
+}
+
+static inline int sg_verdict_status(int v)
+{
+    return v == -2 ? SG_NON_FINITE : SG_NEWTON_FAILED;
 }
 
 static inline double sg_scaled_norm(const double *dx, const double *x, int n)

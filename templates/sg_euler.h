@@ -30,7 +30,7 @@ static inline int sg_euler_p(int part, double *q, double *p, const double *par, 
         }
         double nrm = sg_scaled_norm(r, x, D);
         int v = sg_newton_verdict(o, it, nrm, prev);
-        if (v < 0) return SG_NEWTON_FAILED;
+        if (v < 0) return sg_verdict_status(v);
         if (v > 0) break;
         prev = nrm;
     }
@@ -65,7 +65,7 @@ static inline int sg_euler_q(int part, double *q, double *p, const double *par, 
         }
         double nrm = sg_scaled_norm(r, y, D);
         int v = sg_newton_verdict(o, it, nrm, prev);
-        if (v < 0) return SG_NEWTON_FAILED;
+        if (v < 0) return sg_verdict_status(v);
         if (v > 0) break;
         prev = nrm;
     }

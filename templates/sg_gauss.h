@@ -104,7 +104,7 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
                 if (!(e <= nrm)) nrm = e;
             }
         int v = sg_newton_verdict(o, it, nrm, prev);
-        if (v < 0) return SG_NEWTON_FAILED;
+        if (v < 0) return sg_verdict_status(v);
         if (v > 0) break;
         prev = nrm;
     }

@@ -80,7 +80,7 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, double h, co
             ngrad[l] += S;
             niter[l] += 1;
             int v = sg_newton_verdict(o, it, nrm[l], prev[l]);
-            if (v < 0) { st[l] = SG_NEWTON_FAILED; live[l] = 0; }
+            if (v < 0) { st[l] = sg_verdict_status(v); live[l] = 0; }
             else if (v > 0) live[l] = 0;
             else { prev[l] = nrm[l]; any = 1; }
         }

@@ -30,6 +30,8 @@ from typing import Iterable
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = ["Camera", "average_samples", "MAX_IMAGE_SIZE"]
 
 MAX_IMAGE_SIZE = 16384
@@ -38,33 +40,33 @@ _PARALLEL_TOL = 1e-9  # |sin(angle)| between up and the view direction below thi
 
 def _vector3(name: str, value) -> tuple[float, float, float]:
     if isinstance(value, (str, bytes)):
-        raise ValueError(f"Camera.{name} must be a 3-vector of finite numbers, got {value!r}")
+        raise InputError(f"Camera.{name} must be a 3-vector of finite numbers, got {value!r}")
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"Camera.{name} must be a 3-vector of finite numbers, got {value!r}") from exc
+        raise InputError(f"Camera.{name} must be a 3-vector of finite numbers, got {value!r}") from exc
     if arr.shape != (3,):
-        raise ValueError(f"Camera.{name} must be a 3-vector (shape (3,)), got shape {arr.shape}")
+        raise InputError(f"Camera.{name} must be a 3-vector (shape (3,)), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"Camera.{name} must be finite, got {tuple(arr.tolist())}")
+        raise InputError(f"Camera.{name} must be finite, got {tuple(arr.tolist())}")
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
 def _size(name: str, value) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"Camera.{name} must be a positive int, got {value!r}")
+        raise InputError(f"Camera.{name} must be a positive int, got {value!r}")
     value = int(value)
     if not 0 < value <= MAX_IMAGE_SIZE:
-        raise ValueError(f"Camera.{name} must be in 1..{MAX_IMAGE_SIZE}, got {value}")
+        raise InputError(f"Camera.{name} must be in 1..{MAX_IMAGE_SIZE}, got {value}")
     return value
 
 
 def _supersample(value) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 1:
-        raise ValueError(f"supersample must be a positive int, got {value!r}")
+        raise InputError(f"supersample must be a positive int, got {value!r}")
     value = int(value)
     if value > 64:
-        raise ValueError(f"supersample must be <= 64, got {value}")
+        raise InputError(f"supersample must be <= 64, got {value}")
     return value
 
 
@@ -86,28 +88,29 @@ class Camera:
         pos = _vector3("position", self.position)
         look = _vector3("look_at", self.look_at)
         up = _vector3("up", self.up)
-        view = np.subtract(look, pos)
-        view_norm = float(np.linalg.norm(view))
+        with np.errstate(over="ignore", invalid="ignore"):
+            view = np.subtract(look, pos)
+            view_norm = float(np.linalg.norm(view))
         if not np.all(np.isfinite(view)) or not math.isfinite(view_norm):
-            raise ValueError("Camera.look_at - Camera.position overflows; use smaller coordinates")
+            raise InputError("Camera.look_at - Camera.position overflows; use smaller coordinates")
         if view_norm == 0.0:
-            raise ValueError(f"Camera.look_at must differ from Camera.position (both are {pos})")
+            raise InputError(f"Camera.look_at must differ from Camera.position (both are {pos})")
         up_norm = float(np.linalg.norm(up))
         if up_norm == 0.0:
-            raise ValueError("Camera.up must be a non-zero vector")
+            raise InputError("Camera.up must be a non-zero vector")
         sin_angle = float(np.linalg.norm(np.cross(view / view_norm, np.asarray(up) / up_norm)))
         if not sin_angle > _PARALLEL_TOL:
-            raise ValueError(
+            raise InputError(
                 f"Camera.up {up} is parallel to the view direction {tuple((view / view_norm).tolist())}; "
                 "choose an up vector that is not"
             )
 
         fov = self.fov_deg
         if isinstance(fov, bool) or not isinstance(fov, numbers.Real):
-            raise ValueError(f"Camera.fov_deg must be a number, got {fov!r}")
+            raise InputError(f"Camera.fov_deg must be a number, got {fov!r}")
         fov = float(fov)
         if not (math.isfinite(fov) and 0.0 < fov < 180.0):
-            raise ValueError(f"Camera.fov_deg must satisfy 0 < fov_deg < 180, got {fov}")
+            raise InputError(f"Camera.fov_deg must satisfy 0 < fov_deg < 180, got {fov}")
 
         width = _size("width", self.width)
         height = _size("height", self.height)
@@ -168,13 +171,13 @@ class Camera:
         try:
             idx = np.asarray(list(rows) if not isinstance(rows, np.ndarray) else rows)
         except TypeError as exc:
-            raise ValueError(f"rows must be None, a slice, a range or a sequence of ints, got {rows!r}") from exc
+            raise InputError(f"rows must be None, a slice, a range or a sequence of ints, got {rows!r}") from exc
         if idx.size == 0:
             return np.zeros(0, dtype=np.int64)
         if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
-            raise ValueError(f"rows must be a 1-D sequence of ints, got {rows!r}")
+            raise InputError(f"rows must be a 1-D sequence of ints, got {rows!r}")
         if idx.min() < 0 or idx.max() >= self.height:
-            raise ValueError(f"rows must lie in 0..{self.height - 1}, got {idx.min()}..{idx.max()}")
+            raise InputError(f"rows must lie in 0..{self.height - 1}, got {idx.min()}..{idx.max()}")
         return idx.astype(np.int64)
 
     def directions(self, supersample: int = 1, rows: slice | range | Iterable[int] | None = None) -> np.ndarray:
@@ -197,14 +200,14 @@ class Camera:
     def origins(self, n: int) -> np.ndarray:
         """``(n, 3)`` float64 copies of the camera position."""
         if isinstance(n, bool) or not isinstance(n, numbers.Integral) or int(n) < 0:
-            raise ValueError(f"n must be a non-negative int, got {n!r}")
+            raise InputError(f"n must be a non-negative int, got {n!r}")
         return np.tile(np.asarray(self.position, dtype=np.float64), (int(n), 1))
 
     def pixel_direction(self, row: int, col: int) -> np.ndarray:
         """Unit direction (3,) through the centre of pixel ``(row, col)``."""
         for name, v, n in (("row", row, self.height), ("col", col, self.width)):
             if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 0 <= int(v) < n:
-                raise ValueError(f"{name} must be an int in 0..{n - 1}, got {v!r}")
+                raise InputError(f"{name} must be an int in 0..{n - 1}, got {v!r}")
         return self._plane_to_world(np.array([int(col) + 0.5]), np.array([int(row) + 0.5]))[0]
 
 
@@ -217,9 +220,9 @@ def average_samples(values, supersample: int) -> np.ndarray:
     s = _supersample(supersample)
     arr = np.asarray(values)
     if arr.ndim not in (1, 2):
-        raise ValueError(f"values must have shape (N*s*s,) or (N*s*s, k), got {arr.shape}")
+        raise InputError(f"values must have shape (N*s*s,) or (N*s*s, k), got {arr.shape}")
     m = s * s
     if arr.shape[0] % m:
-        raise ValueError(f"number of samples {arr.shape[0]} is not a multiple of supersample**2 = {m}")
+        raise InputError(f"number of samples {arr.shape[0]} is not a multiple of supersample**2 = {m}")
     arr = arr.astype(np.float64, copy=False)
     return arr.reshape((arr.shape[0] // m, m) + arr.shape[1:]).mean(axis=1)

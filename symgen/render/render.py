@@ -2,6 +2,7 @@
 generated kernel, shaded by what it met."""
 from __future__ import annotations
 
+import numbers
 import time
 
 import numpy as np
@@ -43,8 +44,11 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     h, w, s2 = cam.height, cam.width, supersample * supersample
     if tile_rows is None:
         tile_rows = max(1, min(h, 2_000_000 // (w * s2)))
+    elif isinstance(tile_rows, bool) or not isinstance(tile_rows, numbers.Integral) or tile_rows < 1:
+        raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     rgb = np.zeros((h, w, 3))
-    status = np.empty((h, w), dtype=object)
+    names = [o.name for o in scene.objects] + ["max_steps", "newton_failed", "non_finite", "cancelled"]
+    status = np.empty((h, w), dtype=f"<U{max(map(len, names))}")
     exit_ = np.zeros((h, w, 3))
     energy = np.zeros((h, w))
     evals = np.zeros((h, w), dtype=np.int64)
@@ -69,5 +73,5 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     seconds = time.perf_counter() - t0
     meta = {"scene": scene.name, "scheme": scheme, "mode": mode, "seconds": seconds,
             "width": w, "height": h, "supersample": supersample}
-    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
+    return RenderImage(rgb=rgb, status=status, exit=exit_, energy_error=energy,
                        evaluations=evals, meta=meta)
