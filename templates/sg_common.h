@@ -89,7 +89,8 @@ static inline int sg_lu_solve(int n, double *a, double *b)
  * further iterations would only stir round-off). */
 static inline int sg_newton_verdict(const sg_options *o, int it, double nrm, double prev)
 {
-    if (!isfinite(nrm)) return -2;
+    /* not finite at once: H itself is not finite there; later: the iteration diverged */
+    if (!isfinite(nrm)) return it == 1 ? -2 : -1;
     if (o->fixed > 0) return it >= o->fixed ? 1 : 0;
     if (nrm <= o->tol) return 1;
     if (it >= 2 && nrm >= prev && nrm < 1e-10) return 1;
