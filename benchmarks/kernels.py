@@ -135,16 +135,17 @@ def main(argv=None):
     print(f"render {cam.width}x{cam.height}: {img.meta['seconds']:.3f} s")
 
     print("\n== compile time of the eq. 11 ray kernel (gl4) ==")
-    code = ("import time, symgen\nfrom symgen import scenes, tracing\nt=time.perf_counter()\n"
-            "k=tracing.scene_kernel(scenes.schwarzschild(), 'gl4', 'symbolic')\n"
+    code = ("import time, symgen\nfrom symgen import scenes, tracing\nsc = scenes.schwarzschild()\n"
+            "t=time.perf_counter()\n"
+            "k=tracing.scene_kernel(sc, 'gl4', 'symbolic', hessian=False)\n"
             "print(time.perf_counter()-t, k.build_info['cached'], k.build_info['seconds'])\n")
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "SYMGEN_CACHE_DIR": cache}
         for label in ("cold (empty cache)", "from the cache, new process"):
             out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                                  text=True, check=True).stdout.split()
-            print(f"{label:30s} total {float(out[0]):6.3f} s (code generation + build or load); "
-                  f"build/load step {float(out[2]):6.3f} s")
+            print(f"{label:30s} Kernel(...) {float(out[0]):6.3f} s (code generation + build, or "
+                  f"cache lookup + dlopen); of which compiler/cache {float(out[2]):6.3f} s")
 
 
 if __name__ == "__main__":

@@ -43,8 +43,9 @@ static void sg_tableau_init(sg_tableau *t)
         }
 }
 
-/* Scheme memory per trajectory: the previous step's stage increments. */
-#define SG_MEM (SG_S * SG_N + 1)
+/* Scheme memory per trajectory: the previous step's stage increments, a flag,
+ * and the compensation terms of the state update (Kahan summation). */
+#define SG_MEM (SG_S * SG_N + 1 + SG_N)
 
 static inline int sg_gauss_step(double *q, double *p, const double *par, double h,
                                 const sg_options *o, sg_counters *c,
@@ -55,6 +56,7 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
     double hqq[S][D * D], hqp[S][D * D], hpp[S][D * D], dq[D], dp[D];
     double scale[N];
     const int have_guess = o->guess && mem[M] != 0.0;
+    double *comp = mem + M + 1;   /* Kahan compensation of the state: it is p - comp, q - comp */
     for (int k = 0; k < M; k++) z[k] = have_guess ? mem[k] : 0.0;
     for (int k = 0; k < D; k++) { scale[k] = p[k]; scale[D + k] = q[k]; }
 
@@ -62,7 +64,10 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
     for (int it = 1;; it++) {
         const int newton = o->solver == SG_NEWTON;
         for (int i = 0; i < S; i++) {
-            for (int k = 0; k < D; k++) { y[i][k] = p[k] + z[i * N + k]; y[i][D + k] = q[k] + z[i * N + D + k]; }
+            for (int k = 0; k < D; k++) {   /* the compensated state: p - comp */
+                y[i][k] = p[k] + (z[i * N + k] - comp[k]);
+                y[i][D + k] = q[k] + (z[i * N + D + k] - comp[D + k]);
+            }
             sg_eval_grad(c, 0, y[i] + D, y[i], par, dq, dp);
             if (newton) sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
             for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
@@ -71,8 +76,10 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
         /* residual r = -(z - h A f); fixed point: z <- z + r = h A f */
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {
-                double s = z[i * N + k];
-                for (int j = 0; j < S; j++) s -= h * t->a[i][j] * f[j][k];
+                /* extended precision: the round-off of these sums is correlated
+                 * from step to step and would make the energy drift */
+                long double s = z[i * N + k];
+                for (int j = 0; j < S; j++) s -= (long double)h * t->a[i][j] * f[j][k];
                 r[i * N + k] = -s;
             }
         if (newton) {
@@ -109,18 +116,28 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
         prev = nrm;
     }
     /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i) */
-    double pn[D], qn[D];
+    long double pn[D], qn[D];
     for (int k = 0; k < D; k++) { pn[k] = 0.0; qn[k] = 0.0; }
     for (int i = 0; i < S; i++) {
         double yp[D], yq[D];
-        for (int k = 0; k < D; k++) { yp[k] = p[k] + z[i * N + k]; yq[k] = q[k] + z[i * N + D + k]; }
+        for (int k = 0; k < D; k++) {
+            yp[k] = p[k] + (z[i * N + k] - comp[k]);
+            yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
+        }
         sg_eval_grad(c, 0, yq, yp, par, dq, dp);
         for (int k = 0; k < D; k++) { pn[k] -= t->b[i] * dq[k]; qn[k] += t->b[i] * dp[k]; }
     }
     double step[N];
     for (int k = 0; k < D; k++) {
-        step[k] = h * pn[k]; step[D + k] = h * qn[k];
-        p[k] += step[k]; q[k] += step[D + k];
+        step[k] = (double)(h * pn[k]); step[D + k] = (double)(h * qn[k]);
+    }
+    /* compensated (Kahan) state update: with the sums above, round-off grows
+     * like sqrt(t) (Brouwer's law) instead of drifting linearly */
+    for (int k = 0; k < D; k++) {
+        double y = step[k] - comp[k], sum = p[k] + y;
+        comp[k] = (sum - p[k]) - y; p[k] = sum;
+        y = step[D + k] - comp[D + k]; sum = q[k] + y;
+        comp[D + k] = (sum - q[k]) - y; q[k] = sum;
     }
     /* next guess: the collocation polynomial u(1 + c_i) - u(1) */
     for (int i = 0; i < S; i++)

@@ -193,8 +193,9 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     for (int k = 0; k < SG_NEVENTS; k++) ga[k] = g0[k * W + l];
                     int e = sg_first_crossing(ga, g1);
                     if (e >= 0) {   /* rare: once per ray, so locate it with the scalar step */
-                        double m0[M + 1];
+                        double m0[SG_MEM];
                         sg_counters c = {0, 0, 0};
+                        memset(m0, 0, sizeof m0);
                         for (int k = 0; k <= M; k++) m0[k] = mem[k * W + l];
                         fin = sg_locate(e, qa, pa, par, dt, &opts, &c, &tab, m0, ga[e], g1[e]);
                         ngrad[l] += c.grad; niter[l] += c.newton;

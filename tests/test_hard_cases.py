@@ -220,38 +220,34 @@ def _slope(n, y, lo=1e4):
 
 
 def test_roundoff_grows_like_sqrt_t_implicit_midpoint():
-    """gl2 (implicit midpoint, coefficients 1/2 and 1: exact in binary) on the
-    harmonic oscillator, dt = 0.1, 10^6 steps, 32 trajectories: the energy
-    error is a random walk (Brouwer's law). Measured (32 trajectories): rms
-    3.6e-15 at 10^4 steps, 3.5e-14 at 10^6, slope 0.43 in log-log, mean over
-    trajectories 1.9e-15 at 10^6 (no drift)."""
+    """gl2 (implicit midpoint) on the harmonic oscillator, dt = 0.1, 10^6 steps,
+    32 trajectories: with the compensated state update and the extended-precision
+    stage sums of templates/sg_gauss.h the energy error is a random walk
+    (Brouwer's law). Measured (16 trajectories): spread 3.0e-16, 1.0e-15,
+    3.6e-15 at 10^4, 10^5, 10^6 steps, rms slope 0.54, mean 1.8e-15 at 10^6
+    (without compensation: rms 3.5e-14 at 10^6)."""
     n, mean, std = _roundoff("gl2", 0.1, m=32)
-    s = _slope(n, std)
+    rms = np.sqrt(mean**2 + std**2)
+    s = _slope(n, rms)
     assert 0.3 < s < 0.7, s
-    assert std[-1] < 1.2e-13 and abs(mean[-1]) < 1e-13, (std[-1], mean[-1])
+    assert rms[-1] < 1.5e-14, (std[-1], mean[-1])
 
 
-def test_roundoff_gl4_random_part_sqrt_t_and_a_small_linear_drift():
-    """gl4, same setting, 16 trajectories. The spread over trajectories grows
-    like sqrt(t) (measured: 2.8e-15, 1.1e-14, 3.3e-14 at 10^4, 10^5, 10^6
-    steps, slope 0.47), but the mean does not average out: -9.6e-15 at 10^5,
-    -1.5e-14 at 3e5 and -5.1e-14 at 10^6 steps, linear in t (about -5e-20 per
-    step). It is not the tableau (it satisfies b_i a_ij + b_j a_ji = b_i b_j
-    exactly in binary: a12 + a21 = 1/2 to the last bit) but the round-off of
-    the stage sums h sum_j a_ij f_j and of the increment h sum_i b_i f_i,
-    which is correlated from step to step on this periodic orbit. Over 10^6
-    steps drift and random walk are of the same size, so the total (rms)
-    grows faster than sqrt(t): slope 0.62. (A re-implementation outside
-    symgen, same tableau, shows the same kind of linear drift; a Kahan-
-    compensated state update halves it, and only the stage sums in extended
-    precision plus the compensated update remove it: see
-    docs/cost_and_bench.md.) Bounds: slope of the spread 0.3-0.7, spread <
-    1.2e-13, |mean| < 2e-13."""
+def test_roundoff_gl4_compensated():
+    """gl4, same setting, 16 trajectories. Without compensation (measured
+    before templates/sg_gauss.h had it): spread 3.3e-14 and mean -5.1e-14 at
+    10^6 steps, a linear drift of about -5e-20 per step. With the Kahan state
+    update (compensation kept in the scheme memory and used in the stage
+    values) and the stage sums in long double: spread 7.7e-16 / 3.0e-15 and
+    mean 8.0e-16 / 9.1e-15 at 10^5 / 10^6 steps. The random part still grows
+    like sqrt(t) (slope 0.66); a drift of about 1e-20 per step remains, from the
+    stage values and gradients, which are double: removing it would need them in
+    extended precision too (docs/cost_and_bench.md). Bounds: rms at 10^6 below
+    3e-14 (uncompensated: 6e-14), spread slope 0.3-0.75."""
     n, mean, std = _roundoff("gl4", 0.1, m=16)
     s = _slope(n, std)
-    assert 0.3 < s < 0.7, s
-    assert std[-1] < 1.2e-13, std[-1]
-    assert abs(mean[-1]) < 2e-13, mean[-1]
+    assert 0.3 < s < 0.75, s
+    assert np.sqrt(mean[-1]**2 + std[-1]**2) < 3e-14, (std[-1], mean[-1])
 
 
 def test_same_ray_in_symbolic_and_autodiff_mode():
