@@ -9,27 +9,20 @@ and compile times. Medians of repeated runs, all in one process.
 import argparse
 import dataclasses
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 import sympy as sp
 
 import symgen
-from symgen import exact, models, scenes, tracing
+from symgen import bench, exact, models, scenes, tracing
 from symgen.hamiltonian import reduce_cyclic
 
 
 def median_time(fn, repeats):
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+    return bench.median_time(fn, repeats)[0]
 
 
 def ray_set(scene, n, seed=0):

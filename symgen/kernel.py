@@ -128,6 +128,21 @@ def as_states(x, name, dim):
     return a, single
 
 
+def _state_pair(q0, p0, dim):
+    q, single = as_states(q0, "q0", dim)
+    p, _ = as_states(p0, "p0", dim)
+    if q.shape != p.shape:
+        raise InputError(f"q0 and p0 have different shapes {np.shape(q0)} and {np.shape(p0)}")
+    return q, p, single
+
+
+def _newton_options(newton_tol, newton_maxiter, newton_fixed):
+    """(tol, maxiter, fixed) as the C kernels take them; fixed = 0: to convergence."""
+    return (_as_positive_float(newton_tol, "newton_tol"),
+            _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX),
+            0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX))
+
+
 def _buf(a):
     return _ffi.from_buffer("double[]", a) if a is not None else _ffi.NULL
 
@@ -190,16 +205,11 @@ class Kernel:
         "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only). guess:
         start Gauss-Legendre's iteration from the previous step's collocation
         polynomial (True) or from the current state (False)."""
-        q, single_q = as_states(q0, "q0", self.dim)
-        p, single_p = as_states(p0, "p0", self.dim)
-        if q.shape != p.shape:
-            raise InputError(f"q0 and p0 have different shapes {np.shape(q0)} and {np.shape(p0)}")
+        q, p, single_q = _state_pair(q0, p0, self.dim)
         dt = _as_positive_float(dt, "dt")
         steps = _as_int(steps, "steps", 0)
         every = 0 if save_every is None else _as_int(save_every, "save_every", 1)
-        tol = _as_positive_float(newton_tol, "newton_tol")
-        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX)
-        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX)
+        tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
         par = self._params(params)
         n = q.shape[0]
         qo, po = np.empty_like(q), np.empty_like(p)
@@ -263,15 +273,10 @@ class Kernel:
         blocks of that many rays in order instead of one ray at a time."""
         if not self.events:
             raise InputError("this kernel was compiled without objects: compile(..., events=[...])")
-        q, _ = as_states(q0, "q0", self.dim)
-        p, _ = as_states(p0, "p0", self.dim)
-        if q.shape != p.shape:
-            raise InputError(f"q0 and p0 have different shapes {np.shape(q0)} and {np.shape(p0)}")
+        q, p, _ = _state_pair(q0, p0, self.dim)
         dt = _as_positive_float(dt, "dt")
         max_steps = _as_int(max_steps, "max_steps", 1)
-        tol = _as_positive_float(newton_tol, "newton_tol")
-        maxiter = _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX)
-        fixed = 0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX)
+        tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
         par = self._params(params)
         n = q.shape[0]
         qo, po = np.empty_like(q), np.empty_like(p)

@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import exact, models, scenes
+from symgen import bench, exact, models, scenes
 from symgen.hamiltonian import reduce_cyclic
 
 RG = 1.0
@@ -23,20 +23,7 @@ def bh():
 def _rays_with_impact(scene, b, planes):
     """Directions from CAM whose (exact, conserved) impact parameter L/E is b,
     in orbit planes rotated about the x axis by the given angles."""
-    origins = np.repeat(CAM[None], len(b), axis=0)
-    # b = L/E is linear in sin(angle) for a fixed camera: find the angle by bisection
-    lo, hi = np.zeros(len(b)), np.full(len(b), np.pi / 2)
-    for _ in range(60):
-        mid = (lo + hi) / 2
-        d = np.stack([np.cos(mid), np.sin(mid), 0 * mid], 1)
-        q, p = scene.start(scene, origins, d)
-        bb = np.abs(q[:, 0] * p[:, 1] - q[:, 1] * p[:, 0])
-        lo, hi = np.where(bb < b, mid, lo), np.where(bb < b, hi, mid)
-    a = (lo + hi) / 2
-    d = np.stack([np.cos(a), np.sin(a) * np.cos(planes), np.sin(a) * np.sin(planes)], 1)
-    q, p = scene.start(scene, origins, d)
-    L = np.linalg.norm(np.cross(q, p), axis=1)
-    return origins, d, L
+    return bench.impact_rays(scene, b, planes)
 
 
 def test_exit_directions_match_the_exact_deflection(bh):
