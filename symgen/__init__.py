@@ -10,5 +10,6 @@ __version__ = "0.1.0"
 from . import scenes
 from .render.camera import Camera
 from .render.render import render
+from .distributed import SceneRecipe, render_many
 from .report import cost_report
 from .tracing import trace

@@ -52,8 +52,10 @@ def cmd_render(args):
         c = scene.camera
         scene = scene.with_camera(Camera(c.position, c.look_at, c.up, c.fov_deg, *args.size))
     bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar()
-    img = render(scene, scheme=args.scheme, mode=args.mode, supersample=args.supersample,
-                 threads=args.threads, progress=bar)
+    from .distributed import client_for   # imports dask only with --scheduler
+    with client_for(args.scheduler) as client:
+        img = render(scene, scheme=args.scheme, mode=args.mode, supersample=args.supersample,
+                     threads=args.threads, progress=bar, client=client)
     img.save(args.output)
     print(f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {args.scheme} ({args.mode}), "
           f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items())))
@@ -108,6 +110,9 @@ def main(argv=None):
     r.add_argument("--error-map", help="also write the energy error map (paper Fig. 6) here")
     r.add_argument("--cost-map", help="also write the evaluations-per-pixel map here")
     r.add_argument("-q", "--quiet", action="store_true")
+    r.add_argument("--scheduler", metavar="ADDRESS",
+                   help="render the tiles on a Dask cluster: tcp://HOST:8786, a scheduler file "
+                        "(.json), or local[:N] for N worker processes here (pip install 'symgen[dask]')")
     r.set_defaults(func=cmd_render)
 
     s = sub.add_parser("scenes", help="list the built-in scenes")

@@ -35,7 +35,6 @@ functions here, never when symgen is imported.
 from __future__ import annotations
 
 import contextlib
-import copyreg
 import hashlib
 import io
 import os
@@ -49,10 +48,9 @@ import numpy as np
 from .errors import InputError
 
 __all__ = ["render_distributed", "render_many", "SceneRecipe", "client_for", "connect",
-           "measure_tile_sizes"]
+           "measure_tile_sizes", "worker_info"]
 
 _DASK_HINT = "install the optional extra: pip install 'symgen[dask]' (dask[distributed])"
-_FAILED = ["max_steps", "newton_failed", "non_finite", "cancelled"]
 
 
 def _require_distributed():
@@ -91,8 +89,9 @@ class SceneRecipe:
 
 
 # --- shipping kernels as source ------------------------------------------------------
-_rebuilt = {}            # (source hash, defines) -> Kernel, per worker process
-_rebuilt_lock = threading.Lock()
+_libraries = {}          # (source hash, defines) -> (path, build info, loaded library), per process
+_rebuilt = []            # descriptions of the kernels rebuilt here (worker_info)
+_libraries_lock = threading.Lock()
 
 
 def _kernel_defines(kern):
@@ -123,36 +122,46 @@ def _regenerate_kernel(ham, scheme, mode, events):
 
 
 def _rebuild_kernel(state, defines):
-    """A Kernel from shipped source, without sympy: build (cached) and load."""
-    from . import build, schemes
+    """A Kernel from shipped source, without sympy: build (a cache lookup after the
+    first time on this machine) and load the library once per process. Each
+    unpickled Kernel is its own object: kernels with the same source may belong
+    to Hamiltonians with different default parameters (a sweep over rg)."""
+    from . import build
     from . import kernel as kmod
-    key = (hashlib.sha256(state["source"].encode()).hexdigest(), tuple(defines), state.get("mode"))
-    with _rebuilt_lock:
-        if key in _rebuilt:
-            return _rebuilt[key]
-        k = kmod.Kernel.__new__(kmod.Kernel)
-        k.__dict__.update(state)
-        k.scheme = schemes.get(state["scheme"])
-        path, info = build.build(state["source"], tuple(defines))
-        k._lib = kmod._ffi.dlopen(str(path))
-        k.library = path
-        k.build_info = dict(info, shipped=True)
-        _rebuilt[key] = k
-        return k
+    from .schemes import get as get_scheme   # (symgen.schemes is also a function's name)
+    key = (hashlib.sha256(state["source"].encode()).hexdigest(), tuple(defines))
+    with _libraries_lock:
+        if key not in _libraries:
+            path, info = build.build(state["source"], tuple(defines))
+            _libraries[key] = (path, dict(info, shipped=True), kmod._ffi.dlopen(str(path)))
+            _rebuilt.append({"library": str(path), "cached": info.get("cached"), "key": info.get("key"),
+                             "scheme": state["scheme"], "seconds": info.get("seconds")})
+        path, info, lib = _libraries[key]
+    k = kmod.Kernel.__new__(kmod.Kernel)
+    k.__dict__.update(state)
+    k.scheme = get_scheme(state["scheme"])
+    k._lib, k.library, k.build_info = lib, path, dict(info)
+    return k
+
+
+_pickler_class = []
 
 
 def _dumps(obj):
     """cloudpickle, with Kernel objects reduced to their source (see above)."""
-    import cloudpickle
+    if not _pickler_class:
+        from collections import ChainMap
 
-    from .kernel import Kernel
+        import cloudpickle
+
+        from .kernel import Kernel
+
+        class Pickler(cloudpickle.Pickler):
+            # the C pickler reads dispatch_table when it is created: a class attribute
+            dispatch_table = ChainMap({Kernel: _reduce_kernel}, cloudpickle.Pickler.dispatch_table)
+        _pickler_class.append(Pickler)
     buf = io.BytesIO()
-    p = cloudpickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
-    table = dict(copyreg.dispatch_table)
-    table.update(getattr(cloudpickle.Pickler, "dispatch_table", {}))
-    table[Kernel] = _reduce_kernel
-    p.dispatch_table = table
-    p.dump(obj)
+    _pickler_class[0](buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
     return buf.getvalue()
 
 
@@ -219,35 +228,28 @@ def _payload(blob):
     return blob
 
 
+def worker_info():
+    """What this process holds (run it on the workers: client.run(worker_info)):
+    its pid, the scenes it keeps, and each library it built or found in its cache
+    for shipped source (whether it was a cache hit, its key, the seconds it took)."""
+    return {"pid": os.getpid(), "scenes": list(_scenes), "kernels": list(_rebuilt)}
+
+
 # --- one tile -----------------------------------------------------------------------
 def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver):
     """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
-    from .render.camera import average_samples
-    from .render.render import shade
-    from .tracing import trace
-    cam = scene.camera
-    w, s2 = cam.width, supersample * supersample
-    rows = range(r0, r1)
-    nr = len(rows)
-    dirs = cam.directions(supersample=supersample, rows=rows)
-    rays = trace(scene, cam.origins(len(dirs)), dirs, scheme=scheme, mode=mode, threads=threads,
-                 dt=dt, max_steps=max_steps, solver=solver)
-    colours = average_samples(shade(scene, rays), supersample)
-    centre = s2 // 2
-    return {
-        "rgb": colours.reshape(nr, w, 3),
-        "status": rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w),
-        "exit": rays.position.reshape(nr * w, s2, 3)[:, centre].reshape(nr, w, 3),
-        "energy_error": rays.energy_error.reshape(nr * w, s2).max(axis=1).reshape(nr, w),
-        "evaluations": rays.evaluations.reshape(nr * w, s2).sum(axis=1).reshape(nr, w),
-    }
+    from .render.render import render_rows
+    return render_rows(scene, r0, r1, scheme=scheme, mode=mode, supersample=supersample,
+                       threads=threads, dt=dt, max_steps=max_steps, solver=solver)
 
 
 def _tile_task(blob, token, r0, r1, opts):
     t0 = time.perf_counter()
     scene = _worker_scene(token, blob)
+    t1 = time.perf_counter()
     out = _render_rows(scene, r0, r1, **opts)
     out["seconds"] = time.perf_counter() - t0
+    out["setup_seconds"] = t1 - t0   # > 0 on a worker's first tile of a scene: unpickle, load kernels
     out["pid"] = os.getpid()
     return out
 
@@ -260,10 +262,13 @@ def _frame_task(blob, token, kwargs):
 
 # --- the client side ------------------------------------------------------------------
 def _default_tile_rows(h, w, s2, nthreads):
-    """About 8 tiles per worker thread (balance: a tile across the hole costs many
-    times a tile of sky; measured in docs/dask.md), at most 2e6 rays per tile."""
-    rows = max(1, -(-h // (8 * max(1, nthreads))))
-    return max(1, min(rows, 2_000_000 // (w * s2)))
+    """About 4 tiles per worker thread, so that a worker that drew the tiles across
+    the hole is not left running while the others idle, but at least 4096 rays per
+    tile: each tile pays a fixed cost (25-50 ms here, most of it trace()'s
+    lambdify of the energy) that swamps small tiles (measured in docs/dask.md)."""
+    rows = -(-h // (4 * max(1, nthreads)))
+    rows = max(rows, -(-4096 // (w * s2)))
+    return max(1, min(h, rows, 2_000_000 // (w * s2)))
 
 
 def _check_supersample(supersample):
@@ -274,9 +279,10 @@ def _check_supersample(supersample):
 def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample=1, threads=None,
                        progress=None, tile_rows=None, dt=None, max_steps=None, solver="auto"):
     """symgen.render(scene, ..., client=client): the same image, bit for bit, traced
-    in bands of tile_rows rows (default: about 8 bands per worker thread), one Dask
-    task per band. client: a distributed.Client or a scheduler address. threads:
-    kernel threads per task (default 1: the parallelism is Dask's worker threads).
+    in bands of tile_rows rows, one Dask task per band (default: about 4 bands per
+    worker thread, each of at least 4096 rays). client: a distributed.Client or a
+    scheduler address. threads: kernel threads per task (default 1: the
+    parallelism is Dask's worker threads).
     progress(done_rays, total_rays) is called as tiles arrive. A worker that dies
     loses nothing: Dask reruns its tiles elsewhere (at most
     distributed.scheduler.allowed-failures times per tile)."""
@@ -302,11 +308,15 @@ def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample
             "solver": solver}
     job = hashlib.sha256((token + repr(sorted(opts.items())) + str(tile_rows)).encode()).hexdigest()[:12]
     payload = client.submit(_payload, blob, key=f"symgen-scene-{token}", pure=False)
+    # a copy on every worker before the tiles are placed: a task goes where its inputs
+    # are, and with few tiles (not queued by the scheduler) all would go to one worker
+    client.replicate([payload])
     bands = [(r0, min(h, r0 + tile_rows)) for r0 in range(0, h, tile_rows)]
     futures = {client.submit(_tile_task, payload, token, r0, r1, opts, key=f"symgen-tile-{job}-{r0}"):
                (r0, r1) for r0, r1 in bands}
     rgb = np.zeros((h, w, 3))
-    status = np.empty((h, w), dtype=object)
+    names = [o.name for o in scene.objects] + ["max_steps", "newton_failed", "non_finite", "cancelled"]
+    status = np.empty((h, w), dtype=f"<U{max(map(len, names))}")
     exit_ = np.zeros((h, w, 3))
     energy = np.zeros((h, w))
     evals = np.zeros((h, w), dtype=np.int64)
@@ -335,7 +345,7 @@ def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample
             "scheduler": getattr(getattr(client, "scheduler", None), "address", None),
             "tiles": len(bands), "tile_rows": tile_rows, "worker_processes": len(pids),
             "tile_seconds": sorted(tile_seconds)}
-    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
+    return RenderImage(rgb=rgb, status=status, exit=exit_, energy_error=energy,
                        evaluations=evals, meta=meta)
 
 
@@ -367,15 +377,13 @@ def render_many(scenes, client=None, progress=None, **render_kwargs):
     kwargs.setdefault("threads", 1)
     _check_supersample(kwargs.get("supersample", 1))
     scheme, mode = kwargs.get("scheme", "gl4"), kwargs.get("mode", "symbolic")
-    payloads, futures = {}, {}
+    futures = {}
     for i, s in enumerate(scenes):
+        # the payload rides in the task itself: each is used once, and tasks without
+        # inputs are handed to whichever worker is free (no pull towards a data holder)
         token, blob, _ = _pack(s, scheme, mode)
-        if token not in payloads:
-            payloads[token] = client.submit(_payload, blob, key=f"symgen-scene-{token}", pure=False)
         job = hashlib.sha256((token + repr(sorted(kwargs.items()))).encode()).hexdigest()[:12]
-        fut = client.submit(_frame_task, payloads[token], token, kwargs, key=f"symgen-frame-{job}-{i}",
-                            pure=False)
-        futures[fut] = i
+        futures[client.submit(_frame_task, blob, token, kwargs, key=f"symgen-frame-{job}-{i}")] = i
     images = [None] * len(scenes)
     try:
         for n, fut in enumerate(distributed.as_completed(list(futures)), 1):
@@ -386,9 +394,6 @@ def render_many(scenes, client=None, progress=None, **render_kwargs):
     except BaseException:
         client.cancel(list(futures))
         raise
-    finally:
-        for p in payloads.values():
-            p.release()
     return images
 
 
@@ -412,8 +417,8 @@ def connect(address):
         return client
     try:
         if address.endswith(".json"):
-            return distributed.Client(scheduler_file=address, timeout="30s")
-        return distributed.Client(address, timeout="30s")
+            return distributed.Client(scheduler_file=address, timeout="10s")
+        return distributed.Client(address, timeout="10s")
     except (OSError, TimeoutError) as e:
         raise InputError(f"cannot reach the Dask scheduler at {address}: {e}") from e
 
@@ -436,58 +441,83 @@ def client_for(address):
 
 
 # --- measuring tile sizes -------------------------------------------------------------
-def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_workers=2, repeat=3,
-                       fov_deg=20.0, scheme="gl4", out=print):
+def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_workers=2, repeat=5,
+                       fov_deg=20.0, look_at=(0.0, 0.0, 0.0), scheme="gl4", out=print):
     """Wall time of a size x size schwarzschild render on a LocalCluster of
-    n_workers single-threaded workers for each tile size, against one local
-    process with threads=1; prints a markdown table (best of `repeat`) and checks
-    that every image is identical to the local one. Returns the rows."""
+    n_workers single-threaded worker processes for each tile size, against one
+    local process with threads=1 (and, for reference, with OpenMP on every core).
+    The configurations take turns `repeat` times and the best time of each is
+    kept, so that load from other processes hits them alike; every image is
+    checked to be identical to the local one. Prints a markdown table and the
+    load average; returns the rows."""
     distributed = _require_distributed()
     from . import scenes
     from .render.camera import Camera
     from .render.render import render
-    cam = Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=fov_deg,
+    tile_rows = [t for t in tile_rows if t <= size]
+    cam = Camera(position=(-30, 0, 0), look_at=look_at, up=(0, 0, 1), fov_deg=fov_deg,
                  width=size, height=size)
     scene = scenes.schwarzschild(rg=1.0, camera=cam)
-    render(scene, scheme=scheme, threads=1, tile_rows=1)          # warm: kernels built
-    local = []
-    for _ in range(repeat):
-        ref = render(scene, scheme=scheme, threads=1)
-        local.append(ref.meta["seconds"])
-    t_local = min(local)
-    rows = []
+    load0 = os.getloadavg()
+    ref = render(scene, scheme=scheme, threads=1)                  # warm: kernels built
+    row_cost = ref.evaluations.sum(axis=1)
+    best = {}
+
+    def keep(name, seconds, img=None):
+        if name not in best or seconds < best[name][0]:
+            best[name] = (seconds, img)
+
     with distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        render_distributed(scene, client, scheme=scheme, tile_rows=size)   # warm the workers
-        out(f"{size}x{size} schwarzschild, fov {fov_deg:g} deg, {scheme}: "
-            f"{int(ref.evaluations.sum()):,} evaluations, {ref.counts()}")
-        out(f"one process, threads=1: {t_local:.2f} s (best of {repeat})")
-        out("")
-        out("| tile rows | tiles | wall (s) | speed-up | slowest tile (s) | busy per worker (s) |")
-        out("|---:|---:|---:|---:|---:|---|")
-        for tr in tile_rows:
-            best = None
-            for _ in range(repeat):
+        render_distributed(scene, client, scheme=scheme, tile_rows=1)   # warm the workers
+        for _ in range(repeat):
+            keep("threads=1", render(scene, scheme=scheme, threads=1).meta["seconds"])
+            keep("openmp", render(scene, scheme=scheme).meta["seconds"])
+            for tr in tile_rows + [None]:
                 img = render_distributed(scene, client, scheme=scheme, tile_rows=tr)
                 if not all(np.array_equal(getattr(img, f), getattr(ref, f)) for f in
                            ("rgb", "status", "exit", "energy_error", "evaluations")):
                     raise AssertionError(f"tile_rows={tr}: image differs from the local render")
-                if best is None or img.meta["seconds"] < best.meta["seconds"]:
-                    best = img
-            per_worker = {}
-            for _, _, s, pid in best.meta["tile_seconds"]:
-                per_worker[pid] = per_worker.get(pid, 0.0) + s
-            wall = best.meta["seconds"]
-            row = {"tile_rows": tr, "tiles": best.meta["tiles"], "seconds": wall,
-                   "speedup": t_local / wall, "slowest_tile": max(s for _, _, s, _ in best.meta["tile_seconds"]),
-                   "busy": sorted(per_worker.values(), reverse=True)}
-            rows.append(row)
-            out(f"| {tr} | {row['tiles']} | {wall:.2f} | {row['speedup']:.2f} | {row['slowest_tile']:.2f} | "
-                + " / ".join(f"{b:.2f}" for b in row["busy"]) + " |")
+                keep(tr, img.meta["seconds"], img)
+    load1 = os.getloadavg()
+    t_local = best["threads=1"][0]
+    out(f"{size}x{size} schwarzschild, camera (-30, 0, 0) looking at {tuple(look_at)}, "
+        f"fov {fov_deg:g} deg, {scheme}: {int(ref.evaluations.sum()):,} evaluations, {ref.counts()}; "
+        f"evaluations per row {int(row_cost.min()):,} to {int(row_cost.max()):,}, "
+        f"per pixel {int(ref.evaluations.min()):,} to {int(ref.evaluations.max()):,}")
+    half = row_cost[: size // 2].sum() / row_cost.sum()
+    out(f"the top half of the rows holds {100 * half:.0f}% of the evaluations")
+    out(f"one process, threads=1: {t_local:.2f} s; one process, OpenMP on {os.cpu_count()} cores: "
+        f"{best['openmp'][0]:.2f} s (best of {repeat}, taking turns with the rows below)")
+    out("")
+    out("| tile rows | tiles | wall (s) | speed-up vs threads=1 | slowest tile (s) | busy per worker (s) |")
+    out("|---:|---:|---:|---:|---:|---|")
+    rows = []
+    for tr in tile_rows + [None]:
+        wall, img = best[tr]
+        per_worker = {}
+        for _, _, s, pid in img.meta["tile_seconds"]:
+            per_worker[pid] = per_worker.get(pid, 0.0) + s
+        row = {"tile_rows": img.meta["tile_rows"], "default": tr is None, "tiles": img.meta["tiles"],
+               "seconds": wall, "speedup": t_local / wall,
+               "slowest_tile": max(s for _, _, s, _ in img.meta["tile_seconds"]),
+               "busy": sorted(per_worker.values(), reverse=True)}
+        rows.append(row)
+        label = f"{row['tile_rows']} (default)" if tr is None else str(tr)
+        out(f"| {label} | {row['tiles']} | {wall:.2f} | {row['speedup']:.2f} | {row['slowest_tile']:.2f} | "
+            + " / ".join(f"{b:.2f}" for b in row["busy"]) + " |")
+    out("")
+    out(f"load average (1 min) {load0[0]:.2f} before, {load1[0]:.2f} after, on {os.cpu_count()} cores")
     return rows
 
 
 if __name__ == "__main__":   # python -m symgen.distributed [SIZE] [REPEAT]
     import sys
-    measure_tile_sizes(size=int(sys.argv[1]) if len(sys.argv) > 1 else 128,
-                       repeat=int(sys.argv[2]) if len(sys.argv) > 2 else 3)
+
+    # the functions of the imported module, not of __main__ (which cloudpickle ships by value)
+    from symgen.distributed import measure_tile_sizes as _measure
+    # python -m symgen.distributed SIZE REPEAT FOV LOOK_AT_Z
+    _measure(size=int(sys.argv[1]) if len(sys.argv) > 1 else 128,
+             repeat=int(sys.argv[2]) if len(sys.argv) > 2 else 5,
+             fov_deg=float(sys.argv[3]) if len(sys.argv) > 3 else 20.0,
+             look_at=(0.0, 0.0, float(sys.argv[4]) if len(sys.argv) > 4 else 0.0))

@@ -25,14 +25,34 @@ def shade(scene, rays):
     return np.where(failed[:, None], apply_status_colours(rgb, rays.status), rgb)
 
 
+def render_rows(scene, r0, r1, scheme="gl4", mode="symbolic", supersample=1, threads=None,
+                dt=None, max_steps=None, solver="auto", progress=None):
+    """Pixel rows r0..r1-1 of the image: {rgb, status, exit, energy_error,
+    evaluations} arrays of those rows. One tile of render(), local or on Dask."""
+    from ..tracing import trace
+    cam = scene.camera
+    w, s2, nr = cam.width, supersample * supersample, r1 - r0
+    dirs = cam.directions(supersample=supersample, rows=range(r0, r1))
+    rays = trace(scene, cam.origins(len(dirs)), dirs, scheme=scheme, mode=mode, threads=threads,
+                 progress=progress, dt=dt, max_steps=max_steps, solver=solver)
+    centre = s2 // 2   # the sample nearest the pixel centre (exact for odd supersample)
+    return {
+        "rgb": average_samples(shade(scene, rays), supersample).reshape(nr, w, 3),
+        "status": rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w),
+        "exit": rays.position.reshape(nr * w, s2, 3)[:, centre].reshape(nr, w, 3),
+        "energy_error": rays.energy_error.reshape(nr * w, s2).max(axis=1).reshape(nr, w),
+        "evaluations": rays.evaluations.reshape(nr * w, s2).sum(axis=1).reshape(nr, w),
+    }
+
+
 def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, progress=None,
            tile_rows=None, dt=None, max_steps=None, client=None, solver="auto"):
     """Render scene's camera view. Returns a RenderImage with per-pixel rgb,
     status, exit (where the centre sample ended), energy_error and evaluations
     (summed over a pixel's samples). tile_rows: rows per kernel call (bounds
     memory for huge images). progress(done_rays, total_rays) is called while
-    rendering."""
-    from ..tracing import trace
+    rendering. client: a Dask client or scheduler address (symgen[dask]): the
+    rows are traced in tiles of tile_rows rows, one task per tile."""
     if client is not None:   # tiles on a Dask cluster (the optional extra symgen[dask])
         from ..distributed import render_distributed
         return render_distributed(scene, client, scheme=scheme, mode=mode, supersample=supersample,
@@ -56,20 +76,13 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     done_before = 0
     t0 = time.perf_counter()
     for r0 in range(0, h, tile_rows):
-        rows = range(r0, min(h, r0 + tile_rows))
-        dirs = cam.directions(supersample=supersample, rows=rows)
+        r1 = min(h, r0 + tile_rows)
         cb = (lambda d, n, base=done_before: progress(base + d, total)) if progress else None
-        rays = trace(scene, cam.origins(len(dirs)), dirs, scheme=scheme, mode=mode, threads=threads,
-                     progress=cb, dt=dt, max_steps=max_steps, solver=solver)
-        nr = len(rows)
-        colours = average_samples(shade(scene, rays), supersample)
-        rgb[r0:r0 + nr] = colours.reshape(nr, w, 3)
-        centre = s2 // 2   # the sample nearest the pixel centre (exact for odd supersample)
-        status[r0:r0 + nr] = rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w)
-        exit_[r0:r0 + nr] = rays.position.reshape(nr * w, s2, 3)[:, centre].reshape(nr, w, 3)
-        energy[r0:r0 + nr] = rays.energy_error.reshape(nr * w, s2).max(axis=1).reshape(nr, w)
-        evals[r0:r0 + nr] = rays.evaluations.reshape(nr * w, s2).sum(axis=1).reshape(nr, w)
-        done_before += len(dirs)
+        out = render_rows(scene, r0, r1, scheme=scheme, mode=mode, supersample=supersample,
+                          threads=threads, dt=dt, max_steps=max_steps, solver=solver, progress=cb)
+        rgb[r0:r1], status[r0:r1], exit_[r0:r1] = out["rgb"], out["status"], out["exit"]
+        energy[r0:r1], evals[r0:r1] = out["energy_error"], out["evaluations"]
+        done_before += (r1 - r0) * w * s2
     seconds = time.perf_counter() - t0
     meta = {"scene": scene.name, "scheme": scheme, "mode": mode, "seconds": seconds,
             "width": w, "height": h, "supersample": supersample}
