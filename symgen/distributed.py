@@ -315,8 +315,7 @@ def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample
     futures = {client.submit(_tile_task, payload, token, r0, r1, opts, key=f"symgen-tile-{job}-{r0}"):
                (r0, r1) for r0, r1 in bands}
     rgb = np.zeros((h, w, 3))
-    names = [o.name for o in scene.objects] + ["max_steps", "newton_failed", "non_finite", "cancelled"]
-    status = np.empty((h, w), dtype=f"<U{max(map(len, names))}")
+    status = np.empty((h, w), dtype=object)   # shared str objects: 8 bytes a pixel
     exit_ = np.zeros((h, w, 3))
     energy = np.zeros((h, w))
     evals = np.zeros((h, w), dtype=np.int64)
@@ -345,7 +344,7 @@ def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample
             "scheduler": getattr(getattr(client, "scheduler", None), "address", None),
             "tiles": len(bands), "tile_rows": tile_rows, "worker_processes": len(pids),
             "tile_seconds": sorted(tile_seconds)}
-    return RenderImage(rgb=rgb, status=status, exit=exit_, energy_error=energy,
+    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
                        evaluations=evals, meta=meta)
 
 

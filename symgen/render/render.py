@@ -67,8 +67,7 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     elif isinstance(tile_rows, bool) or not isinstance(tile_rows, numbers.Integral) or tile_rows < 1:
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     rgb = np.zeros((h, w, 3))
-    names = [o.name for o in scene.objects] + ["max_steps", "newton_failed", "non_finite", "cancelled"]
-    status = np.empty((h, w), dtype=f"<U{max(map(len, names))}")
+    status = np.empty((h, w), dtype=object)   # shared str objects: 8 bytes a pixel
     exit_ = np.zeros((h, w, 3))
     energy = np.zeros((h, w))
     evals = np.zeros((h, w), dtype=np.int64)
@@ -86,5 +85,5 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     seconds = time.perf_counter() - t0
     meta = {"scene": scene.name, "scheme": scheme, "mode": mode, "seconds": seconds,
             "width": w, "height": h, "supersample": supersample}
-    return RenderImage(rgb=rgb, status=status, exit=exit_, energy_error=energy,
+    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
                        evaluations=evals, meta=meta)
