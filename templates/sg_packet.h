@@ -68,10 +68,9 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, double h, co
                     const double y0 = k < D ? p[k * W + l] : q[(k - D) * W + l];
                     const double sc = fabs(y0) > 1.0 ? fabs(y0) : 1.0;
                     const double e = fabs(r) / sc;
-                    if (live[l]) {
-                        z[(i * N + k) * W + l] += r;
-                        if (!(e <= nrm[l])) nrm[l] = e;
-                    }
+                    /* branch-free selects, so that the loop vectorises; NaN wins the max */
+                    z[(i * N + k) * W + l] += live[l] ? r : 0.0;
+                    nrm[l] = (live[l] && !(e <= nrm[l])) ? e : nrm[l];
                 }
             }
         int any = 0;
