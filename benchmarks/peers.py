@@ -97,7 +97,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import symgen  # noqa: E402
-from symgen import exact, scenes, tracing  # noqa: E402
+from symgen import bench, exact, scenes, tracing  # noqa: E402
 
 RG = 1.0
 CAM = np.array([-30.0, 0.0, 0.0])
@@ -118,20 +118,11 @@ def log(*a):
 
 # --- the rays and their exact exits ----------------------------------------------
 def rays_with_impact(scene, b, planes):
-    """Directions from CAM whose conserved impact parameter L/E is b (as in
-    tests/test_render.py), in orbit planes rotated about the x axis."""
-    origins = np.repeat(CAM[None], len(b), axis=0)
-    lo, hi = np.zeros(len(b)), np.full(len(b), np.pi / 2)
-    for _ in range(60):
-        mid = (lo + hi) / 2
-        d = np.stack([np.cos(mid), np.sin(mid), 0 * mid], 1)
-        q, p = scene.start(scene, origins, d)
-        bb = np.abs(q[:, 0] * p[:, 1] - q[:, 1] * p[:, 0])
-        lo, hi = np.where(bb < b, mid, lo), np.where(bb < b, hi, mid)
-    a = (lo + hi) / 2
-    d = np.stack([np.cos(a), np.sin(a) * np.cos(planes), np.sin(a) * np.sin(planes)], 1)
+    """Directions from CAM whose conserved impact parameter L/E is b, in orbit
+    planes rotated about the x axis (symgen.bench.impact_rays), with their
+    initial states."""
+    origins, d, L = bench.impact_rays(scene, b, planes)
     q, p = scene.start(scene, origins, d)
-    L = np.linalg.norm(np.cross(q, p), axis=1)
     return origins, d, L, q, p
 
 

@@ -124,27 +124,7 @@ def test_one_and_two_threads_identical(get_kernel, scheme):
     assert np.all(r1.status == "ok")
 
 
-def _one_step(k, x, dt):
-    d = k.dim
-    r = k.integrate(x[:, :d], x[:, d:], dt=dt, steps=1)
-    return np.hstack([r.q, r.p])
-
-
-def _step_jacobian(k, x0, dt, h=2e-3):
-    """One-step Jacobian by central differences with two Richardson levels
-    (error O(h^6)), the helper of tests/test_schemes.py."""
-    n = len(x0)
-
-    def central(hh):
-        pts = np.repeat(x0[None, :], 2 * n, axis=0)
-        for i in range(n):
-            pts[2 * i, i] += hh
-            pts[2 * i + 1, i] -= hh
-        y = _one_step(k, pts, dt)
-        return np.array([(y[2 * i] - y[2 * i + 1]) / (2 * hh) for i in range(n)]).T
-    d1, d2, d4 = central(h), central(h / 2), central(h / 4)
-    r1, r2 = (4 * d2 - d1) / 3, (4 * d4 - d2) / 3
-    return (16 * r2 - r1) / 15
+from test_schemes import _step_jacobian  # noqa: E402  (the same Richardson-extrapolated differences)
 
 
 @pytest.mark.parametrize("scheme", NAMES)
