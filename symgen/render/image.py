@@ -40,7 +40,7 @@ def _as_array(name: str, value, shape: tuple, dtype) -> np.ndarray:
     if dtype is str:
         if arr.dtype.kind not in "US" and arr.dtype != object:
             raise ValueError(f"RenderImage.{name} must hold strings, got dtype {arr.dtype}")
-        return arr.astype(str)
+        return arr.astype(str, copy=False)
     if dtype is np.int64:
         if arr.dtype.kind == "f":
             if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):

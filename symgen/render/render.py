@@ -63,7 +63,7 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
     cam = scene.camera
     h, w, s2 = cam.height, cam.width, supersample * supersample
     if tile_rows is None:
-        tile_rows = max(1, min(h, 2_000_000 // (w * s2)))
+        tile_rows = max(1, min(h, 500_000 // (w * s2)))   # ~200 MB of per-ray arrays a tile
     elif isinstance(tile_rows, bool) or not isinstance(tile_rows, numbers.Integral) or tile_rows < 1:
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     rgb = np.zeros((h, w, 3))
