@@ -34,8 +34,8 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done);
 """
-# Outcome codes of templates/sg_common.h; -1: not traced (cancelled)
-STATUS = {0: "ok", 1: "newton_failed", 2: "non_finite", 3: "max_steps", 4: "event"}
+# Outcome codes of templates/sg_common.h (0 ok, 1 newton_failed, 2 non_finite,
+# 3 max_steps, 4 event), shifted by one: -1 means not traced (cancelled)
 _STATUS_NAMES = np.array(["cancelled", "ok", "newton_failed", "non_finite", "max_steps", "event"])
 
 

@@ -11,7 +11,7 @@
 #define SG_W 4
 #endif
 
-/* Outcome of a trajectory (mirrored in symgen/kernel.py STATUS). */
+/* Outcome of a trajectory (mirrored in symgen/kernel.py _STATUS_NAMES). */
 enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 
 typedef struct {
