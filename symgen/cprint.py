@@ -110,10 +110,9 @@ def _body(outputs, indent="    "):
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t", real=True), order="none")
     lines = [f"{indent}const double {t} = {_printer.doprint(v)};" for t, v in temps]
     for (lhs, _), e in zip(outputs, reduced):
-        rhs = _printer.doprint(e)
-        for name in (lhs if isinstance(lhs, (list, tuple)) else [lhs]):
-            lines.append(f"{indent}{name} = {rhs};")
-            rhs = lhs[0] if isinstance(lhs, (list, tuple)) else rhs
+        first, *mirrors = lhs if isinstance(lhs, (list, tuple)) else [lhs]
+        lines.append(f"{indent}{first} = {_printer.doprint(e)};")
+        lines += [f"{indent}{m} = {first};" for m in mirrors]   # symmetric Hessian entries
     flops = count_flops([v for _, v in temps] + list(reduced))
     return lines, flops
 
