@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from importlib import resources
@@ -118,9 +119,7 @@ def toolchain() -> dict:
         cc, ver = _probe_compiler()
         flags = _probe_flags(cc)
         tc = {"cc": cc, "version": ver, "flags": flags, "simd": _probe_simd(cc, flags)}
-        tmp = f.with_name(f".{f.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(tc))
-        os.replace(tmp, f)
+        _write_atomic(f, json.dumps(tc))
     if "-fopenmp" not in tc["flags"]:
         warnings.warn(f"the C compiler {tc['cc']} has no OpenMP support: kernels run "
                       "single-threaded (install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
@@ -208,10 +207,20 @@ def load_source(key):
 def store_source(key, source, flops):
     d = cache_root() / "sources"
     d.mkdir(parents=True, exist_ok=True)
-    tmp = d / f".{key}.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps({"source": source, "flops": flops,
-                               "sha256": hashlib.sha256(source.encode()).hexdigest()}))
-    os.replace(tmp, d / f"{key}.json")
+    _write_atomic(d / f"{key}.json", json.dumps({"source": source, "flops": flops,
+                                                 "sha256": hashlib.sha256(source.encode()).hexdigest()}))
+
+
+def _tmp_path(path: Path) -> Path:
+    """A temporary name beside path, private to this process and thread (two
+    threads probing or storing at once must not share one)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+
+
+def _write_atomic(path: Path, text: str):
+    tmp = _tmp_path(path)
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def _digest(path: Path) -> str:
@@ -251,7 +260,7 @@ def build(generated: str, defines: tuple) -> tuple:
         main = entry / "kernel.c"
         main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
         cc, _ = compiler()
-        tmp = entry / f".{LIBNAME}.{os.getpid()}.tmp"
+        tmp = _tmp_path(entry / LIBNAME)
         cmd = [cc, *base_flags(), "-shared", *[f"-D{d}" for d in defines], f"-DSG_W={simd_width()}",
                f"-I{entry}", f"-I{templates_dir()}", str(main), "-o", str(tmp), "-lm"]
         r = subprocess.run(cmd, capture_output=True, text=True)
@@ -265,9 +274,7 @@ def build(generated: str, defines: tuple) -> tuple:
             tail = "\n".join(lines[first:first + 20]) + (f"\n... ({more} more lines in the log)" if more > 0 else "")
             raise BuildError(f"the C compiler failed on the generated kernel; full log: {logfile}\n{tail}")
         os.replace(tmp, entry / LIBNAME)
-        digest_tmp = entry / f".sha256.{os.getpid()}.tmp"
-        digest_tmp.write_text(_digest(entry / LIBNAME))
-        os.replace(digest_tmp, entry / "sha256")
+        _write_atomic(entry / "sha256", _digest(entry / LIBNAME))
     seconds = time.perf_counter() - t0
     log.info("symgen: jit-compiled %s in %.2f s", key, seconds)
     return entry / LIBNAME, {"cached": False, "seconds": seconds, "key": key}

@@ -226,3 +226,26 @@ def test_cli_reports_symgen_errors_without_a_traceback(tmp_path):
                          env=_env(tmp_path / "cache"), capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "symgen: error:" in out.stderr and "does not exist" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_threads_storing_the_same_cache_record_at_once(tmp_path, monkeypatch):
+    """Two threads of one process used to share a temporary file name (it had
+    only the pid): the second os.replace then failed with FileNotFoundError
+    (seen when the test session built kernels in two threads)."""
+    import threading
+    monkeypatch.setenv("SYMGEN_CACHE_DIR", str(tmp_path))
+    errors = []
+
+    def store():
+        try:
+            for _ in range(300):
+                build.store_source("k" * 16, "int x;", {0: 1})
+        except Exception as e:   # noqa: BLE001 - collected and asserted below
+            errors.append(repr(e))
+    threads = [threading.Thread(target=store) for _ in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert build.load_source("k" * 16) == ("int x;", {0: 1})
