@@ -103,6 +103,27 @@ static inline int sg_verdict_status(int v)
     return v == -2 ? SG_NON_FINITE : SG_NEWTON_FAILED;
 }
 
+/* Double-double accumulation (hi + lo, about 106 bits) with fma, portable:
+ * `long double` is 80-bit on x86 but a software 128-bit type on aarch64,
+ * where it made the Gauss-Legendre step 2-3x slower. */
+typedef struct { double hi, lo; } sg_dd;
+
+/* s += (ahi + alo) * b */
+static inline void sg_dd_madd(sg_dd *s, double ahi, double alo, double b)
+{
+    const double p = ahi * b, e = fma(ahi, b, -p) + alo * b;
+    const double t = s->hi + p, bb = t - s->hi;
+    s->lo += ((s->hi - (t - bb)) + (p - bb)) + e;   /* TwoSum's error term */
+    s->hi = t;
+}
+
+/* (hi, lo) with hi + lo = a * b exactly */
+static inline sg_dd sg_dd_prod(double a, double b)
+{
+    const double p = a * b;
+    return (sg_dd){p, fma(a, b, -p)};
+}
+
 static inline double sg_scaled_norm(const double *dx, const double *x, int n)
 {
     double m = 0.0;

@@ -60,6 +60,10 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
     for (int k = 0; k < M; k++) z[k] = have_guess ? mem[k] : 0.0;
     for (int k = 0; k < D; k++) { scale[k] = p[k]; scale[D + k] = q[k]; }
 
+    sg_dd ha[S][S];   /* h a_ij, exactly: its rounding would perturb the method's coefficients */
+    for (int i = 0; i < S; i++)
+        for (int j = 0; j < S; j++) ha[i][j] = sg_dd_prod(h, t->a[i][j]);
+
     double prev = INFINITY;
     for (int it = 1;; it++) {
         const int newton = o->solver == SG_NEWTON;
@@ -78,9 +82,9 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
             for (int k = 0; k < N; k++) {
                 /* extended precision: the round-off of these sums is correlated
                  * from step to step and would make the energy drift */
-                long double s = z[i * N + k];
-                for (int j = 0; j < S; j++) s -= (long double)h * t->a[i][j] * f[j][k];
-                r[i * N + k] = -s;
+                sg_dd s = {z[i * N + k], 0.0};
+                for (int j = 0; j < S; j++) sg_dd_madd(&s, ha[i][j].hi, ha[i][j].lo, -f[j][k]);
+                r[i * N + k] = -(s.hi + s.lo);
             }
         if (newton) {
             /* Jacobian I - h A (x) df/dy */
@@ -116,8 +120,8 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
         prev = nrm;
     }
     /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i) */
-    long double pn[D], qn[D];
-    for (int k = 0; k < D; k++) { pn[k] = 0.0; qn[k] = 0.0; }
+    sg_dd pn[D], qn[D];
+    for (int k = 0; k < D; k++) { pn[k] = (sg_dd){0.0, 0.0}; qn[k] = (sg_dd){0.0, 0.0}; }
     for (int i = 0; i < S; i++) {
         double yp[D], yq[D];
         for (int k = 0; k < D; k++) {
@@ -125,11 +129,15 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
             yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
         }
         sg_eval_grad(c, 0, yq, yp, par, dq, dp);
-        for (int k = 0; k < D; k++) { pn[k] -= t->b[i] * dq[k]; qn[k] += t->b[i] * dp[k]; }
+        for (int k = 0; k < D; k++) {
+            sg_dd_madd(&pn[k], t->b[i], 0.0, -dq[k]);
+            sg_dd_madd(&qn[k], t->b[i], 0.0, dp[k]);
+        }
     }
     double step[N];
     for (int k = 0; k < D; k++) {
-        step[k] = (double)(h * pn[k]); step[D + k] = (double)(h * qn[k]);
+        step[k] = fma(h, pn[k].hi, h * pn[k].lo);
+        step[D + k] = fma(h, qn[k].hi, h * qn[k].lo);
     }
     /* compensated (Kahan) state update: with the sums above, round-off grows
      * like sqrt(t) (Brouwer's law) instead of drifting linearly */
