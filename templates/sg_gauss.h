@@ -13,6 +13,8 @@ typedef struct {
     double e[SG_S][SG_S];            /* extrapolation: L_j(1 + c_i) */
 } sg_tableau;
 
+static void sg_gauss_basis(const sg_tableau *t, double tau, double *L);
+
 static void sg_tableau_init(sg_tableau *t)
 {
 #if SG_S == 1
@@ -33,19 +35,58 @@ static void sg_tableau_init(sg_tableau *t)
 #else
 #error "SG_GAUSS_S must be 1, 2 or 3"
 #endif
-    /* Lagrange basis on the nodes {0, c_1..c_s}; the node 0 carries the zero increment. */
-    for (int i = 0; i < SG_S; i++)
-        for (int j = 0; j < SG_S; j++) {
-            double th = 1.0 + t->c[i], l = th / t->c[j];
-            for (int m = 0; m < SG_S; m++)
-                if (m != j) l *= (th - t->c[m]) / (t->c[j] - t->c[m]);
-            t->e[i][j] = l;
-        }
+    for (int i = 0; i < SG_S; i++) sg_gauss_basis(t, 1.0 + t->c[i], t->e[i]);
 }
 
-/* Scheme memory per trajectory: the previous step's stage increments, a flag,
- * and the compensation terms of the state update (Kahan summation). */
-#define SG_MEM (SG_S * SG_N + 1 + SG_N)
+/* The step's collocation polynomial is u(tau) = y0 + sum_j L_j(tau) Z_j, with
+ * L_j the Lagrange basis on the nodes {0, c_1..c_s} (u(0) = y0) and Z_j the
+ * stage increments; u(1) is the step's end point. */
+static void sg_gauss_basis(const sg_tableau *t, double tau, double *L)
+{
+    for (int j = 0; j < SG_S; j++) {
+        double l = tau / t->c[j];
+        for (int m = 0; m < SG_S; m++)
+            if (m != j) l *= (tau - t->c[m]) / (t->c[j] - t->c[m]);
+        L[j] = l;
+    }
+}
+
+/* Dense output: the state u(tau) of a step from (q0, p0) with increments Z. */
+static void sg_gauss_dense(const sg_tableau *t, double tau, const double *q0, const double *p0,
+                           const double *Z, double *q, double *p)
+{
+    double L[SG_S];
+    sg_gauss_basis(t, tau, L);
+    for (int k = 0; k < SG_DIM; k++) {
+        double dp = 0.0, dq = 0.0;
+        for (int j = 0; j < SG_S; j++) {
+            dp += L[j] * Z[j * SG_N + k];
+            dq += L[j] * Z[j * SG_N + SG_DIM + k];
+        }
+        p[k] = p0[k] + dp; q[k] = q0[k] + dq;
+    }
+}
+
+/* Starting guess for a step of theta h from the same start: the increments
+ * u(theta c_i) - y0 read off the full step's polynomial. */
+static void sg_gauss_partial_guess(const sg_tableau *t, double theta, const double *Z, double *guess)
+{
+    for (int i = 0; i < SG_S; i++) {
+        double L[SG_S];
+        sg_gauss_basis(t, theta * t->c[i], L);
+        for (int k = 0; k < SG_N; k++) {
+            double s = 0.0;
+            for (int j = 0; j < SG_S; j++) s += L[j] * Z[j * SG_N + k];
+            guess[i * SG_N + k] = s;
+        }
+    }
+}
+
+/* Scheme memory per trajectory: the next step's starting guess, a flag, the
+ * compensation terms of the state update (Kahan summation), and the last
+ * step's stage increments (its collocation polynomial, for event location). */
+#define SG_MEM (SG_S * SG_N + 1 + SG_N + SG_S * SG_N)
+#define SG_MEM_Z (SG_S * SG_N + 1 + SG_N)
 
 static inline int sg_gauss_step(double *q, double *p, const double *par, double h,
                                 const sg_options *o, sg_counters *c,
@@ -119,19 +160,25 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
         if (v > 0) break;
         prev = nrm;
     }
-    /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i) */
+    /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i).
+     * Newton: at the converged stages (S more evaluations). Fixed point: with
+     * the last iteration's derivatives, from which z = h A f was just formed,
+     * so the update needs no evaluations (the difference is below the tolerance). */
     sg_dd pn[D], qn[D];
     for (int k = 0; k < D; k++) { pn[k] = (sg_dd){0.0, 0.0}; qn[k] = (sg_dd){0.0, 0.0}; }
     for (int i = 0; i < S; i++) {
-        double yp[D], yq[D];
-        for (int k = 0; k < D; k++) {
-            yp[k] = p[k] + (z[i * N + k] - comp[k]);
-            yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
+        if (o->solver == SG_NEWTON) {
+            double yp[D], yq[D];
+            for (int k = 0; k < D; k++) {
+                yp[k] = p[k] + (z[i * N + k] - comp[k]);
+                yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
+            }
+            sg_eval_grad(c, 0, yq, yp, par, dq, dp);
+            for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
         }
-        sg_eval_grad(c, 0, yq, yp, par, dq, dp);
         for (int k = 0; k < D; k++) {
-            sg_dd_madd(&pn[k], t->b[i], 0.0, -dq[k]);
-            sg_dd_madd(&qn[k], t->b[i], 0.0, dp[k]);
+            sg_dd_madd(&pn[k], t->b[i], 0.0, f[i][k]);
+            sg_dd_madd(&qn[k], t->b[i], 0.0, f[i][D + k]);
         }
     }
     double step[N];
@@ -155,6 +202,7 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
             mem[i * N + k] = s;
         }
     mem[M] = 1.0;
+    memcpy(mem + SG_MEM_Z, z, sizeof z);
     return SG_OK;
 }
 

@@ -25,95 +25,90 @@ static inline void sg_grad_lanes(const double *q, const double *p, const double 
 
 enum { SG_LANE_IDLE = 0, SG_LANE_RUN = 1, SG_LANE_DONE = 2 };
 
-/* One Gauss-Legendre step on the lanes with run[l]; st[l] gets each lane's outcome. */
-static void sg_gauss_lanes(double *q, double *p, const double *par, double h, const sg_options *o,
+/* One Gauss-Legendre step of size h[l] on the lanes with run[l]; st[l] gets
+ * each lane's outcome, z the converged stage increments. Fixed-point
+ * iteration z <- h A f(y0 + z); a lane that converges takes its update
+ * h b.f from the derivatives of its last iteration (no extra evaluations, as
+ * in sg_gauss_step) and is frozen while the packet goes on for the others. */
+static void sg_gauss_lanes(double *q, double *p, const double *par, const double *h, const sg_options *o,
                            const sg_tableau *t, double *mem, const int *run, int *st,
-                           long *ngrad, long *niter)
+                           long *ngrad, long *niter, double *z)
 {
     enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N, W = SG_W };
-    double z[M * W], f[S * N * W], yq[D * W], yp[D * W], dq[D * W], dp[D * W];
-    double prev[W], nrm[W];
-    int live[W];
+    /* stage i: f[i] holds dH/dq (D x W) then dH/dp (D x W) at y0 + z[i] */
+    double f[S * N * W], yq[D * W], yp[D * W], isc[N * W], ha[S * S * W];
+    double prev[W], nrm[W], bad[W], live[W], step[N * W];
     for (int l = 0; l < W; l++) {
-        live[l] = run[l];
+        live[l] = run[l] ? 1.0 : 0.0;
         st[l] = SG_OK;
         prev[l] = INFINITY;
         const int guess = o->guess && mem[M * W + l] != 0.0;
         for (int k = 0; k < M; k++) z[k * W + l] = guess ? mem[k * W + l] : 0.0;
+        for (int i = 0; i < S; i++)
+            for (int j = 0; j < S; j++) ha[(i * S + j) * W + l] = h[l] * t->a[i][j];
     }
+    /* the scale of the stopping rule, max(1, |y0|), once per step */
+    for (int k = 0; k < D; k++)
+#pragma omp simd
+        for (int l = 0; l < W; l++) {
+            const double a = fabs(p[k * W + l]), b = fabs(q[k * W + l]);
+            isc[k * W + l] = 1.0 / (a > 1.0 ? a : 1.0);
+            isc[(D + k) * W + l] = 1.0 / (b > 1.0 ? b : 1.0);
+        }
     for (int it = 1;; it++) {
         for (int i = 0; i < S; i++) {
-            for (int k = 0; k < D; k++)
-#pragma omp simd
-                for (int l = 0; l < W; l++) {
-                    yp[k * W + l] = p[k * W + l] + z[(i * N + k) * W + l];
-                    yq[k * W + l] = q[k * W + l] + z[(i * N + D + k) * W + l];
-                }
-            sg_grad_lanes(yq, yp, par, dq, dp);
-            for (int k = 0; k < D; k++)
-#pragma omp simd
-                for (int l = 0; l < W; l++) {
-                    f[(i * N + k) * W + l] = -dq[k * W + l];
-                    f[(i * N + D + k) * W + l] = dp[k * W + l];
-                }
+            for (int k = 0; k < D * W; k++) {
+                yp[k] = p[k] + z[i * N * W + k];
+                yq[k] = q[k] + z[i * N * W + D * W + k];
+            }
+            sg_grad_lanes(yq, yp, par, f + i * N * W, f + i * N * W + D * W);
         }
-        for (int l = 0; l < W; l++) nrm[l] = 0.0;
+        for (int l = 0; l < W; l++) { nrm[l] = 0.0; bad[l] = 0.0; }
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {
+                const double sgn = k < D ? -1.0 : 1.0;   /* P' = -dH/dq, Q' = dH/dp */
 #pragma omp simd
                 for (int l = 0; l < W; l++) {
-                    double s = z[(i * N + k) * W + l];
-                    for (int j = 0; j < S; j++) s -= h * t->a[i][j] * f[(j * N + k) * W + l];
-                    const double r = -s;
-                    const double y0 = k < D ? p[k * W + l] : q[(k - D) * W + l];
-                    const double sc = fabs(y0) > 1.0 ? fabs(y0) : 1.0;
-                    const double e = fabs(r) / sc;
-                    /* branch-free selects, so that the loop vectorises; NaN wins the max */
-                    z[(i * N + k) * W + l] += live[l] ? r : 0.0;
-                    nrm[l] = (live[l] && !(e <= nrm[l])) ? e : nrm[l];
+                    double s = 0.0;
+                    for (int j = 0; j < S; j++) s += ha[(i * S + j) * W + l] * f[(j * N + k) * W + l];
+                    s *= sgn;
+                    double *zk = z + (i * N + k) * W + l;
+                    const double e = fabs(s - *zk) * isc[k * W + l];
+                    *zk = live[l] != 0.0 ? s : *zk;
+                    nrm[l] = e > nrm[l] ? e : nrm[l];
+                    bad[l] += e;   /* NaN or inf reaches the verdict through this sum */
                 }
             }
         int any = 0;
         for (int l = 0; l < W; l++) {
-            if (!live[l]) continue;
+            if (live[l] == 0.0) continue;
             ngrad[l] += S;
             niter[l] += 1;
-            int v = sg_newton_verdict(o, it, nrm[l], prev[l]);
-            if (v < 0) { st[l] = sg_verdict_status(v); live[l] = 0; }
-            else if (v > 0) live[l] = 0;
+            int v = sg_newton_verdict(o, it, isfinite(bad[l]) ? nrm[l] : NAN, prev[l]);
+            if (v < 0) { st[l] = sg_verdict_status(v); live[l] = 0.0; }
+            else if (v > 0) {   /* eq. 10's last lines with this iteration's derivatives */
+                live[l] = 0.0;
+                for (int k = 0; k < N; k++) {
+                    const double sgn = k < D ? -1.0 : 1.0;
+                    double s = 0.0;
+                    for (int i = 0; i < S; i++) s += t->b[i] * f[(i * N + k) * W + l];
+                    step[k * W + l] = sgn * h[l] * s;
+                }
+            }
             else { prev[l] = nrm[l]; any = 1; }
         }
         if (!any) break;
     }
-    /* eq. 10's last lines, for every lane that converged */
-    double pn[D * W], qn[D * W];
-    for (int k = 0; k < D * W; k++) { pn[k] = 0.0; qn[k] = 0.0; }
-    for (int i = 0; i < S; i++) {
-        for (int k = 0; k < D; k++)
-#pragma omp simd
-            for (int l = 0; l < W; l++) {
-                yp[k * W + l] = p[k * W + l] + z[(i * N + k) * W + l];
-                yq[k * W + l] = q[k * W + l] + z[(i * N + D + k) * W + l];
-            }
-        sg_grad_lanes(yq, yp, par, dq, dp);
-        for (int k = 0; k < D; k++)
-#pragma omp simd
-            for (int l = 0; l < W; l++) {
-                pn[k * W + l] -= t->b[i] * dq[k * W + l];
-                qn[k * W + l] += t->b[i] * dp[k * W + l];
-            }
-    }
     for (int l = 0; l < W; l++) {
         if (!run[l] || st[l] != SG_OK) continue;
-        ngrad[l] += S;
-        double step[N];
         for (int k = 0; k < D; k++) {
-            step[k] = h * pn[k * W + l]; step[D + k] = h * qn[k * W + l];
-            p[k * W + l] += step[k]; q[k * W + l] += step[D + k];
+            p[k * W + l] += step[k * W + l];
+            q[k * W + l] += step[(D + k) * W + l];
         }
+        /* next guess: the collocation polynomial u(1 + c_i) - u(1) */
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {
-                double s = -step[k];
+                double s = -step[k * W + l];
                 for (int j = 0; j < S; j++) s += t->e[i][j] * z[(j * N + k) * W + l];
                 mem[(i * N + k) * W + l] = s;
             }
@@ -131,7 +126,10 @@ static inline void sg_lane_put(double *x, int l, const double *in)
     for (int i = 0; i < SG_DIM; i++) x[i * SG_W + l] = in[i];
 }
 
-/* Same contract as sg_trace, for the Gauss-Legendre schemes with fixed-point iteration. */
+/* Same contract as sg_trace, for the Gauss-Legendre schemes with fixed-point
+ * iteration. A lane whose step crosses an object locates the crossing in the
+ * packet (sg_locator: its next steps are the real steps of theta dt), so the
+ * location is vectorised with the other lanes' steps. */
 void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
                       double dt, long max_steps, double tol, int maxiter, int fixed, int solver,
                       int guess, int nthreads, double *q_out, double *p_out, long *n_grad, long *n_hess,
@@ -150,9 +148,10 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
 #endif
     {
         double q[D * W], p[D * W], q1[D * W], p1[D * W], mem[(M + 1) * W], mem1[(M + 1) * W];
-        double g0[SG_NEVENTS * W];
+        double z[M * W], h[W], g0[SG_NEVENTS * W];
         long ray[W], steps[W], ngrad[W], niter[W];
-        int run[W], st[W];
+        int run[W], st[W], locating[W];
+        sg_locator loc[W];
         for (int l = 0; l < W; l++) { ray[l] = -1; run[l] = 0; }
         for (;;) {
             int active = 0;
@@ -165,6 +164,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     i = next++;
                     if (i < n) {
                         ray[l] = i; run[l] = 1; steps[l] = 0; ngrad[l] = 0; niter[l] = 0;
+                        locating[l] = 0; h[l] = dt;
                         sg_lane_put(q, l, q0 + i * D);
                         sg_lane_put(p, l, p0 + i * D);
                         for (int k = 0; k <= M; k++) mem[k * W + l] = 0.0;
@@ -177,37 +177,53 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
             }
             if (!active) break;
             memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
-            sg_gauss_lanes(q1, p1, par, dt, &opts, &tab, mem1, run, st, ngrad, niter);
+            sg_gauss_lanes(q1, p1, par, h, &opts, &tab, mem1, run, st, ngrad, niter, z);
             for (int l = 0; l < W; l++) {
                 if (!run[l]) continue;
-                double qa[D], pa[D], qb[D], pb[D], g1[SG_NEVENTS], ga[SG_NEVENTS];
-                int fin = -2, ev = -1;
+                double qa[D], pa[D], qb[D], pb[D], g1[SG_NEVENTS];
+                int fin = -2;
                 sg_lane_get(q1, l, qb); sg_lane_get(p1, l, pb);
                 if (st[l] == SG_OK && !(sg_all_finite(qb, D) && sg_all_finite(pb, D))) st[l] = SG_NON_FINITE;
-                sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
                 if (st[l] != SG_OK) {
                     fin = st[l];
+                    sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
+                } else if (locating[l]) {   /* a real step of theta dt towards the object */
+                    sg_locator *L = &loc[l];
+                    sg_events(qb, pb, par, g1);
+                    if (!isfinite(g1[L->k])) {
+                        fin = SG_NON_FINITE;
+                        memcpy(qa, L->q0, sizeof qa); memcpy(pa, L->p0, sizeof pa);
+                    } else if (sg_loc_next(L, &tab, par, qb, pb, g1[L->k])) {
+                        fin = SG_EVENT;
+                        memcpy(qa, L->qbest, sizeof qa); memcpy(pa, L->pbest, sizeof pa);
+                    }
                 } else {
                     sg_events(qb, pb, par, g1);
+                    double ga[SG_NEVENTS];
                     for (int k = 0; k < SG_NEVENTS; k++) ga[k] = g0[k * W + l];
                     int e = sg_first_crossing(ga, g1);
-                    if (e >= 0) {   /* rare: once per ray, so locate it with the scalar step */
-                        double m0[SG_MEM];
-                        sg_counters c = {0, 0, 0};
-                        memset(m0, 0, sizeof m0);
-                        for (int k = 0; k <= M; k++) m0[k] = mem[k * W + l];
-                        fin = sg_locate(e, qa, pa, par, dt, &opts, &c, &tab, m0, ga[e], g1[e]);
-                        ngrad[l] += c.grad; niter[l] += c.newton;
-                        ev = e;
-                        steps[l]++;
+                    steps[l]++;
+                    if (e >= 0) {   /* stay at the step's start; locate from its polynomial */
+                        double Z[M];
+                        for (int k = 0; k < M; k++) Z[k] = z[k * W + l];
+                        sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
+                        sg_loc_init(&loc[l], &tab, e, qa, pa, Z, par, ga[e], g1[e]);
+                        locating[l] = 1;
                     } else {
-                        memcpy(qa, qb, sizeof qa); memcpy(pa, pb, sizeof pa);
-                        sg_lane_put(q, l, qa); sg_lane_put(p, l, pa);
+                        sg_lane_put(q, l, qb); sg_lane_put(p, l, pb);
                         for (int k = 0; k <= M; k++) mem[k * W + l] = mem1[k * W + l];
                         for (int k = 0; k < SG_NEVENTS; k++) g0[k * W + l] = g1[k];
-                        if (++steps[l] >= max_steps) fin = SG_MAX_STEPS;
+                        memcpy(qa, qb, sizeof qa); memcpy(pa, pb, sizeof pa);
+                        if (steps[l] >= max_steps) fin = SG_MAX_STEPS;
                         else if ((steps[l] & 255) == 0 && *cancel) fin = -1;
                     }
+                }
+                if (fin == -2 && locating[l]) {   /* the next real step: theta dt from the start */
+                    double m[M + 1];
+                    for (int k = 0; k <= M; k++) m[k] = mem[k * W + l];
+                    sg_loc_guess(&loc[l], &tab, &opts, m);
+                    for (int k = 0; k <= M; k++) mem[k * W + l] = m[k];
+                    h[l] = loc[l].theta * dt;
                 }
                 if (fin != -2) {   /* the ray is finished: write it out, free the lane */
                     const long i = ray[l];
@@ -216,7 +232,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     n_grad[i] = ngrad[l]; n_hess[i] = 0; n_newton[i] = niter[l];
                     n_steps[i] = steps[l];
                     status[i] = fin;
-                    event[i] = ev;
+                    event[i] = fin == SG_EVENT ? loc[l].k : -1;
                     run[l] = 0;
 #ifdef _OPENMP
 #pragma omp atomic

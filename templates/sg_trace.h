@@ -2,8 +2,8 @@
  * generated event functions sg_events(q, p, par, g): g_k > 0 while the ray is
  * free, the ray ends on the first object whose g_k crosses zero. The crossing
  * is located inside the step by re-taking the step from its start with a
- * fraction theta of dt (Illinois regula falsi on theta), so the end point is
- * a point of the numerical solution, as accurate as the scheme itself. */
+ * fraction theta of dt (sg_locator), so the end point is a point of the
+ * numerical solution, as accurate as the scheme itself. */
 #ifndef SG_TRACE_H
 #define SG_TRACE_H
 
@@ -21,41 +21,155 @@ static inline int sg_first_crossing(const double *g0, const double *g1)
     return best;
 }
 
-/* Locate the crossing of event k in the step (q, p) -> (q1, p1) of size h.
- * On return q, p hold the state on the object. */
+/* Event location inside a step of size h from (q0, p0) in which event k went
+ * from g0 > 0 to g1 <= 0. Every iterate is a real step of theta h from the
+ * start, so the end point is a point of the numerical solution, as accurate as
+ * the scheme. With a dense output (Gauss-Legendre: the step's collocation
+ * polynomial) theta is where the polynomial meets the object, shifted by the
+ * offset between the polynomial and the last real step, and the real step
+ * starts from the polynomial's increments: 1-3 real steps of a few iterations.
+ * Without one, Illinois regula falsi on the real steps. */
+typedef struct {
+    int k, it, side, dense;
+    double lo, hi, glo, ghi, tol, theta, gpoly, gbest;
+    double q0[SG_DIM], p0[SG_DIM], qbest[SG_DIM], pbest[SG_DIM];
+#ifdef SG_GAUSS_S
+    double Z[SG_S * SG_N];
+#endif
+} sg_locator;
+
+#ifdef SG_GAUSS_S
+static double sg_dense_event(const sg_locator *L, const sg_tableau *t, const double *par, double tau)
+{
+    double q[SG_DIM], p[SG_DIM], g[SG_NEVENTS];
+    sg_gauss_dense(t, tau, L->q0, L->p0, L->Z, q, p);
+    sg_events(q, p, par, g);
+    return g[L->k];
+}
+
+/* theta in (lo, hi) where the polynomial's g_k + shift = 0 (Illinois on the
+ * polynomial: event functions only, no gradients); NAN if it keeps its sign. */
+static double sg_dense_root(sg_locator *L, const sg_tableau *t, const double *par, double shift)
+{
+    double a = L->lo, b = L->hi;
+    double ga = sg_dense_event(L, t, par, a) + shift, gb = sg_dense_event(L, t, par, b) + shift;
+    if (!(ga > 0.0 && gb <= 0.0)) return NAN;
+    double x = a, gx = ga;
+    int side = 0;
+    for (int it = 0; it < 100; it++) {
+        x = (a * gb - b * ga) / (gb - ga);
+        if (!(x > a && x < b)) x = 0.5 * (a + b);
+        gx = sg_dense_event(L, t, par, x) + shift;
+        if (!isfinite(gx)) return NAN;
+        if (gx > 0.0) { a = x; ga = gx; if (side == 1) gb *= 0.5; side = 1; }
+        else          { b = x; gb = gx; if (side == -1) ga *= 0.5; side = -1; }
+        if (fabs(gx) <= 0.1 * L->tol || b - a <= 1e-16) break;
+    }
+    L->gpoly = gx - shift;
+    return x;
+}
+#endif
+
+/* The next theta: from the dense output if it brackets the root, else Illinois. */
+static void sg_loc_choose(sg_locator *L, const sg_scheme_ctx *ctx, const double *par, double shift)
+{
+    double th = NAN;
+#ifdef SG_GAUSS_S
+    if (L->dense) th = sg_dense_root(L, ctx, par, shift);
+#else
+    (void)ctx; (void)par; (void)shift;
+#endif
+    if (!(th > L->lo && th < L->hi)) {
+        L->dense = 0;   /* the polynomial does not bracket: stay with the real steps */
+        th = isfinite(L->ghi) ? (L->lo * L->ghi - L->hi * L->glo) / (L->ghi - L->glo) : 0.5 * (L->lo + L->hi);
+        if (!(th > L->lo && th < L->hi)) th = 0.5 * (L->lo + L->hi);
+    }
+    L->theta = th;
+}
+
+/* Z: the step's stage increments (dense output), or NULL. */
+static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, const double *q0, const double *p0,
+                        const double *Z, const double *par, double g0k, double g1k)
+{
+    L->k = k; L->it = 0; L->side = 0;
+    L->lo = 0.0; L->hi = 1.0; L->glo = g0k; L->ghi = g1k;
+    L->tol = 1e-14 * (1.0 + fabs(g0k));
+    L->gbest = INFINITY; L->gpoly = 0.0;
+    memcpy(L->q0, q0, sizeof L->q0); memcpy(L->p0, p0, sizeof L->p0);
+    L->dense = 0;
+#ifdef SG_GAUSS_S
+    if (Z) { memcpy(L->Z, Z, sizeof L->Z); L->dense = 1; }
+#else
+    (void)Z;
+#endif
+    sg_loc_choose(L, ctx, par, 0.0);
+}
+
+/* The start of the real step of theta h: the polynomial's increments (into mem,
+ * the scheme memory, if the scheme has a guess). */
+static void sg_loc_guess(const sg_locator *L, const sg_scheme_ctx *ctx, const sg_options *o, double *mem)
+{
+#ifdef SG_GAUSS_S
+    if (o->guess && L->dense) {
+        sg_gauss_partial_guess(ctx, L->theta, L->Z, mem);
+        mem[SG_S * SG_N] = 1.0;
+    }
+#else
+    (void)L; (void)ctx; (void)o; (void)mem;
+#endif
+}
+
+/* Take the real step's result (q, p) with g_k = gk; returns 1 when done (the
+ * point closest to the object is in qbest, pbest), else sets the next theta. */
+static int sg_loc_next(sg_locator *L, const sg_scheme_ctx *ctx, const double *par,
+                       const double *q, const double *p, double gk)
+{
+    L->it++;
+    if (fabs(gk) < L->gbest) {
+        L->gbest = fabs(gk);
+        memcpy(L->qbest, q, sizeof L->qbest); memcpy(L->pbest, p, sizeof L->pbest);
+    }
+    if (gk > 0.0) {
+        L->lo = L->theta; L->glo = gk;
+        if (L->side == 1) L->ghi *= 0.5;   /* Illinois: halve the stale end's weight */
+        L->side = 1;
+    } else {
+        L->hi = L->theta; L->ghi = gk;
+        if (L->side == -1) L->glo *= 0.5;
+        L->side = -1;
+    }
+    if (L->gbest <= L->tol || L->hi - L->lo <= 1e-15 || L->it >= 60) return 1;
+    sg_loc_choose(L, ctx, par, gk - L->gpoly);
+    return 0;
+}
+
+/* Locate the crossing of event k in the step (q, p) -> (q1, p1) of size h;
+ * mem0, mem1: the scheme memory before and after that step. On return q, p
+ * hold the state on the object. */
 static int sg_locate(int k, double *q, double *p, const double *par, double h,
                      const sg_options *o, sg_counters *c, const sg_scheme_ctx *ctx,
-                     const double *mem0, double g0k, double g1k)
+                     const double *mem0, const double *mem1, double g0k, double g1k)
 {
-    double lo = 0.0, hi = 1.0, glo = g0k, ghi = g1k;
     double qs[SG_DIM], ps[SG_DIM], mem[SG_MEM], g[SG_NEVENTS];
-    double qbest[SG_DIM], pbest[SG_DIM], gbest = INFINITY;
-    int side = 0;
-    for (int it = 0; it < 60; it++) {
-        double th = isfinite(ghi) ? (lo * ghi - hi * glo) / (ghi - glo) : 0.5 * (lo + hi);
-        if (!(th > lo && th < hi)) th = 0.5 * (lo + hi);
+    const double *Z = NULL;
+#ifdef SG_GAUSS_S
+    Z = mem1 + SG_MEM_Z;
+#else
+    (void)mem1;
+#endif
+    sg_locator L;
+    sg_loc_init(&L, ctx, k, q, p, Z, par, g0k, g1k);
+    for (;;) {
         memcpy(qs, q, sizeof qs); memcpy(ps, p, sizeof ps); memcpy(mem, mem0, sizeof mem);
-        int st = sg_step(qs, ps, par, th * h, o, c, ctx, mem);
+        sg_loc_guess(&L, ctx, o, mem);
+        int st = sg_step(qs, ps, par, L.theta * h, o, c, ctx, mem);
         if (st != SG_OK) return st;
         sg_events(qs, ps, par, g);
         if (!isfinite(g[k])) return SG_NON_FINITE;
-        if (fabs(g[k]) < gbest) {   /* keep the point closest to the object */
-            gbest = fabs(g[k]);
-            memcpy(qbest, qs, sizeof qs); memcpy(pbest, ps, sizeof ps);
-        }
-        if (g[k] > 0.0) {
-            lo = th; glo = g[k];
-            if (side == 1) ghi *= 0.5;   /* Illinois: halve the stale end's weight */
-            side = 1;
-        } else {
-            hi = th; ghi = g[k];
-            if (side == -1) glo *= 0.5;
-            side = -1;
-        }
-        if (gbest <= 1e-14 * (1.0 + fabs(g0k)) || (hi - lo) <= 1e-15) break;
+        if (sg_loc_next(&L, ctx, par, qs, ps, g[k])) break;
     }
-    memcpy(q, qbest, sizeof qbest);
-    memcpy(p, pbest, sizeof pbest);
+    memcpy(q, L.qbest, sizeof L.qbest);
+    memcpy(p, L.pbest, sizeof L.pbest);
     return SG_EVENT;
 }
 
@@ -101,7 +215,7 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
             sg_events(q1, p1, par, g1);
             int e = sg_first_crossing(g0, g1);
             if (e >= 0) {
-                st = sg_locate(e, q, p, par, dt, &opts, &c, &ctx, mem, g0[e], g1[e]);
+                st = sg_locate(e, q, p, par, dt, &opts, &c, &ctx, mem, mem1, g0[e], g1[e]);
                 ev = e;
                 k++;
                 break;
