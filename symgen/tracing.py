@@ -16,8 +16,10 @@ _kernels = {}
 def scene_kernel(scene, scheme, mode, hessian=True):
     """The kernel of a scene's traced Hamiltonian with its objects as events,
     built once per process (and cached on disk across processes)."""
-    key = (sp.srepr(scene.traced.expr), tuple(map(str, scene.traced.q)), tuple(map(str, scene.traced.p)),
-           tuple(sp.srepr(o.expr) for o in scene.objects), scheme, mode, hessian)
+    # sympy expressions hash structurally (and the hash is cached on them):
+    # keying by them, not by their srepr, keeps a repeated trace() cheap
+    key = (scene.traced.expr, tuple(scene.traced.q), tuple(scene.traced.p),
+           tuple(o.expr for o in scene.objects), scheme, mode, hessian)
     if key not in _kernels:
         _kernels[key] = Kernel(scene.traced, scheme=scheme, mode=mode,
                                events=[o.expr for o in scene.objects], hessian=hessian)
@@ -30,7 +32,7 @@ _energies = {}
 def _energy_function(scene):
     """Physical H on the traced state (numpy), for the per-ray energy drift;
     lambdified once per Hamiltonian and parameter set."""
-    key = (sp.srepr(scene.hamiltonian.expr), sp.srepr(scene.traced.expr),
+    key = (scene.hamiltonian.expr, scene.traced.expr,
            tuple(sorted((str(s), v) for s, v in scene.traced.params.items())))
     if key not in _energies:
         _energies[key] = _make_energy_function(scene)
