@@ -54,14 +54,15 @@ static inline void sg_hess_0(const double *restrict q, const double *restrict p,
 {
     (void)q; (void)p; (void)par;
     const double t0 = (p[0]*p[0]) + (p[1]*p[1]) + (p[2]*p[2]);
-    const double t1 = (1.0/(par[0]*par[0]));
     const double t2 = (q[0]*q[0]);
     const double t3 = (q[1]*q[1]);
     const double t4 = (q[2]*q[2]);
+    const double r0 = (1.0/(par[0]));
+    const double t1 = (r0*r0);
     const double t5 = t1*(t2 + t3 + t4) + 1;
     const double t6 = t1*t5;
     const double t7 = 2*t0*t6;
-    const double t8 = 4*t0/(par[0]*par[0]*par[0]*par[0]);
+    const double t8 = 4*(r0*r0*r0*r0)*t0;
     const double t9 = (t5*t5);
     const double t10 = q[0]*t8;
     const double t11 = 4*t6;

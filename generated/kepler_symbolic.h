@@ -4,7 +4,7 @@
 #define SG_DIM 2
 #define SG_NPAR 1
 
-/* part 0: flops H 12, gradient 8, Hessian 20 */
+/* part 0: flops H 12, gradient 8, Hessian 21 */
 static inline double sg_H_0(const double *restrict q, const double *restrict p, const double *restrict par)
 {
     (void)q; (void)p; (void)par;
@@ -45,16 +45,16 @@ static inline void sg_hess_0(const double *restrict q, const double *restrict p,
     (void)q; (void)p; (void)par;
     const double t0 = (q[0]*q[0]);
     const double t1 = (q[1]*q[1]);
-    const double t2 = t0 + t1;
-    const double t3 = -par[0]/((t2)*sqrt(t2));
-    const double t4 = 3*par[0]/((t2*t2)*sqrt(t2));
-    hqq[0] = -t0*t4 - t3;
+    const double r0 = (1.0/sqrt(t0 + t1));
+    const double t2 = -par[0]*(r0*r0*r0);
+    const double t3 = 3*par[0]*(r0*r0*r0*r0*r0);
+    hqq[0] = -t0*t3 - t2;
     hpp[0] = 1;
-    hqq[1] = -q[0]*q[1]*t4;
+    hqq[1] = -q[0]*q[1]*t3;
     hqq[2] = hqq[1];
     hpp[1] = 0;
     hpp[2] = hpp[1];
-    hqq[3] = -t1*t4 - t3;
+    hqq[3] = -t1*t3 - t2;
     hpp[3] = 1;
     hqp[0] = 0;
     hqp[1] = 0;

@@ -6,7 +6,7 @@
 #define SG_DUAL_FULL 1   /* sg_d2 holds the whole square Hessian */
 #include "sg_dual.h"
 
-/* part 0: flops H 50, gradient 658, Hessian 10667 (dual numbers, SG_NV = 8) */
+/* part 0: flops H 51, gradient 658, Hessian 10667 (dual numbers, SG_NV = 8) */
 static inline double sg_H_0(const double *restrict q, const double *restrict p, const double *restrict par)
 {
     (void)q; (void)p; (void)par;
@@ -14,12 +14,12 @@ static inline double sg_H_0(const double *restrict q, const double *restrict p, 
     const double t0 = (q[0]*q[0]);
     const double t1 = (q[1]*q[1]);
     const double t2 = (q[2]*q[2]);
-    const double t3 = t0 + t1 + t2;
-    const double t4 = par[0]/((t3)*sqrt(t3));
-    const double t5 = p[0]*q[0];
-    const double t6 = p[1]*q[1];
-    const double t7 = p[2]*q[2];
-    return_value = (1.0/2.0)*(p[0]*p[0])*(-t0*t4 + 1) + (1.0/2.0)*(p[1]*p[1])*(-t1*t4 + 1) + (1.0/2.0)*(p[2]*p[2])*(-t2*t4 + 1) + (1.0/2.0)*(p[3]*p[3])*(-par[0]/sqrt(t3) - 1) - p[3]*par[0]*(t5 + t6 + t7)/t3 - t4*(t5*t6 + t5*t7 + t6*t7);
+    const double t4 = p[0]*q[0];
+    const double t5 = p[1]*q[1];
+    const double t6 = p[2]*q[2];
+    const double r0 = (1.0/sqrt(t0 + t1 + t2));
+    const double t3 = par[0]*(r0*r0*r0);
+    return_value = (1.0/2.0)*(p[0]*p[0])*(-t0*t3 + 1) + (1.0/2.0)*(p[1]*p[1])*(-t1*t3 + 1) + (1.0/2.0)*(p[2]*p[2])*(-t2*t3 + 1) + (1.0/2.0)*(p[3]*p[3])*(-par[0]*r0 - 1) - p[3]*par[0]*(r0*r0)*(t4 + t5 + t6) - t3*(t4*t5 + t4*t6 + t5*t6);
     return return_value;
 }
 

@@ -16,7 +16,7 @@ import re
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from . import derivatives
+from . import derivatives, reciprocals
 from .errors import ExpressionTooLargeError, UnsupportedFunctionError
 
 # Functions the C printer and the dual-number header both implement.
@@ -106,8 +106,12 @@ def count_flops(exprs):
 
 def _body(outputs, indent="    "):
     """CSE-reduced assignments. outputs: list of (c_lvalue or list of lvalues, expr)."""
-    exprs = [e for _, e in outputs]
-    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t", real=True), order="none")
+    defs, exprs = reciprocals.share([e for _, e in outputs], sp.numbered_symbols("r", real=True))
+    temps, reduced = sp.cse([d for _, d in defs] + exprs, symbols=sp.numbered_symbols("t", real=True),
+                            order="none")
+    if defs:   # the reciprocals r_k are assignments too, between the temporaries they use
+        temps = reciprocals.ordered(temps + [(w, d) for (w, _), d in zip(defs, reduced)])
+        reduced = reduced[len(defs):]
     lines = [f"{indent}const double {t} = {_printer.doprint(v)};" for t, v in temps]
     for (lhs, _), e in zip(outputs, reduced):
         first, *mirrors = lhs if isinstance(lhs, (list, tuple)) else [lhs]
