@@ -57,7 +57,7 @@ def cmd_render(args):
         img = render(scene, scheme=args.scheme, mode=args.mode, supersample=args.supersample,
                      threads=args.threads, progress=bar, client=client)
     img.save(args.output)
-    print(f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {args.scheme} ({args.mode}), "
+    print(f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {img.meta['scheme']} ({args.mode}), "
           f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items())))
     if args.error_map:
         img.save_error_map(args.error_map)
@@ -101,7 +101,7 @@ def main(argv=None):
     r = sub.add_parser("render", help="render a built-in scene or a scene file (.toml)")
     r.add_argument("scene", help="schwarzschild, mirage, fisheye, or a path to a .toml scene")
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT (default: the scene's camera)")
-    r.add_argument("--scheme", default="gl4")
+    r.add_argument("--scheme", default=None, help="integrator (default: the scene's own)")
     r.add_argument("--mode", default="symbolic", choices=["symbolic", "autodiff"])
     r.add_argument("--supersample", type=int, default=1)
     r.add_argument("--threads", type=int)

@@ -175,7 +175,7 @@ def _tracing_key(kern):
     return next((k for k, v in cache.items() if v is kern), None)
 
 
-def _pack(scene, scheme, mode, warm=True):
+def _pack(scene, scheme, mode, solver="auto", warm=True):
     """(token, payload bytes, scene on the client). Builds the traced kernel here
     (it is needed to ship its source) and, with warm, runs the start rule on one
     ray so that its kernel is built too and errors show up before any task runs."""
@@ -185,7 +185,7 @@ def _pack(scene, scheme, mode, warm=True):
         blob = _dumps(("recipe", recipe, None, None))
     else:
         recipe = None
-    kern = tracing.scene_kernel(scene, scheme, mode)
+    kern, _ = tracing.kernel_for(scene, scheme, mode, solver)   # the one trace() will use
     if warm:
         cam = scene.camera
         scene.start(scene, cam.origins(1), cam.directions(rows=[0])[:1])
@@ -276,7 +276,7 @@ def _check_supersample(supersample):
         raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
 
 
-def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample=1, threads=None,
+def render_distributed(scene, client, scheme=None, mode="symbolic", supersample=1, threads=None,
                        progress=None, tile_rows=None, dt=None, max_steps=None, solver="auto"):
     """symgen.render(scene, ..., client=client): the same image, bit for bit, traced
     in bands of tile_rows rows, one Dask task per band (default: about 4 bands per
@@ -297,7 +297,7 @@ def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample
                                   or tile_rows < 1):
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     t0 = time.perf_counter()
-    token, blob, scene = _pack(scene, scheme, mode)
+    token, blob, scene = _pack(scene, scheme, mode, solver)
     cam = scene.camera
     h, w, s2 = cam.height, cam.width, supersample * supersample
     nthreads = sum(client.nthreads().values()) or 1
@@ -339,7 +339,8 @@ def render_distributed(scene, client, scheme="gl4", mode="symbolic", supersample
     finally:
         payload.release()
     from .render.image import RenderImage
-    meta = {"scene": scene.name, "scheme": scheme, "mode": mode, "seconds": time.perf_counter() - t0,
+    meta = {"scene": scene.name, "scheme": scene.integration(scheme)[0], "mode": mode,
+            "seconds": time.perf_counter() - t0,
             "width": w, "height": h, "supersample": supersample,
             "scheduler": getattr(getattr(client, "scheduler", None), "address", None),
             "tiles": len(bands), "tile_rows": tile_rows, "worker_processes": len(pids),
@@ -375,12 +376,12 @@ def render_many(scenes, client=None, progress=None, **render_kwargs):
     kwargs = dict(render_kwargs)
     kwargs.setdefault("threads", 1)
     _check_supersample(kwargs.get("supersample", 1))
-    scheme, mode = kwargs.get("scheme", "gl4"), kwargs.get("mode", "symbolic")
+    scheme, mode = kwargs.get("scheme"), kwargs.get("mode", "symbolic")
     futures = {}
     for i, s in enumerate(scenes):
         # the payload rides in the task itself: each is used once, and tasks without
         # inputs are handed to whichever worker is free (no pull towards a data holder)
-        token, blob, _ = _pack(s, scheme, mode)
+        token, blob, _ = _pack(s, scheme, mode, kwargs.get("solver", "auto"))
         job = hashlib.sha256((token + repr(sorted(kwargs.items()))).encode()).hexdigest()[:12]
         futures[client.submit(_frame_task, blob, token, kwargs, key=f"symgen-frame-{job}-{i}")] = i
     images = [None] * len(scenes)
@@ -441,7 +442,7 @@ def client_for(address):
 
 # --- measuring tile sizes -------------------------------------------------------------
 def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_workers=2, repeat=5,
-                       fov_deg=20.0, look_at=(0.0, 0.0, 0.0), scheme="gl4", out=print):
+                       fov_deg=20.0, look_at=(0.0, 0.0, 0.0), scheme=None, out=print):
     """Wall time of a size x size schwarzschild render on a LocalCluster of
     n_workers single-threaded worker processes for each tile size, against one
     local process with threads=1 (and, for reference, with OpenMP on every core).

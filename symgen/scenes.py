@@ -16,6 +16,7 @@ from .hamiltonian import Hamiltonian, reduce_cyclic
 from .render.camera import Camera
 from .render.shading import checker
 from .render.sky import sky_from_spec
+from .schemes import get as get_scheme
 
 
 @dataclass
@@ -37,7 +38,11 @@ class Scene:
                   removed, time-transformed); same state variables as `start`
     start(scene, origins, directions) -> (q0, p0) of the traced system
     spatial       indices of the traced q that are the spatial position x, y, z
-    dt            step in the traced system's time; max_steps per ray
+    scheme, dt, newton_tol
+                  the scene's default integrator, its step in the traced
+                  system's time and its iteration tolerance (chosen together
+                  for the scene's accuracy); max_steps per ray
+    dt_by_scheme  steps for other schemes (else dt); they iterate to 1e-14
     sky_lookup    "position": the sky is a sphere, looked up by where the ray
                   ends; "direction": looked up by the ray's final direction
     """
@@ -51,6 +56,9 @@ class Scene:
     spatial: tuple = (0, 1, 2)
     dt: float = 0.05
     max_steps: int = 20000
+    scheme: str = "gl4"
+    newton_tol: float = 1e-14
+    dt_by_scheme: dict = field(default_factory=dict)
     sky: object = None
     sky_lookup: str = "position"
     time_transform: sp.Expr | None = None
@@ -71,6 +79,13 @@ class Scene:
             raise InputError("sky_lookup must be 'position' or 'direction'")
         if not (_finite("scene dt", self.dt) > 0):
             raise InputError(f"scene dt must be finite and > 0, got {self.dt}")
+        get_scheme(self.scheme)
+        if not (_finite("scene newton_tol", self.newton_tol) > 0):
+            raise InputError(f"scene newton_tol must be finite and > 0, got {self.newton_tol}")
+        for name, dt in self.dt_by_scheme.items():
+            get_scheme(name)
+            if not (_finite(f"scene dt for {name}", dt) > 0):
+                raise InputError(f"scene dt for {name} must be finite and > 0, got {dt}")
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, numbers.Integral) \
                 or self.max_steps < 1:
             raise InputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
@@ -78,6 +93,12 @@ class Scene:
             self.sky = sky_from_spec(self.sky)
         except (ValueError, TypeError, OSError) as e:   # InputError is a ValueError: kept as is
             raise e if isinstance(e, InputError) else InputError(f"sky: {e}") from e
+
+    def integration(self, scheme=None):
+        """(scheme, dt, newton_tol) for tracing with `scheme` (None: the scene's own)."""
+        if scheme is None or scheme == self.scheme:
+            return self.scheme, self.dt, self.newton_tol
+        return scheme, self.dt_by_scheme.get(scheme, self.dt), 1e-14
 
     def with_camera(self, camera):
         return _replace(self, camera=camera)
@@ -190,7 +211,10 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     fixed at 1 and t is not integrated. Steps: time transformation
     g = r^2 / (r + 5 rg): the affine step is ~ r / 5 near the hole and grows
     like r far from it (measured: 3.3x fewer steps than a constant step at
-    equal accuracy; README, "Step control")."""
+    equal accuracy; README, "Step control"). Integrator: gl6 (order 6) with
+    dt = 0.3 and fixed-point iteration to 1e-10, chosen for exit directions
+    within 1e-8 rad of the exact orbit (tests/test_render.py; README, "Fast
+    kernels"); gl4 gets dt = 0.04."""
     if not (_finite("rg", rg) >= 0):
         raise InputError(f"rg must be finite and >= 0, got {rg}")
     camera = _camera(camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
@@ -217,8 +241,9 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     if rg > 0:
         objects.append(SceneObject("captured", r - rg, None))
     return Scene("schwarzschild", "black hole, paper eq. 11 (Kerr-Schild coordinates)", full, traced,
-                 camera, objects, start, dt=0.04 if dt is None else dt, max_steps=max_steps, sky=sky,
-                 sky_lookup="position", time_transform=g, info={"rg": rg, "sky_radius": sky_radius})
+                 camera, objects, start, dt=0.3 if dt is None else dt, max_steps=max_steps, sky=sky,
+                 sky_lookup="position", time_transform=g, info={"rg": rg, "sky_radius": sky_radius},
+                 scheme="gl6", newton_tol=1e-10, dt_by_scheme={"gl4": 0.04})
 
 
 # --- the mirage ------------------------------------------------------------------

@@ -26,6 +26,16 @@ def scene_kernel(scene, scheme, mode, hessian=True):
     return _kernels[key]
 
 
+def kernel_for(scene, scheme, mode, solver="auto"):
+    """(kernel, solver) that trace() uses: solver "auto" is fixed-point iteration
+    for the Gauss-Legendre schemes, else Newton; no Hessian code when nothing
+    will call it."""
+    scheme = scene.integration(scheme)[0]
+    if solver == "auto":
+        solver = "fixed_point" if scheme.startswith("gl") else "newton"
+    return scene_kernel(scene, scheme, mode, hessian=get_scheme(scheme).implicit and solver == "newton"), solver
+
+
 _energies = {}
 
 
@@ -86,9 +96,10 @@ def _as_rays(a, name):
     return a
 
 
-def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, max_steps=None,
-          threads=None, progress=None, newton_tol=1e-14, newton_maxiter=50, solver="auto"):
+def trace(scene, origins, directions, scheme=None, mode="symbolic", dt=None, max_steps=None,
+          threads=None, progress=None, newton_tol=None, newton_maxiter=50, solver="auto"):
     """Trace rays from origins (N, 3) along directions (N, 3) (normalised here).
+    scheme, dt, newton_tol: None takes the scene's (Scene.integration).
     solver "auto": fixed-point iteration for the Gauss-Legendre schemes (about 3x
     faster than Newton per ray on eq. 11, same result to round-off), else Newton."""
     origins = _as_rays(origins, "origins")
@@ -102,16 +113,14 @@ def trace(scene, origins, directions, scheme="gl4", mode="symbolic", dt=None, ma
     if np.any(norms == 0):
         raise InputError("directions contain a zero vector")
     directions = directions / norms
-    if solver == "auto":
-        solver = "fixed_point" if scheme.startswith("gl") else "newton"
-    # only what the render needs: no Hessian code when nothing will call it
-    k = scene_kernel(scene, scheme, mode, hessian=get_scheme(scheme).implicit and solver == "newton")
+    scheme, scene_dt, scene_tol = scene.integration(scheme)
+    k, solver = kernel_for(scene, scheme, mode, solver)
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
-    res = k.trace(q0, p0, dt=scene.dt if dt is None else dt,
+    res = k.trace(q0, p0, dt=scene_dt if dt is None else dt,
                   max_steps=scene.max_steps if max_steps is None else max_steps,
                   params={str(s): v for s, v in scene.traced.params.items()},
-                  threads=threads, progress=progress, newton_tol=newton_tol,
+                  threads=threads, progress=progress, newton_tol=scene_tol if newton_tol is None else newton_tol,
                   newton_maxiter=newton_maxiter, solver=solver)
     names = np.array([o.name for o in scene.objects] + ["?"])
     ev = res.info["event"]

@@ -25,7 +25,7 @@ def shade(scene, rays):
     return np.where(failed[:, None], apply_status_colours(rgb, rays.status), rgb)
 
 
-def render_rows(scene, r0, r1, scheme="gl4", mode="symbolic", supersample=1, threads=None,
+def render_rows(scene, r0, r1, scheme=None, mode="symbolic", supersample=1, threads=None,
                 dt=None, max_steps=None, solver="auto", progress=None):
     """Pixel rows r0..r1-1 of the image: {rgb, status, exit, energy_error,
     evaluations} arrays of those rows. One tile of render(), local or on Dask."""
@@ -45,14 +45,15 @@ def render_rows(scene, r0, r1, scheme="gl4", mode="symbolic", supersample=1, thr
     }
 
 
-def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, progress=None,
+def render(scene, scheme=None, mode="symbolic", supersample=1, threads=None, progress=None,
            tile_rows=None, dt=None, max_steps=None, client=None, solver="auto"):
     """Render scene's camera view. Returns a RenderImage with per-pixel rgb,
     status, exit (where the centre sample ended), energy_error and evaluations
     (summed over a pixel's samples). tile_rows: rows per kernel call (bounds
     memory for huge images). progress(done_rays, total_rays) is called while
     rendering. client: a Dask client or scheduler address (symgen[dask]): the
-    rows are traced in tiles of tile_rows rows, one task per tile."""
+    rows are traced in tiles of tile_rows rows, one task per tile. scheme, dt:
+    None takes the scene's (Scene.integration)."""
     if client is not None:   # tiles on a Dask cluster (the optional extra symgen[dask])
         from ..distributed import render_distributed
         return render_distributed(scene, client, scheme=scheme, mode=mode, supersample=supersample,
@@ -83,7 +84,7 @@ def render(scene, scheme="gl4", mode="symbolic", supersample=1, threads=None, pr
         energy[r0:r1], evals[r0:r1] = out["energy_error"], out["evaluations"]
         done_before += (r1 - r0) * w * s2
     seconds = time.perf_counter() - t0
-    meta = {"scene": scene.name, "scheme": scheme, "mode": mode, "seconds": seconds,
+    meta = {"scene": scene.name, "scheme": scene.integration(scheme)[0], "mode": mode, "seconds": seconds,
             "width": w, "height": h, "supersample": supersample}
     return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
                        evaluations=evals, meta=meta)
