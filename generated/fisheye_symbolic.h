@@ -30,22 +30,22 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
 }
 
 #define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
 #pragma omp simd
-    for (int l = 0; l < SG_W; l++) {
+    for (int l = 0; l < nl; l++) {
         const double t0 = (1.0/(par[0]*par[0]));
-        const double t1 = t0*((q[0 * SG_W + l]*q[0 * SG_W + l]) + (q[1 * SG_W + l]*q[1 * SG_W + l]) + (q[2 * SG_W + l]*q[2 * SG_W + l])) + 1;
-        const double t2 = 2*t0*t1*((p[0 * SG_W + l]*p[0 * SG_W + l]) + (p[1 * SG_W + l]*p[1 * SG_W + l]) + (p[2 * SG_W + l]*p[2 * SG_W + l]));
+        const double t1 = t0*((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l]) + (q[2 * nl + l]*q[2 * nl + l])) + 1;
+        const double t2 = 2*t0*t1*((p[0 * nl + l]*p[0 * nl + l]) + (p[1 * nl + l]*p[1 * nl + l]) + (p[2 * nl + l]*p[2 * nl + l]));
         const double t3 = (t1*t1);
-        dq[0 * SG_W + l] = q[0 * SG_W + l]*t2;
-        dq[1 * SG_W + l] = q[1 * SG_W + l]*t2;
-        dq[2 * SG_W + l] = q[2 * SG_W + l]*t2;
-        dp[0 * SG_W + l] = p[0 * SG_W + l]*t3;
-        dp[1 * SG_W + l] = p[1 * SG_W + l]*t3;
-        dp[2 * SG_W + l] = p[2 * SG_W + l]*t3;
+        dq[0 * nl + l] = q[0 * nl + l]*t2;
+        dq[1 * nl + l] = q[1 * nl + l]*t2;
+        dq[2 * nl + l] = q[2 * nl + l]*t2;
+        dp[0 * nl + l] = p[0 * nl + l]*t3;
+        dp[1 * nl + l] = p[1 * nl + l]*t3;
+        dp[2 * nl + l] = p[2 * nl + l]*t3;
     }
 }
 

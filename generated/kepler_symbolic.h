@@ -25,17 +25,17 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
 }
 
 #define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
 #pragma omp simd
-    for (int l = 0; l < SG_W; l++) {
-        const double t0 = par[0]/((((q[0 * SG_W + l]*q[0 * SG_W + l]) + (q[1 * SG_W + l]*q[1 * SG_W + l])))*sqrt((q[0 * SG_W + l]*q[0 * SG_W + l]) + (q[1 * SG_W + l]*q[1 * SG_W + l])));
-        dq[0 * SG_W + l] = q[0 * SG_W + l]*t0;
-        dq[1 * SG_W + l] = q[1 * SG_W + l]*t0;
-        dp[0 * SG_W + l] = p[0 * SG_W + l];
-        dp[1 * SG_W + l] = p[1 * SG_W + l];
+    for (int l = 0; l < nl; l++) {
+        const double t0 = par[0]/((((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])))*sqrt((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])));
+        dq[0 * nl + l] = q[0 * nl + l]*t0;
+        dq[1 * nl + l] = q[1 * nl + l]*t0;
+        dp[0 * nl + l] = p[0 * nl + l];
+        dp[1 * nl + l] = p[1 * nl + l];
     }
 }
 

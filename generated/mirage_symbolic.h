@@ -29,21 +29,21 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
 }
 
 #define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
 #pragma omp simd
-    for (int l = 0; l < SG_W; l++) {
-        const double t0 = 3*3.141592653589793*q[0 * SG_W + l];
-        const double t1 = (3.0/2.0)*(p[0 * SG_W + l]*p[0 * SG_W + l]) + (3.0/2.0)*(p[1 * SG_W + l]*p[1 * SG_W + l]) + (3.0/2.0)*(p[2 * SG_W + l]*p[2 * SG_W + l]);
-        const double t2 = par[0] - par[1]*(q[2 * SG_W + l]*q[2 * SG_W + l]*q[2 * SG_W + l]) + par[2]*cos(t0);
-        dq[0 * SG_W + l] = -3.141592653589793*par[2]*t1*sin(t0);
-        dq[1 * SG_W + l] = 0;
-        dq[2 * SG_W + l] = -par[1]*(q[2 * SG_W + l]*q[2 * SG_W + l])*t1;
-        dp[0 * SG_W + l] = p[0 * SG_W + l]*t2;
-        dp[1 * SG_W + l] = p[1 * SG_W + l]*t2;
-        dp[2 * SG_W + l] = p[2 * SG_W + l]*t2;
+    for (int l = 0; l < nl; l++) {
+        const double t0 = 3*3.141592653589793*q[0 * nl + l];
+        const double t1 = (3.0/2.0)*(p[0 * nl + l]*p[0 * nl + l]) + (3.0/2.0)*(p[1 * nl + l]*p[1 * nl + l]) + (3.0/2.0)*(p[2 * nl + l]*p[2 * nl + l]);
+        const double t2 = par[0] - par[1]*(q[2 * nl + l]*q[2 * nl + l]*q[2 * nl + l]) + par[2]*cos(t0);
+        dq[0 * nl + l] = -3.141592653589793*par[2]*t1*sin(t0);
+        dq[1 * nl + l] = 0;
+        dq[2 * nl + l] = -par[1]*(q[2 * nl + l]*q[2 * nl + l])*t1;
+        dp[0 * nl + l] = p[0 * nl + l]*t2;
+        dp[1 * nl + l] = p[1 * nl + l]*t2;
+        dp[2 * nl + l] = p[2 * nl + l]*t2;
     }
 }
 

@@ -63,23 +63,23 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
 }
 
 #define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
 #pragma omp simd
-    for (int l = 0; l < SG_W; l++) {
-        const double t0 = (q[0 * SG_W + l]*q[0 * SG_W + l]);
-        const double t1 = (q[1 * SG_W + l]*q[1 * SG_W + l]);
-        const double t2 = (q[2 * SG_W + l]*q[2 * SG_W + l]);
-        const double t3 = (p[0 * SG_W + l]*p[0 * SG_W + l]);
-        const double t8 = p[1 * SG_W + l]*q[1 * SG_W + l];
-        const double t9 = p[2 * SG_W + l]*q[2 * SG_W + l];
-        const double t13 = p[0 * SG_W + l]*q[0 * SG_W + l];
+    for (int l = 0; l < nl; l++) {
+        const double t0 = (q[0 * nl + l]*q[0 * nl + l]);
+        const double t1 = (q[1 * nl + l]*q[1 * nl + l]);
+        const double t2 = (q[2 * nl + l]*q[2 * nl + l]);
+        const double t3 = (p[0 * nl + l]*p[0 * nl + l]);
+        const double t8 = p[1 * nl + l]*q[1 * nl + l];
+        const double t9 = p[2 * nl + l]*q[2 * nl + l];
+        const double t13 = p[0 * nl + l]*q[0 * nl + l];
         const double t15 = t13 + t8 + t9;
-        const double t19 = (p[1 * SG_W + l]*p[1 * SG_W + l]);
+        const double t19 = (p[1 * nl + l]*p[1 * nl + l]);
         const double t20 = t1*t19;
-        const double t21 = (p[2 * SG_W + l]*p[2 * SG_W + l]);
+        const double t21 = (p[2 * nl + l]*p[2 * nl + l]);
         const double t22 = t2*t21;
         const double t24 = t0*t3;
         const double r0 = (1.0/sqrt(t0 + t1 + t2));
@@ -87,23 +87,23 @@ static inline void sg_grad_lanes(const double *restrict q, const double *restric
         const double t5 = 2*t4;
         const double t6 = par[0]*(r0*r0*r0*r0*r0);
         const double t7 = 3*t6;
-        const double t10 = (1.0/2.0)*(p[3 * SG_W + l]*p[3 * SG_W + l])*t4;
+        const double t10 = (1.0/2.0)*(p[3 * nl + l]*p[3 * nl + l])*t4;
         const double t11 = par[0]*(r0*r0);
-        const double t12 = p[3 * SG_W + l]*t11;
+        const double t12 = p[3 * nl + l]*t11;
         const double t14 = t7*(t13*t8 + t13*t9 + t8*t9);
-        const double t16 = 2*p[3 * SG_W + l]*par[0]*(r0*r0*r0*r0)*t15;
+        const double t16 = 2*p[3 * nl + l]*par[0]*(r0*r0*r0*r0)*t15;
         const double t17 = (3.0/2.0)*t6;
-        const double t18 = q[0 * SG_W + l]*t17;
-        const double t23 = q[1 * SG_W + l]*t17;
-        const double t25 = q[2 * SG_W + l]*t17;
-        dq[0 * SG_W + l] = -p[0 * SG_W + l]*t12 + q[0 * SG_W + l]*t10 + q[0 * SG_W + l]*t14 + q[0 * SG_W + l]*t16 + t18*t20 + t18*t22 + (1.0/2.0)*t3*((q[0 * SG_W + l]*q[0 * SG_W + l]*q[0 * SG_W + l])*t7 - q[0 * SG_W + l]*t5) - t4*(p[0 * SG_W + l]*t8 + p[0 * SG_W + l]*t9);
-        dq[1 * SG_W + l] = -p[1 * SG_W + l]*t12 + q[1 * SG_W + l]*t10 + q[1 * SG_W + l]*t14 + q[1 * SG_W + l]*t16 + (1.0/2.0)*t19*((q[1 * SG_W + l]*q[1 * SG_W + l]*q[1 * SG_W + l])*t7 - q[1 * SG_W + l]*t5) + t22*t23 + t23*t24 - t4*(p[1 * SG_W + l]*t13 + p[1 * SG_W + l]*t9);
-        dq[2 * SG_W + l] = -p[2 * SG_W + l]*t12 + q[2 * SG_W + l]*t10 + q[2 * SG_W + l]*t14 + q[2 * SG_W + l]*t16 + t20*t25 + (1.0/2.0)*t21*((q[2 * SG_W + l]*q[2 * SG_W + l]*q[2 * SG_W + l])*t7 - q[2 * SG_W + l]*t5) + t24*t25 - t4*(p[2 * SG_W + l]*t13 + p[2 * SG_W + l]*t8);
-        dq[3 * SG_W + l] = 0;
-        dp[0 * SG_W + l] = p[0 * SG_W + l]*(-t0*t4 + 1) - q[0 * SG_W + l]*t12 - t4*(q[0 * SG_W + l]*t8 + q[0 * SG_W + l]*t9);
-        dp[1 * SG_W + l] = p[1 * SG_W + l]*(-t1*t4 + 1) - q[1 * SG_W + l]*t12 - t4*(q[1 * SG_W + l]*t13 + q[1 * SG_W + l]*t9);
-        dp[2 * SG_W + l] = p[2 * SG_W + l]*(-t2*t4 + 1) - q[2 * SG_W + l]*t12 - t4*(q[2 * SG_W + l]*t13 + q[2 * SG_W + l]*t8);
-        dp[3 * SG_W + l] = p[3 * SG_W + l]*(-par[0]*r0 - 1) - t11*t15;
+        const double t18 = q[0 * nl + l]*t17;
+        const double t23 = q[1 * nl + l]*t17;
+        const double t25 = q[2 * nl + l]*t17;
+        dq[0 * nl + l] = -p[0 * nl + l]*t12 + q[0 * nl + l]*t10 + q[0 * nl + l]*t14 + q[0 * nl + l]*t16 + t18*t20 + t18*t22 + (1.0/2.0)*t3*((q[0 * nl + l]*q[0 * nl + l]*q[0 * nl + l])*t7 - q[0 * nl + l]*t5) - t4*(p[0 * nl + l]*t8 + p[0 * nl + l]*t9);
+        dq[1 * nl + l] = -p[1 * nl + l]*t12 + q[1 * nl + l]*t10 + q[1 * nl + l]*t14 + q[1 * nl + l]*t16 + (1.0/2.0)*t19*((q[1 * nl + l]*q[1 * nl + l]*q[1 * nl + l])*t7 - q[1 * nl + l]*t5) + t22*t23 + t23*t24 - t4*(p[1 * nl + l]*t13 + p[1 * nl + l]*t9);
+        dq[2 * nl + l] = -p[2 * nl + l]*t12 + q[2 * nl + l]*t10 + q[2 * nl + l]*t14 + q[2 * nl + l]*t16 + t20*t25 + (1.0/2.0)*t21*((q[2 * nl + l]*q[2 * nl + l]*q[2 * nl + l])*t7 - q[2 * nl + l]*t5) + t24*t25 - t4*(p[2 * nl + l]*t13 + p[2 * nl + l]*t8);
+        dq[3 * nl + l] = 0;
+        dp[0 * nl + l] = p[0 * nl + l]*(-t0*t4 + 1) - q[0 * nl + l]*t12 - t4*(q[0 * nl + l]*t8 + q[0 * nl + l]*t9);
+        dp[1 * nl + l] = p[1 * nl + l]*(-t1*t4 + 1) - q[1 * nl + l]*t12 - t4*(q[1 * nl + l]*t13 + q[1 * nl + l]*t9);
+        dp[2 * nl + l] = p[2 * nl + l]*(-t2*t4 + 1) - q[2 * nl + l]*t12 - t4*(q[2 * nl + l]*t13 + q[2 * nl + l]*t8);
+        dp[3 * nl + l] = p[3 * nl + l]*(-par[0]*r0 - 1) - t11*t15;
     }
 }
 

@@ -169,15 +169,17 @@ _LANE_REF = re.compile(r"(?<![\w\]])(q|p|dq|dp)\[(\d+)\]")
 
 
 def lanes_function(body_lines):
-    """The gradient over a packet of SG_W rays in structure-of-arrays layout
-    (q[i * SG_W + lane]): the same straight-line code inside an `omp simd` loop,
-    so that the compiler runs it on all lanes of a vector register at once."""
+    """The gradient at nl points in structure-of-arrays layout (q[i * nl + l]):
+    the same straight-line code inside an `omp simd` loop, so that the compiler
+    runs it on all lanes of a vector register at once. Called with a constant
+    nl (all stages of a packet), it is inlined and specialised; several
+    vectors per call keep the divider and the FMA pipes busy."""
     body = "\n".join("    " + line for line in body_lines)
-    body = _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * SG_W + l]", body)
+    body = _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * nl + l]", body)
     return ("#define SG_HAVE_GRAD_LANES 1\n"
-            f"static inline void sg_grad_lanes({SIGNATURE},\n"
+            f"static inline void sg_grad_lanes(int nl, {SIGNATURE},\n"
             "    double *restrict dq, double *restrict dp)\n{\n    (void)par;\n"
-            "#pragma omp simd\n    for (int l = 0; l < SG_W; l++) {\n" + body + "\n    }\n}\n")
+            "#pragma omp simd\n    for (int l = 0; l < nl; l++) {\n" + body + "\n    }\n}\n")
 
 
 def dispatchers(tags, hessian=True):

@@ -11,19 +11,26 @@
 
 #ifndef SG_HAVE_GRAD_LANES
 /* autodiff headers have no lane routine: gather, call the scalar one, scatter */
-static inline void sg_grad_lanes(const double *q, const double *p, const double *par,
+static inline void sg_grad_lanes(int nl, const double *q, const double *p, const double *par,
                                  double *dq, double *dp)
 {
-    for (int l = 0; l < SG_W; l++) {
+    for (int l = 0; l < nl; l++) {
         double qs[SG_DIM], ps[SG_DIM], a[SG_DIM], b[SG_DIM];
-        for (int i = 0; i < SG_DIM; i++) { qs[i] = q[i * SG_W + l]; ps[i] = p[i * SG_W + l]; }
+        for (int i = 0; i < SG_DIM; i++) { qs[i] = q[i * nl + l]; ps[i] = p[i * nl + l]; }
         sg_grad(0, qs, ps, par, a, b);
-        for (int i = 0; i < SG_DIM; i++) { dq[i * SG_W + l] = a[i]; dp[i * SG_W + l] = b[i]; }
+        for (int i = 0; i < SG_DIM; i++) { dq[i * nl + l] = a[i]; dp[i * nl + l] = b[i]; }
     }
 }
 #endif
 
 enum { SG_LANE_IDLE = 0, SG_LANE_RUN = 1, SG_LANE_DONE = 2 };
+
+/* Stage values of a packet: component k (P then Q) of stage i in lane l is
+ * x[k * SG_S * SG_W + i * SG_W + l], so that the gradient runs on all stages
+ * and lanes of a component at once. The scheme memory (next step's guess)
+ * has the same layout, then one flag per lane. */
+#define SG_SW (SG_S * SG_W)
+#define SG_ZI(k, i, l) ((k) * SG_SW + (i) * SG_W + (l))
 
 /* One Gauss-Legendre step of size h[l] on the lanes with run[l]; st[l] gets
  * each lane's outcome, z the converged stage increments. Fixed-point
@@ -34,16 +41,17 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, const double
                            const sg_tableau *t, double *mem, const int *run, int *st,
                            long *ngrad, long *niter, double *z)
 {
-    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N, W = SG_W };
-    /* stage i: f[i] holds dH/dq (D x W) then dH/dp (D x W) at y0 + z[i] */
-    double f[S * N * W], yq[D * W], yp[D * W], isc[N * W], ha[S * S * W];
+    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N, W = SG_W, SW = SG_SW };
+    /* f: dH/dq (D components) then dH/dp (D) at y0 + z, same layout as z */
+    double f[N * SW], yq[D * SW], yp[D * SW], isc[N * W], ha[S * S * W];
     double prev[W], nrm[W], bad[W], live[W], step[N * W];
     for (int l = 0; l < W; l++) {
         live[l] = run[l] ? 1.0 : 0.0;
         st[l] = SG_OK;
         prev[l] = INFINITY;
         const int guess = o->guess && mem[M * W + l] != 0.0;
-        for (int k = 0; k < M; k++) z[k * W + l] = guess ? mem[k * W + l] : 0.0;
+        for (int k = 0; k < N; k++)
+            for (int i = 0; i < S; i++) z[SG_ZI(k, i, l)] = guess ? mem[SG_ZI(k, i, l)] : 0.0;
         for (int i = 0; i < S; i++)
             for (int j = 0; j < S; j++) ha[(i * S + j) * W + l] = h[l] * t->a[i][j];
     }
@@ -56,29 +64,30 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, const double
             isc[(D + k) * W + l] = 1.0 / (b > 1.0 ? b : 1.0);
         }
     for (int it = 1;; it++) {
-        for (int i = 0; i < S; i++) {
-            for (int k = 0; k < D * W; k++) {
-                yp[k] = p[k] + z[i * N * W + k];
-                yq[k] = q[k] + z[i * N * W + D * W + k];
-            }
-            sg_grad_lanes(yq, yp, par, f + i * N * W, f + i * N * W + D * W);
-        }
+        for (int k = 0; k < D; k++)
+            for (int i = 0; i < S; i++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    yp[SG_ZI(k, i, l)] = p[k * W + l] + z[SG_ZI(k, i, l)];
+                    yq[SG_ZI(k, i, l)] = q[k * W + l] + z[SG_ZI(D + k, i, l)];
+                }
+        sg_grad_lanes(SW, yq, yp, par, f, f + D * SW);
         for (int l = 0; l < W; l++) { nrm[l] = 0.0; bad[l] = 0.0; }
-        for (int i = 0; i < S; i++)
-            for (int k = 0; k < N; k++) {
-                const double sgn = k < D ? -1.0 : 1.0;   /* P' = -dH/dq, Q' = dH/dp */
+        for (int k = 0; k < N; k++) {
+            const double sgn = k < D ? -1.0 : 1.0;   /* P' = -dH/dq, Q' = dH/dp */
+            for (int i = 0; i < S; i++)
 #pragma omp simd
                 for (int l = 0; l < W; l++) {
                     double s = 0.0;
-                    for (int j = 0; j < S; j++) s += ha[(i * S + j) * W + l] * f[(j * N + k) * W + l];
+                    for (int j = 0; j < S; j++) s += ha[(i * S + j) * W + l] * f[SG_ZI(k, j, l)];
                     s *= sgn;
-                    double *zk = z + (i * N + k) * W + l;
+                    double *zk = z + SG_ZI(k, i, l);
                     const double e = fabs(s - *zk) * isc[k * W + l];
                     *zk = live[l] != 0.0 ? s : *zk;
                     nrm[l] = e > nrm[l] ? e : nrm[l];
                     bad[l] += e;   /* NaN or inf reaches the verdict through this sum */
                 }
-            }
+        }
         int any = 0;
         for (int l = 0; l < W; l++) {
             if (live[l] == 0.0) continue;
@@ -91,7 +100,7 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, const double
                 for (int k = 0; k < N; k++) {
                     const double sgn = k < D ? -1.0 : 1.0;
                     double s = 0.0;
-                    for (int i = 0; i < S; i++) s += t->b[i] * f[(i * N + k) * W + l];
+                    for (int i = 0; i < S; i++) s += t->b[i] * f[SG_ZI(k, i, l)];
                     step[k * W + l] = sgn * h[l] * s;
                 }
             }
@@ -106,14 +115,27 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, const double
             q[k * W + l] += step[(D + k) * W + l];
         }
         /* next guess: the collocation polynomial u(1 + c_i) - u(1) */
-        for (int i = 0; i < S; i++)
-            for (int k = 0; k < N; k++) {
+        for (int k = 0; k < N; k++)
+            for (int i = 0; i < S; i++) {
                 double s = -step[k * W + l];
-                for (int j = 0; j < S; j++) s += t->e[i][j] * z[(j * N + k) * W + l];
-                mem[(i * N + k) * W + l] = s;
+                for (int j = 0; j < S; j++) s += t->e[i][j] * z[SG_ZI(k, j, l)];
+                mem[SG_ZI(k, i, l)] = s;
             }
         mem[M * W + l] = 1.0;
     }
+}
+
+/* Lane l's increments in the scalar layout Z[i * SG_N + k] (or back) */
+static inline void sg_lane_get_z(const double *x, int l, double *Z)
+{
+    for (int k = 0; k < SG_N; k++)
+        for (int i = 0; i < SG_S; i++) Z[i * SG_N + k] = x[SG_ZI(k, i, l)];
+}
+
+static inline void sg_lane_put_z(double *x, int l, const double *Z)
+{
+    for (int k = 0; k < SG_N; k++)
+        for (int i = 0; i < SG_S; i++) x[SG_ZI(k, i, l)] = Z[i * SG_N + k];
 }
 
 static inline void sg_lane_get(const double *x, int l, double *out)
@@ -205,7 +227,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     steps[l]++;
                     if (e >= 0) {   /* stay at the step's start; locate from its polynomial */
                         double Z[M];
-                        for (int k = 0; k < M; k++) Z[k] = z[k * W + l];
+                        sg_lane_get_z(z, l, Z);
                         sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
                         sg_loc_init(&loc[l], &tab, e, qa, pa, Z, par, ga[e], g1[e]);
                         locating[l] = 1;
@@ -220,9 +242,11 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                 }
                 if (fin == -2 && locating[l]) {   /* the next real step: theta dt from the start */
                     double m[M + 1];
-                    for (int k = 0; k <= M; k++) m[k] = mem[k * W + l];
+                    sg_lane_get_z(mem, l, m);
+                    m[M] = mem[M * W + l];
                     sg_loc_guess(&loc[l], &tab, &opts, m);
-                    for (int k = 0; k <= M; k++) mem[k * W + l] = m[k];
+                    sg_lane_put_z(mem, l, m);
+                    mem[M * W + l] = m[M];
                     h[l] = loc[l].theta * dt;
                 }
                 if (fin != -2) {   /* the ray is finished: write it out, free the lane */
