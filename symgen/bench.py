@@ -506,7 +506,7 @@ def summary_rows(rows, targets=TARGETS):
                     line[f"{by}"] = b[by] if b else math.nan
                     line[f"error_by_{by}"] = b["error"] if b else math.nan
                 # the cheapest point of each family at this target (by time)
-                for fam, members in (("gauss", ("gl2", "gl4", "gl6")),
+                for fam, members in (("gauss", ("gl2", "gl4", "gl6", "gl8")),
                                      ("split", ("euler", "s2", "s4", "s4-9", "s2-sym", "s4-sym"))):
                     sub = [r for r in rows if r["problem"] == prob and r["mode"] == mode and r["scheme"] in members]
                     for by in ("seconds", "evaluations"):
@@ -520,7 +520,7 @@ def summary_rows(rows, targets=TARGETS):
 FAMILIES = {
     "gl4": ("gl4 Newton (eq. 10)", lambda r: r["scheme"] == "gl4" and r["solver"] == "newton"),
     "split": ("s2/s4/s4-9 (eq. 5-9)", lambda r: r["scheme"] in ("s2", "s4", "s4-9")),
-    "gauss": ("any Gauss-Legendre", lambda r: r["scheme"] in ("gl2", "gl4", "gl6")),
+    "gauss": ("any Gauss-Legendre", lambda r: r["scheme"] in ("gl2", "gl4", "gl6", "gl8")),
     "sym": ("s2-sym/s4-sym", lambda r: r["scheme"] in ("s2-sym", "s4-sym")),
     "explicit": ("explicit splitting", lambda r: r["scheme"] in ("sv", "yoshida4", "bm4", "yoshida6", "kl6")),
     "any": ("cheapest of all", lambda r: True),
@@ -578,10 +578,10 @@ def write_csv(path, rows, columns=None):
 
 
 _COLORS = {"euler": "#7f7f7f", "s2": "#bcbd22", "s4": "#ff7f0e", "s4-9": "#8c564b", "s2-sym": "#17becf",
-           "s4-sym": "#1f77b4", "gl2": "#e377c2", "gl4": "#d62728", "gl6": "#9467bd", "rk4": "#2ca02c",
+           "s4-sym": "#1f77b4", "gl2": "#e377c2", "gl4": "#d62728", "gl6": "#9467bd", "gl8": "#8c564b", "rk4": "#2ca02c",
            "sv": "#aec7e8", "yoshida4": "#98df8a", "bm4": "#ffbb78", "yoshida6": "#c5b0d5", "kl6": "#000000"}
 _MARKERS = {"euler": ".", "s2": "v", "s4": "^", "s4-9": "<", "s2-sym": ">", "s4-sym": "s",
-            "gl2": "p", "gl4": "o", "gl6": "D", "rk4": "x", "sv": "1", "yoshida4": "2", "bm4": "3",
+            "gl2": "p", "gl4": "o", "gl6": "D", "gl8": "d", "rk4": "x", "sv": "1", "yoshida4": "2", "bm4": "3",
             "yoshida6": "4", "kl6": "+"}
 
 

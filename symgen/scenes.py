@@ -209,12 +209,12 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     momenta, so captured rays end cleanly on the horizon (future-directed ones
     would pile up at r -> rg; see tests/test_render.py). t is cyclic: p_t is
     fixed at 1 and t is not integrated. Steps: time transformation
-    g = r^2 / (r + 5 rg): the affine step is ~ r / 5 near the hole and grows
-    like r far from it (measured: 3.3x fewer steps than a constant step at
-    equal accuracy; README, "Step control"). Integrator: gl6 (order 6) with
-    dt = 0.3 and fixed-point iteration to 1e-10, chosen for exit directions
-    within 1e-8 rad of the exact orbit (tests/test_render.py; README, "Fast
-    kernels"); gl4 gets dt = 0.04."""
+    g = r^2 / (r + 3 rg): the affine step is ~ r / 3 near the hole and grows
+    like r far from it (README, "Step control": the steps it saves against a
+    constant step, and why 3). Integrator: gl8 (order 8) with dt = 0.75 and
+    fixed-point iteration to 1e-9, chosen for exit directions within 1e-8 rad
+    of the exact orbit (tests/test_render.py; README, "Fast kernels"); gl6
+    gets dt = 0.3, gl4 dt = 0.04."""
     if not (_finite("rg", rg) >= 0):
         raise InputError(f"rg must be finite and >= 0, got {rg}")
     camera = _camera(camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
@@ -230,7 +230,7 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     reduced, _ = reduce_cyclic(full, {3: 1.0})
     x, y, z = reduced.q
     r = sp.sqrt(x**2 + y**2 + z**2)
-    g = r**2 / (r + 5 * reduced.param_symbols()[0])   # r_g is the first parameter
+    g = r**2 / (r + 3 * reduced.param_symbols()[0])   # r_g is the first parameter
     traced = time_transformed(reduced, g)
 
     def start(scene, origins, directions):
@@ -241,9 +241,9 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     if rg > 0:
         objects.append(SceneObject("captured", r - rg, None))
     return Scene("schwarzschild", "black hole, paper eq. 11 (Kerr-Schild coordinates)", full, traced,
-                 camera, objects, start, dt=0.3 if dt is None else dt, max_steps=max_steps, sky=sky,
+                 camera, objects, start, dt=0.75 if dt is None else dt, max_steps=max_steps, sky=sky,
                  sky_lookup="position", time_transform=g, info={"rg": rg, "sky_radius": sky_radius},
-                 scheme="gl6", newton_tol=1e-10, dt_by_scheme={"gl4": 0.04})
+                 scheme="gl8", newton_tol=1e-9, dt_by_scheme={"gl4": 0.04, "gl6": 0.3})
 
 
 # --- the mirage ------------------------------------------------------------------

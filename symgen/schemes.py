@@ -8,7 +8,9 @@ step costs 2 (both lines of eq. 3 are solved by the same linearisation), so
 the paper's 2n, 6n, 18n and 54n are reproduced exactly. Gauss-Legendre with s
 stages costs 2s per iteration plus s gradients for the final update (eq. 10's
 last two lines): 4n + 2 for gl4, where the paper writes 8n + 4 because it
-counts dH/dq and dH/dp at a stage point as two evaluations.
+counts dH/dq and dH/dp at a stage point as two evaluations. With fixed-point
+iteration (solver="fixed_point") an iteration costs s gradients and the final
+update reuses the last iteration's: s n per step.
 """
 from __future__ import annotations
 
@@ -59,6 +61,8 @@ _SCHEMES = [
            "2-stage Gauss-Legendre, eq. 10", 4),
     Scheme("gl6", 6, 6, 3, 1, True, lambda n: 6 * n + 3, "6n+3", "", (0,), "GL6",
            "3-stage Gauss-Legendre"),
+    Scheme("gl8", 8, 8, 4, 1, True, lambda n: 8 * n + 4, "8n+4", "", (0,), "GL8",
+           "4-stage Gauss-Legendre (the black hole's default)"),
     Scheme("rk4", 4, 4, 4, 0, False, lambda n: 4, "4", "", (0,), "RK4",
            "classical Runge-Kutta, the non-symplectic reference of Fig. 2"),
     # Explicit splitting methods for H = T(p) + V(q) only (templates/sg_explicit.h):

@@ -32,8 +32,27 @@ static void sg_tableau_init(sg_tableau *t)
     t->a[2][0] = 5.0 / 36 + r / 30; t->a[2][1] = 2.0 / 9 + r / 15; t->a[2][2] = 5.0 / 36;
     t->b[0] = t->b[2] = 5.0 / 18; t->b[1] = 4.0 / 9;
     t->c[0] = 0.5 - r / 10; t->c[1] = 0.5; t->c[2] = 0.5 + r / 10;
+#elif SG_S == 4
+    /* order 8: the Gauss nodes and weights on [0, 1]; a_ij = int_0^c_i L_j,
+     * by the same quadrature (exact: L_j has degree 3) */
+    const double u = sqrt(3.0 / 7 - 2.0 / 7 * sqrt(6.0 / 5)), v = sqrt(3.0 / 7 + 2.0 / 7 * sqrt(6.0 / 5));
+    const double wu = (18.0 + sqrt(30.0)) / 72, wv = (18.0 - sqrt(30.0)) / 72;
+    t->c[0] = 0.5 - v / 2; t->c[1] = 0.5 - u / 2; t->c[2] = 0.5 + u / 2; t->c[3] = 0.5 + v / 2;
+    t->b[0] = t->b[3] = wv; t->b[1] = t->b[2] = wu;
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) {
+            double sum = 0.0;
+            for (int m = 0; m < 4; m++) {
+                const double x = t->c[i] * t->c[m];
+                double l = 1.0;
+                for (int n = 0; n < 4; n++)
+                    if (n != j) l *= (x - t->c[n]) / (t->c[j] - t->c[n]);
+                sum += t->b[m] * l;
+            }
+            t->a[i][j] = t->c[i] * sum;
+        }
 #else
-#error "SG_GAUSS_S must be 1, 2 or 3"
+#error "SG_GAUSS_S must be 1, 2, 3 or 4"
 #endif
     for (int i = 0; i < SG_S; i++) sg_gauss_basis(t, 1.0 + t->c[i], t->e[i]);
 }

@@ -6,13 +6,15 @@
 
 #include "sg_euler.h"
 
-#if defined(SG_SCHEME_GL2) || defined(SG_SCHEME_GL4) || defined(SG_SCHEME_GL6)
+#if defined(SG_SCHEME_GL2) || defined(SG_SCHEME_GL4) || defined(SG_SCHEME_GL6) || defined(SG_SCHEME_GL8)
 #  if defined(SG_SCHEME_GL2)
 #    define SG_GAUSS_S 1
 #  elif defined(SG_SCHEME_GL4)
 #    define SG_GAUSS_S 2
-#  else
+#  elif defined(SG_SCHEME_GL6)
 #    define SG_GAUSS_S 3
+#  else
+#    define SG_GAUSS_S 4
 #  endif
 #  include "sg_gauss.h"
 typedef sg_tableau sg_scheme_ctx;

@@ -31,7 +31,7 @@ static inline int sg_first_crossing(const double *g0, const double *g1)
  * Without one, Illinois regula falsi on the real steps. */
 typedef struct {
     int k, it, side, dense;
-    double lo, hi, glo, ghi, tol, theta, gpoly, gbest;
+    double lo, hi, glo, ghi, tol, theta, gpoly, gbest, th1, g1;   /* th1, g1: the last real step */
     double q0[SG_DIM], p0[SG_DIM], qbest[SG_DIM], pbest[SG_DIM];
 #ifdef SG_GAUSS_S
     double Z[SG_S * SG_N];
@@ -70,12 +70,17 @@ static double sg_dense_root(sg_locator *L, const sg_tableau *t, const double *pa
 }
 #endif
 
-/* The next theta: from the dense output if it brackets the root, else Illinois. */
-static void sg_loc_choose(sg_locator *L, const sg_scheme_ctx *ctx, const double *par, double shift)
+/* The next theta: th if it lies inside the bracket, else from the dense
+ * output if that brackets the root, else Illinois. */
+static void sg_loc_choose(sg_locator *L, const sg_scheme_ctx *ctx, const double *par, double shift,
+                          double th)
 {
-    double th = NAN;
 #ifdef SG_GAUSS_S
-    if (L->dense) th = sg_dense_root(L, ctx, par, shift);
+    if (th > L->lo && th < L->hi) {
+        if (L->dense) L->gpoly = sg_dense_event(L, ctx, par, th);
+    } else if (L->dense) {
+        th = sg_dense_root(L, ctx, par, shift);
+    }
 #else
     (void)ctx; (void)par; (void)shift;
 #endif
@@ -102,7 +107,7 @@ static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, const do
 #else
     (void)Z;
 #endif
-    sg_loc_choose(L, ctx, par, 0.0);
+    sg_loc_choose(L, ctx, par, 0.0, NAN);
 }
 
 /* The start of the real step of theta h: the polynomial's increments (into mem,
@@ -139,7 +144,12 @@ static int sg_loc_next(sg_locator *L, const sg_scheme_ctx *ctx, const double *pa
         L->side = -1;
     }
     if (L->gbest <= L->tol || L->hi - L->lo <= 1e-15 || L->it >= 60) return 1;
-    sg_loc_choose(L, ctx, par, gk - L->gpoly);
+    /* from the second real step on, the secant through the last two: they are
+     * both near the root, so it converges faster than the polynomial's slope */
+    double secant = NAN;
+    if (L->it >= 2 && L->dense && gk != L->g1) secant = L->theta - gk * (L->theta - L->th1) / (gk - L->g1);
+    L->th1 = L->theta; L->g1 = gk;
+    sg_loc_choose(L, ctx, par, gk - L->gpoly, secant);
     return 0;
 }
 

@@ -87,13 +87,13 @@ def test_kernels_travel_as_source_and_are_built_once_per_worker(client, scene, r
     info = client.run(sgd.worker_info)
     assert len(info) == 2
     for w in info.values():
-        # one traced kernel (the scene's gl6) and the start rule's (rk4), loaded from the
+        # one traced kernel (the scene's gl8) and the start rule's (rk4), loaded from the
         # shipped source: a cache hit here (one machine, one cache), never a sympy run or a compile
-        assert sorted(k["scheme"] for k in w["kernels"]) == ["gl6", "rk4"]
+        assert sorted(k["scheme"] for k in w["kernels"]) == ["gl8", "rk4"]
         assert all(k["cached"] for k in w["kernels"])
     from symgen import tracing
     local, _ = tracing.kernel_for(scene, None, "symbolic")   # the kernel trace() uses
-    assert {k["key"] for w in info.values() for k in w["kernels"] if k["scheme"] == "gl6"} \
+    assert {k["key"] for w in info.values() for k in w["kernels"] if k["scheme"] == "gl8"} \
         == {local.build_info["key"]}
 
 

@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import bench, exact, models, scenes
+from symgen import bench, exact, models, scenes, tracing
 
 RG = 1.0
 BC = exact.critical_impact_parameter(RG)
@@ -54,10 +54,13 @@ def test_rays_near_the_photon_sphere_wind_and_deflect_as_the_exact_integral(bh, 
     phi ~ ln(1/eps) near the sphere, so a local error is amplified by ~1/eps
     (equivalently: the sweep ~ -ln(b - b_c) has d(sweep)/db = -1/(b - b_c), and
     any error that acts as an error in b is amplified so). Measured with gl4
-    at the scene's dt = 0.04: 8.76e-8 rad (eps = 1e-3) and 9.05e-5 rad
-    (eps = 1e-6); error * eps = 8.8e-11 and 9.0e-11, the same constant, as the
-    1/eps law says; at dt = 0.02 both fall by 16 (order 4). The bounds are 3x
-    the measured values."""
+    at its scene dt = 0.04 (g = r^2/(r + 3 rg)): 3.77e-7 rad (eps = 1e-3) and
+    3.95e-4 rad (eps = 1e-6); error * eps = 3.8e-10 and 3.9e-10, the same
+    constant, as the 1/eps law says; at dt = 0.02 both fall by 16 (order 4).
+    With the scene's gl8 at dt = 0.75, iterated to 1e-14: 4.4e-8 and 4.1e-5,
+    falling by 256 at dt = 0.375 (order 8). (At the default tolerance 1e-9
+    the iteration error, amplified alike, is of the same size: 2.4e-8 and
+    2.8e-5.) The bounds are 3x the measured values."""
     eps = np.array([1e-3, 1e-6])
     origins, d, L = bench.impact_rays(bh, BC * (1 + eps), np.array([0.3, 1.1]))
     np.testing.assert_allclose(L / BC - 1, eps, rtol=1e-6)
@@ -71,10 +74,17 @@ def test_rays_near_the_photon_sphere_wind_and_deflect_as_the_exact_integral(bh, 
         got = _total_sweep(bh, bh_kernel, origins, d, rays, dt)
         errs[dt] = np.abs(got - want)
     e = errs[0.04]
-    assert e[0] < 3e-7 and e[1] < 3e-4, e
+    assert e[0] < 1.2e-6 and e[1] < 1.2e-3, e
     amp = (e * eps)                                   # the amplification law: error * eps constant
     assert amp.max() / amp.min() < 3, amp
     assert np.all(errs[0.04] / errs[0.02] > 10), (errs[0.04], errs[0.02])   # 2^4 = 16 measured
+    k8 = tracing.scene_kernel(bh, "gl8", "symbolic")
+    e8 = {}
+    for dt in (0.75, 0.375):
+        rays = symgen.trace(bh, origins, d, scheme="gl8", dt=dt, newton_tol=1e-14, max_steps=100000)
+        e8[dt] = np.abs(_total_sweep(bh, k8, origins, d, rays, dt) - want)
+    assert e8[0.75][0] < 1.4e-7 and e8[0.75][1] < 1.3e-4, e8
+    assert np.all(e8[0.75] / e8[0.375] > 100), e8                          # 2^8 = 256 measured
 
 
 def test_kepler_e099_constant_step_and_time_transformed():

@@ -14,7 +14,7 @@ ANY_H = [s for s in ALL if not REGISTRY[s].requires_separable]
 # an exact flow) and on H = 1/2 n(q)|p|^2, whose split parts are not exactly
 # solvable: there the paper's s2, s4, s4-9 fall to order 1 (see README).
 ORDER_SEPARABLE = {"euler": 1, "s2": 2, "s4": 4, "s4-9": 4, "s2-sym": 2, "s4-sym": 4,
-                   "gl2": 2, "gl4": 4, "gl6": 6, "rk4": 4,
+                   "gl2": 2, "gl4": 4, "gl6": 6, "gl8": 8, "rk4": 4,
                    "sv": 2, "yoshida4": 4, "bm4": 4, "yoshida6": 6, "kl6": 6}
 ORDER_NONSEPARABLE = dict(ORDER_SEPARABLE, s2=1, s4=1, **{"s4-9": 1})
 
@@ -32,8 +32,10 @@ def _fit_order(errors, steps):
 def _orders_case(get_kernel, model, q0, p0, T, scheme):
     ref = get_kernel(model, "gl6").integrate(q0, p0, dt=T / 3000, steps=3000)
     k = get_kernel(model, scheme)
-    # gl6 reaches round-off quickly: its sweep starts from larger steps
-    ns = np.array([2, 4, 8, 16, 32]) if scheme == "gl6" else np.array([8, 16, 32, 64, 128])
+    # gl6 and gl8 reach round-off quickly: their sweeps start from larger steps
+    # (gl8 on the optical H: 8.9e-8 at one step of 2.0, 1.2e-12 at four)
+    sweeps = {"gl6": [2, 4, 8, 16, 32], "gl8": [1, 2, 3, 4] if model == "optical" else [4, 6, 8, 12, 16]}
+    ns = np.array(sweeps.get(scheme, [8, 16, 32, 64, 128]))
     errs = []
     for n in ns:
         r = k.integrate(q0, p0, dt=T / n, steps=int(n))
@@ -61,7 +63,7 @@ def test_harmonic_oscillator_exact(get_kernel, scheme):
     q0, p0 = np.array([1.0]), np.array([0.5])
     k = get_kernel("harmonic", scheme)
     errs = []
-    for dt in ((0.2, 0.1) if ORDER_SEPARABLE[scheme] == 6 else (0.02, 0.01)):
+    for dt in {6: (0.2, 0.1), 8: (0.5, 0.25)}.get(ORDER_SEPARABLE[scheme], (0.02, 0.01)):
         r = k.integrate(q0, p0, dt=dt, steps=int(round(10 / dt)))
         qe, pe = exact.harmonic(q0, p0, 10.0)
         errs.append(max(abs(r.q[0] - qe[0]), abs(r.p[0] - pe[0])))
