@@ -140,3 +140,16 @@ void peer_rk4_trace(long n, const double *y0, double rg, double R, double eps, l
         status[i] = st;
     }
 }
+
+/* n dependent integer adds, one per cycle on any core that retires an add a
+ * cycle (the asm keeps the compiler from folding the loop): timed from Python
+ * to estimate the clock where /proc/cpuinfo does not give it. */
+long peer_clock_loop(long n)
+{
+    long s = 0;
+    for (long i = 0; i < n; i++) {
+        s += i;
+        __asm__ volatile("" : "+r"(s));
+    }
+    return s;
+}

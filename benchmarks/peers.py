@@ -19,9 +19,10 @@ printed), and then timed.
 Peers, all integrating the same Hamiltonian:
   symgen   symgen.trace(scene, origins, directions, scheme=...): the generated
            Gauss-Legendre kernel on K = g(q) H (t removed, the scene's time
-           transformation g = r^2/(r + 5 rg)), SIMD packets, fixed-point
-           iteration. "default" is the default render setting (gl4, the
-           scene's dt = 0.04); the tuned rows bisect dt for gl4 and gl6.
+           transformation g = r^2/(r + 3 rg)), SIMD packets, fixed-point
+           iteration. "default" is the default render setting (the scene's
+           own: gl8, dt 0.75, iteration tolerance 1e-9); the tuned rows bisect
+           dt for gl4, gl6 and gl8 iterated to 1e-14.
   heyoka   heyoka.py's Taylor integrator in batch mode (taylor_adaptive_batch),
            Hamilton's equations of the same K, converted from the sympy
            expression (heyoka.from_sympy) and differentiated by heyoka
@@ -55,7 +56,7 @@ them alike, and the median per peer is reported. Threads: symgen and c-rk4 at
 it gains only while heyoka's C++ runs without the GIL; the lane-refill loop is
 Python), numpy and scipy at 1.
 
-symgen's fastest configuration: gl4 and gl6 x newton_tol 1e-14 ... 1e-6, dt
+symgen's fastest configuration: gl6 and gl8 x newton_tol 1e-14 ... 1e-8, dt
 tuned for each, the fastest by CPU time at 1 thread ("symgen fastest"); the
 "Kernel.trace only" rows call the same kernel without symgen.trace's Python.
 
@@ -66,9 +67,10 @@ that, for a quiet moment); flops per ray (symgen: the
 generated gradient's flop count, Kernel.flops, times the gradient evaluations
 per ray, plus the Gauss-Legendre stage arithmetic counted from the loops of
 templates/sg_packet.h; c-rk4: counted by hand in peer_rk4.c); the fraction of
-the machine's peak double-precision rate that is (see --peak-* options); and
-the seconds of symgen.render of the paper's scene at the given sizes (default
-gl4 at its default dt, all threads). --quick (a smoke test, well under a
+the machine's peak double-precision rate that is (see --peak-* options; the
+clock, where /proc/cpuinfo does not give it, is estimated by a loop of
+dependent integer adds, one per cycle); and the seconds of symgen.render of
+the paper's scene at the given sizes (the scene's defaults, all threads). --quick (a smoke test, well under a
 minute once the kernels are cached): 100 rays, fixed settings (no bisection;
 the accuracy is still checked), 1 round, a 40x40 render; peers whose package
 is missing (heyoka, scipy) are skipped with a message.
@@ -108,8 +110,13 @@ SEED = 1
 # settings used by --quick and --no-tune (the results of a tuning run of this
 # script on the development machine, rounded down to a safe side; a run
 # without --no-tune re-tunes and prints its own)
-PRESET = {"symgen-gl4": 0.055, "symgen-gl6": 0.34, "symgen-fastest": ("gl6", 1e-8, 0.34),
+PRESET = {"symgen-gl4": 0.03, "symgen-gl6": 0.32, "symgen-gl8": 0.8, "symgen-fastest": ("gl8", 1e-9, 0.75),
           "heyoka": 5e-13, "scipy": 1.5e-8, "numpy": 0.026, "c-rk4": 0.008}
+
+
+def default_label(scene):
+    sch, dt, tol = scene.integration()
+    return f"symgen default ({sch}, dt {dt:g}, tol {tol:g})"
 
 
 def log(*a):
@@ -200,8 +207,11 @@ def hamilton_equations(scene):
 
 # --- peers -------------------------------------------------------------------------
 class SymgenPeer:
-    def __init__(self, scene, scheme, dt=None, newton_tol=1e-14):
-        self.scene, self.scheme, self.dt, self.newton_tol = scene, scheme, dt, newton_tol
+    """symgen.trace; scheme, dt, newton_tol None: the scene's defaults."""
+
+    def __init__(self, scene, scheme=None, dt=None, newton_tol=None):
+        self.scene, self.dt, self.newton_tol = scene, dt, newton_tol
+        self.scheme = scene.integration(scheme)[0]
         self.last = None
 
     def trace(self, rays, threads=None, idx=None):
@@ -217,15 +227,18 @@ class SymgenKernelPeer:
     states): symgen.trace without its Python set-up and post-processing
     (scene.start, the energy check, the exit directions)."""
 
-    def __init__(self, scene, scheme, dt=None, newton_tol=1e-14):
-        self.scene, self.scheme, self.dt, self.newton_tol = scene, scheme, dt, newton_tol
-        self.kernel = tracing.scene_kernel(scene, scheme, "symbolic")
+    def __init__(self, scene, scheme=None, dt=None, newton_tol=None):
+        self.scheme, scene_dt, scene_tol = scene.integration(scheme)
+        self.scene = scene
+        self.dt = scene_dt if dt is None else dt
+        self.newton_tol = scene_tol if newton_tol is None else newton_tol
+        self.kernel, _ = tracing.kernel_for(scene, self.scheme, "symbolic")
         self.params = {str(k): v for k, v in scene.traced.params.items()}
         self.last = None
 
     def trace(self, rays, threads=None, idx=None):
         q, p = (rays.q0, rays.p0) if idx is None else (rays.q0[idx], rays.p0[idx])
-        r = self.kernel.trace(q, p, dt=self.dt or self.scene.dt, max_steps=self.scene.max_steps,
+        r = self.kernel.trace(q, p, dt=self.dt, max_steps=self.scene.max_steps,
                               params=self.params, threads=threads, newton_tol=self.newton_tol,
                               solver="fixed_point")
         self.last = r
@@ -239,6 +252,7 @@ class CRK4Peer:
     int peer_rk4_openmp(void);
     int peer_rk4_flops_rhs(void);
     int peer_rk4_flops_step_extra(void);
+    long peer_clock_loop(long n);
     void peer_rk4_trace(long n, const double *y0, double rg, double R, double eps, long max_steps,
                         int nthreads, double *y_out, long *steps, long *nrhs, int *status);
     """
@@ -610,7 +624,7 @@ def breakdown(scene, rays, P):
     against one scalar call of the generated gradient."""
     out = {}
     params = {str(k): v for k, v in scene.traced.params.items()}
-    for full, only in (("symgen default (gl4, dt 0.04)", "symgen default, Kernel.trace only"),
+    for full, only in ((default_label(scene), "symgen default, Kernel.trace only"),
                        ("symgen fastest", "symgen fastest, Kernel.trace only")):
         if full not in P or only not in P:
             continue
@@ -638,6 +652,33 @@ def breakdown(scene, rays, P):
     return out
 
 
+def peak_flops_per_cycle(given):
+    if given:
+        return given, "given (--peak-flops-per-cycle)"
+    w = _simd_width()
+    if platform.machine() in ("aarch64", "arm64"):
+        return 16.0, "aarch64: 4 FMA pipes x 2 doubles x 2 flops per cycle (Neoverse V1/V2)"
+    if w >= 8:
+        return 32.0, "AVX-512: 2 FMA units x 8 doubles x 2 flops per cycle"
+    return 4.0 * w, f"2 FMA units x {w} doubles x 2 flops per cycle"
+
+
+def clock_ghz(info, given):
+    """The clock: given, else /proc/cpuinfo's 'cpu MHz' (a VM's nominal clock),
+    else measured by peer_clock_loop (one dependent add per cycle), median of 5."""
+    if given:
+        return given, "given (--peak-ghz)"
+    mhz = info.get("cpu MHz (/proc/cpuinfo)")
+    if mhz:
+        return max(mhz) / 1000.0, "'cpu MHz' of /proc/cpuinfo (a VM's nominal clock; turbo not known)"
+    lib = CRK4Peer().lib
+    n = 200_000_000
+    lib.peer_clock_loop(n // 10)
+    ts = [timed(lambda: lib.peer_clock_loop(n)) for _ in range(5)]
+    return n / statistics.median(ts) / 1e9, ("measured: a loop of dependent integer adds, one per cycle "
+                                              f"({n} adds, median of 5)")
+
+
 def machine():
     info = {"platform": platform.platform(), "python": sys.version.split()[0]}
     try:
@@ -662,10 +703,10 @@ def machine():
 
 # --- main ------------------------------------------------------------------------
 def thread_scaling(scene, rays, repeats, reps=10):
-    """symgen.trace (default gl4, dt 0.04) on the ray set tiled `reps` times, at
+    """symgen.trace (the scene's defaults) on the ray set tiled `reps` times, at
     threads=1 and threads=2, alternating, `repeats` times each; with the CPU
     time the process got (a busy machine gives it less than a core per thread)."""
-    sym_default = SymgenPeer(scene, "gl4")
+    sym_default = SymgenPeer(scene)
     big = copy.copy(rays)
     big.origins, big.directions = np.tile(rays.origins, (reps, 1)), np.tile(rays.directions, (reps, 1))
     big.q0, big.p0, big.n = np.tile(rays.q0, (reps, 1)), np.tile(rays.p0, (reps, 1)), rays.n * reps
@@ -675,7 +716,7 @@ def thread_scaling(scene, rays, repeats, reps=10):
     for _ in range(repeats):
         for th in (1, 2):
             sc_times[th].append(timed(lambda: sym_default.trace(big, threads=th), sc_cpu[th]))
-    out = {"rays": big.n, "config": "symgen default (gl4, dt 0.04), symgen.trace",
+    out = {"rays": big.n, "config": f"{default_label(scene)}, symgen.trace",
            "seconds_1t": sc_times[1], "seconds_2t": sc_times[2],
            "cpu_seconds_1t": sc_cpu[1], "cpu_seconds_2t": sc_cpu[2],
            "speedup_medians": statistics.median(sc_times[1]) / statistics.median(sc_times[2]),
@@ -711,8 +752,9 @@ def main(argv=None):
     ap.add_argument("--peers", default="symgen,heyoka,scipy,numpy,c-rk4")
     ap.add_argument("--peak-ghz", type=float, default=None,
                     help="clock for the peak rate (default: /proc/cpuinfo 'cpu MHz')")
-    ap.add_argument("--peak-flops-per-cycle", type=float, default=32.0,
-                    help="DP flops per cycle per core (default 32: AVX-512, 2 FMA units)")
+    ap.add_argument("--peak-flops-per-cycle", type=float, default=None,
+                    help="DP flops per cycle per core (default: 16 on aarch64, i.e. 4 128-bit FMA "
+                         "pipes as on Neoverse V1/V2; 32 with AVX-512 and 16 with AVX2, 2 FMA units)")
     args = ap.parse_args(argv)
     quick = args.quick
     n = args.rays or (100 if quick else 2000)
@@ -742,11 +784,11 @@ def main(argv=None):
 
     # --- build the peers ---------------------------------------------------------
     peers = {}        # name -> (peer, setter, start value, threads list, idx)
-    sym_default = SymgenPeer(scene, "gl4")
-    peers["symgen default (gl4, dt 0.04)"] = dict(peer=sym_default, threads=[1, 2], setting=None)
+    sym_default = SymgenPeer(scene)
+    peers[default_label(scene)] = dict(peer=sym_default, threads=[1, 2], setting=None)
     if "symgen" in wanted:
-        for scheme in ("gl4", "gl6"):
-            pr = SymgenPeer(scene, scheme)
+        for scheme in ("gl4", "gl6", "gl8"):
+            pr = SymgenPeer(scene, scheme, newton_tol=1e-14)
             peers[f"symgen {scheme} tuned"] = dict(
                 peer=pr, threads=[1, 2], setter=lambda v, pr=pr: setattr(pr, "dt", v),
                 start=PRESET[f"symgen-{scheme}"], what="dt")
@@ -846,7 +888,7 @@ def main(argv=None):
     if "symgen" in wanted:
         search = []
         if tune_on:
-            grid = [(sch, nt) for sch in ("gl4", "gl6") for nt in (1e-14, 1e-12, 1e-10, 1e-8, 1e-6)]
+            grid = [(sch, nt) for sch in ("gl6", "gl8") for nt in (1e-14, 1e-11, 1e-10, 3e-10, 1e-9, 3e-9, 1e-8)]
         else:
             grid = [PRESET["symgen-fastest"][:2]]
         log("symgen: the fastest configuration (scheme, newton_tol; dt tuned for each)")
@@ -880,7 +922,7 @@ def main(argv=None):
         peers["symgen fastest, Kernel.trace only"] = dict(
             peer=kp, threads=[1, 2], setting=best["dt"], what=peers["symgen fastest"]["what"],
             max_error=float(np.max(rays.errors(kp.trace(rays)))))
-    kd = SymgenKernelPeer(scene, "gl4")
+    kd = SymgenKernelPeer(scene)
     peers["symgen default, Kernel.trace only"] = dict(peer=kd, threads=[1, 2], setting=None,
                                                      max_error=float(np.max(rays.errors(kd.trace(rays)))))
 
@@ -898,7 +940,7 @@ def main(argv=None):
         log(f"  round {rnd + 1}: " + ", ".join(f"{k[0]} x{k[1]} {v[-1]:.3f}s" for k, v in times.items() if v))
 
     # --- per-ray costs (from the last run of each) ----------------------------------
-    S_of = {"gl2": 1, "gl4": 2, "gl6": 3}
+    S_of = {"gl2": 1, "gl4": 2, "gl6": 3, "gl8": 4}
     for name, spec in peers.items():
         pr = spec["peer"]
         nr = len(spec["idx"]) if spec.get("idx") is not None else n
@@ -955,8 +997,9 @@ def main(argv=None):
     fastest = "symgen fastest" if "symgen fastest" in P else max(
         (k for k in sym_names if "only" not in k), key=best_rate)
     res["symgen_fastest"] = fastest
+    res["symgen_default"] = default_label(scene)
     ratios = {}
-    for ref in dict.fromkeys(("symgen default (gl4, dt 0.04)", fastest)):
+    for ref in dict.fromkeys((default_label(scene), fastest)):
         ratios[ref] = {}
         for name in P:
             if name.startswith("symgen") and "only" not in name:
@@ -971,21 +1014,19 @@ def main(argv=None):
     res["symgen_thread_speedup"] = {k: rate(k, 2) / rate(k, 1) for k in sym_names}
     res["symgen_thread_speedup_fastest_runs"] = {
         k: P[k]["rays_per_second_best_2t"] / P[k]["rays_per_second_best_1t"] for k in sym_names}
-    mhz = res["machine"].get("cpu MHz (/proc/cpuinfo)") or [0]
-    ghz = args.peak_ghz or (max(mhz) / 1000.0)
+    ghz, clock_from = clock_ghz(res["machine"], args.peak_ghz)
+    fpc, fpc_from = peak_flops_per_cycle(args.peak_flops_per_cycle)
     cores = os.cpu_count() or 1
-    peak = ghz * 1e9 * args.peak_flops_per_cycle * cores
-    res["peak"] = {"ghz": ghz, "flops_per_cycle_per_core": args.peak_flops_per_cycle, "cores": cores,
-                   "gflops": peak / 1e9,
-                   "assumption": "AVX-512 with 2 FMA units: 8 doubles x 2 (FMA) x 2 units per cycle; "
-                                 "clock = 'cpu MHz' of /proc/cpuinfo (a VM's nominal clock; turbo not known)"}
+    peak = ghz * 1e9 * fpc * cores
+    res["peak"] = {"ghz": ghz, "flops_per_cycle_per_core": fpc, "cores": cores, "gflops": peak / 1e9,
+                   "assumption": f"{fpc_from}; clock: {clock_from}"}
     for name, out in P.items():
         if out.get("flops_per_ray"):
             for th in (1, 2):
                 if out.get(f"rays_per_second_{th}t"):
                     rate_f = out["flops_per_ray"] * out[f"rays_per_second_{th}t"]
                     out[f"gflops_{th}t"] = rate_f / 1e9
-                    out[f"fraction_of_peak_{th}t"] = rate_f / (ghz * 1e9 * args.peak_flops_per_cycle * th)
+                    out[f"fraction_of_peak_{th}t"] = rate_f / (ghz * 1e9 * fpc * th)
 
     # --- symgen's thread scaling on a bigger batch (the set tiled 10x) ----------------
     if not quick:
@@ -1003,7 +1044,7 @@ def main(argv=None):
         sc_s = scene.with_camera(cam)
         log(f"render {s}x{s} ...")
         t0 = time.perf_counter()
-        img = symgen.render(sc_s, scheme="gl4")
+        img = symgen.render(sc_s)
         sec = time.perf_counter() - t0
         st, cnt = np.unique(img.status, return_counts=True)
         entry = {"size": f"{s}x{s}", "seconds": sec, "rays_per_second": s * s / sec,
@@ -1034,7 +1075,7 @@ def _f(x, fmt="{:.0f}"):
 def markdown(res):
     """The measured tables, as Markdown (docs/peers.md is written from these)."""
     P = res["peers"]
-    ref_d, ref_f = "symgen default (gl4, dt 0.04)", res["symgen_fastest"]
+    ref_d, ref_f = res["symgen_default"], res["symgen_fastest"]
     L = [f"{res['rays']} rays, max error target {res['target_rad']:g} rad; load average at start "
          f"{', '.join(f'{x:.2f}' for x in res['load_start'])}, at end {', '.join(f'{x:.2f}' for x in res['load_end'])}.", "",
          "| peer | tuned setting | max error (rad) | rays timed | rays/s, 1 thread | rays/s, 2 threads "
@@ -1079,7 +1120,7 @@ def markdown(res):
                  f"| {b['ns_per_gradient_in_kernel_1t']:.1f} | {b['scalar_gradient_ns']:.1f} "
                  f"| {100 * b['python_share_1t']:.0f}% / {100 * b['python_share_2t']:.0f}% |")
     if res.get("renders"):
-        L += ["", "| render (symgen.render, gl4, dt 0.04, all threads) | seconds | rays/s | load at end |",
+        L += ["", f"| render (symgen.render, {res['symgen_default'][15:-1]}, all threads) | seconds | rays/s | load at end |",
               "| --- | --- | --- | --- |"]
         for r in res["renders"]:
             L.append(f"| {r['size']} | {r['seconds']:.2f} | {r['rays_per_second']:.0f} "
