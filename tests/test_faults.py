@@ -390,3 +390,34 @@ def test_4096x4096_render_in_bounded_memory():
     assert res["shape"] == [n, n] and res["counts"] == {"sky": n * n}
     all_at_once = res["per_ray_all_at_once"] * n * n
     assert res["tiled_growth"] < 0.5 * all_at_once, res
+
+
+def test_forked_children_run_kernels_instead_of_hanging():
+    """libgomp cannot start a thread team in a process forked after OpenMP ran
+    in its parent: a parallel kernel there hung forever (multiprocessing's
+    default start method on Linux). symgen notices the fork and runs such
+    children single-threaded, with a warning; results are unchanged."""
+    code = textwrap.dedent("""
+        import json, multiprocessing as mp, warnings, sympy as sp, symgen
+        q, p = sp.symbols("q p")
+        k = symgen.compile(symgen.Hamiltonian(p**2 / 2 + q**2 / 2, [q], [p]), "gl4")
+        def run(_):
+            with warnings.catch_warnings(record=True) as w:
+                warnings.simplefilter("always")
+                x = float(k.integrate([1.0], [0.0], dt=0.1, steps=10, threads=2).q[0])
+            return x, [str(m.message) for m in w]
+        parent = run(0)
+        with mp.get_context("fork").Pool(2) as pool:
+            kids = pool.map_async(run, range(2)).get(timeout=60)
+        print(json.dumps({"parent": parent, "kids": kids}))
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr
+    import json
+    res = json.loads(out.stdout)
+    x, warned = res["parent"]
+    assert abs(x - np.cos(1.0)) < 1e-6 and warned == []
+    for y, w in res["kids"]:
+        assert y == x
+        assert len(w) == 1 and "forked after OpenMP" in w[0]
