@@ -59,7 +59,7 @@ def with_g(g_of_r):
 
 def steps_at_accuracy(scene, o, d, L, target=1e-8):
     """The largest dt (by bisection in log dt) whose maximum exit error is <= target."""
-    lo, hi = 1e-4, 1.0
+    lo, hi = 1e-4, 2.0
     for _ in range(14):
         mid = np.sqrt(lo * hi)
         rays = symgen.trace(scene, o, d, dt=mid, max_steps=10**6)
@@ -80,31 +80,34 @@ def main(argv=None):
     print(f"machine: {os.cpu_count()} cores; SIMD width {symgen.build.simd_width()} doubles; "
           f"load average {os.getloadavg()[0]:.2f}")
 
-    print("\n== Poincare time transformation: steps per ray at exit error <= 1e-8 rad (gl4) ==")
+    scheme, dt0, tol0 = sc.integration()
+    print(f"\n== Poincare time transformation: steps per ray at exit error <= 1e-8 rad "
+          f"({scheme}, tolerance {tol0:g}) ==")
     print(f"{'g(r)':>14s} {'dt':>9s} {'steps/ray':>10s} {'evals/ray':>10s} {'max err':>9s}")
     gs = [("1 (no control)", lambda r: sp.Integer(1)), ("r", lambda r: r),
-          ("r^2/(r+5)", lambda r: r**2 / (r + 5))]
+          ("r^2/(r+5)", lambda r: r**2 / (r + 5)), ("r^2/(r+3)", lambda r: r**2 / (r + 3))]
     if args.quick:
-        gs = gs[2:]
+        gs = gs[3:]
     for name, g in gs:
         dt, st, ev, err = steps_at_accuracy(with_g(g), o, d, L)
         print(f"{name:>14s} {dt:9.3g} {st:10.0f} {ev:10.0f} {err:9.2e}")
 
-    print("\n== implicit solves: iterations per step on the default render (gl4, dt = 0.04) ==")
-    k = tracing.scene_kernel(sc, "gl4", "symbolic")
+    print(f"\n== implicit solves: iterations per step on the default render ({scheme}, dt = {dt0:g}, "
+          f"tolerance {tol0:g}) ==")
+    k = tracing.scene_kernel(sc, scheme, "symbolic")
     q0, p0 = sc.start(sc, o, d)
     par = {str(s): v for s, v in sc.traced.params.items()}
     for solver in ("newton", "fixed_point"):
         for guess in (False, True):
-            r = k.trace(q0, p0, dt=sc.dt, max_steps=sc.max_steps, params=par, solver=solver,
-                        guess=guess, packets=False)
-            t = median_time(lambda: k.trace(q0, p0, dt=sc.dt, max_steps=sc.max_steps, params=par,
+            r = k.trace(q0, p0, dt=dt0, max_steps=sc.max_steps, params=par, solver=solver,
+                        guess=guess, packets=False, newton_tol=tol0)
+            t = median_time(lambda: k.trace(q0, p0, dt=dt0, max_steps=sc.max_steps, params=par, newton_tol=tol0,
                                             solver=solver, guess=guess, packets=False, threads=1), reps)
             print(f"{solver:12s} guess={'extrapolated' if guess else 'zero':12s} iterations/step "
                   f"{(r.newton_iterations / r.steps).mean():5.2f}  evaluations/ray {r.evaluations.mean():7.0f}"
                   f"  {1e6 * t / len(q0):8.1f} us/ray (1 thread)")
 
-    print("\n== packets (SIMD across rays) against one ray at a time, gl4 fixed point ==")
+    print(f"\n== packets (SIMD across rays) against one ray at a time, {scheme} fixed point ==")
     cam = symgen.Camera(position=(-30, 0, 0), look_at=(0, 0, 0), fov_deg=60,
                         width=40 if args.quick else 100, height=40 if args.quick else 100)
     img_scene = sc.with_camera(cam)
@@ -116,8 +119,8 @@ def main(argv=None):
                        dict(packets=False, static_chunk=cam.width * cam.height // 2)),
                       ("packets, lanes refilled (default)", dict(packets=True))]:
         for th in (1, 2):
-            rows[(label, th)] = median_time(lambda: k.trace(qi, pi, dt=sc.dt, max_steps=sc.max_steps,
-                                                            params=par, solver="fixed_point",
+            rows[(label, th)] = median_time(lambda: k.trace(qi, pi, dt=dt0, max_steps=sc.max_steps,
+                                                            params=par, solver="fixed_point", newton_tol=tol0,
                                                             threads=th, **kw), reps)
         t1, t2 = rows[(label, 1)], rows[(label, 2)]
         print(f"{label:46s} 1 thread {t1:7.3f} s   2 threads {t2:7.3f} s   speed-up {t1 / t2:4.2f}"
@@ -127,10 +130,10 @@ def main(argv=None):
     img = symgen.render(img_scene)
     print(f"render {cam.width}x{cam.height}: {img.meta['seconds']:.3f} s")
 
-    print("\n== compile time of the eq. 11 ray kernel (gl4) ==")
+    print(f"\n== compile time of the eq. 11 ray kernel ({scheme}, fixed point: no Hessian) ==")
     code = ("import time, symgen\nfrom symgen import scenes, tracing\nsc = scenes.schwarzschild()\n"
             "t=time.perf_counter()\n"
-            "k=tracing.scene_kernel(sc, 'gl4', 'symbolic', hessian=False)\n"
+            "k, _ = tracing.kernel_for(sc, None, 'symbolic')\n"
             "print(time.perf_counter()-t, k.build_info['cached'], k.build_info['seconds'])\n")
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "SYMGEN_CACHE_DIR": cache}

@@ -29,8 +29,8 @@ Peers, all integrating the same Hamiltonian:
            (heyoka.diff); terminal events r^2 = R^2 and r^2 = rg^2; lanes are
            refilled with the next ray when theirs ends. Tuned: tol (with
            compact_mode, batch = heyoka.recommended_simd_size(), for quick JIT);
-           then batch 4 and 8 without compact mode (heyoka's default) are
-           tried at that tol and the fastest is timed. JIT compilation is not
+           then that batch, 4 and 8 without compact mode (heyoka's default)
+           are tried at that tol and the fastest is timed. JIT compilation is not
            timed (reported apart; heyoka caches it on disk).
   scipy    scipy.integrate.solve_ivp(method="DOP853") on sympy.lambdify of
            Hamilton's equations of K (math module, cse=True), terminal events
@@ -865,7 +865,8 @@ def main(argv=None):
         search = []
         log("heyoka: batch size and compact mode at the tuned tol")
         best = None
-        for B, cm in [(4, False), (8, False), (spec["peer"].batch, True)]:
+        rec = spec["peer"].batch   # heyoka.recommended_simd_size(): 2 on aarch64 (NEON), 8 with AVX-512
+        for B, cm in [(b, False) for b in sorted({rec, 4, 8})] + [(rec, True)]:
             cand = spec["peer"] if (cm and B == spec["peer"].batch) else HeyokaPeer(scene, tol=tol, batch=B, compact_mode=cm)
             e = float(np.max(rays.errors(cand.trace(rays))))
             cpu = []
