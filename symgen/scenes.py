@@ -179,8 +179,13 @@ def _null_start_quadratic(full, time_index, orientation):
         q = np.zeros((n, d))
         space = [i for i in range(d) if i != time_index]
         q[:, space] = origins
-        _, _, _, _, ginv = kern["k"].derivatives(q, np.zeros((n, d)))
-        metric = np.linalg.inv(ginv)
+        # the metric once per distinct origin (a pinhole camera has one for all rays)
+        if np.all(origins == origins[:1]):
+            where, at = q[:1], np.zeros(n, dtype=np.intp)
+        else:
+            where, at = np.unique(q, axis=0, return_inverse=True)
+        _, _, _, _, ginv = kern["k"].derivatives(where, np.zeros_like(where))
+        metric = np.linalg.inv(ginv.reshape(-1, d, d))[at.ravel()]
         k = np.zeros((n, d))
         k[:, space] = directions
         a_tt = metric[:, time_index, time_index]

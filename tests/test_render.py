@@ -240,3 +240,17 @@ def test_malicious_scene_file_runs_nothing(tmp_path):
         with pytest.raises(symgen.InputError):
             load_scene(f)
     assert not marker.exists()
+
+
+def test_black_hole_start_with_several_origins_matches_one_at_a_time():
+    """The start rule computes the metric once per distinct origin (a pinhole
+    camera has one): rays from mixed origins get the states they get alone."""
+    sc = scenes.schwarzschild(rg=1.0)
+    o = np.array([[-30.0, 0, 0], [0, 12.0, 3.0], [-30.0, 0, 0], [5.0, -7.0, 9.0]])
+    d = np.array([[1.0, 0.1, 0], [0.3, -1.0, 0.2], [1.0, -0.2, 0.05], [-0.5, 0.5, -1.0]])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    q, p = sc.start(sc, o, d)
+    for i in range(len(o)):
+        qi, pi = sc.start(sc, o[i:i + 1], d[i:i + 1])
+        np.testing.assert_allclose(q[i], qi[0], rtol=0, atol=0)
+        np.testing.assert_allclose(p[i], pi[0], rtol=1e-15, atol=1e-15)
