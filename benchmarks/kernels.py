@@ -51,7 +51,7 @@ def exit_error(rays, L, R=1000.0):
 
 def with_g(g_of_r):
     base = scenes.schwarzschild(rg=1.0)
-    red, _ = reduce_cyclic(models.schwarzschild(1.0), {3: 1.0})
+    red, _ = reduce_cyclic(models.schwarzschild(1.0, form="compact"), {3: 1.0})   # as the scene
     x, y, z = red.q
     r = sp.sqrt(x**2 + y**2 + z**2)
     return dataclasses.replace(base, traced=scenes.time_transformed(red, g_of_r(r)))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from .errors import InputError
 from .hamiltonian import Hamiltonian
 
 
@@ -47,18 +48,27 @@ def optical(dim=2):
     return Hamiltonian(n * sum(pi**2 for pi in p) / 2, q, p, name="optical")
 
 
-def schwarzschild(rg=1.0):
+def schwarzschild(rg=1.0, form="paper"):
     """Paper eq. 11: Schwarzschild in Kerr-Schild coordinates, q = (x, y, z, t).
-    H = 1/2 g^{mu nu} p_mu p_nu; light rays have H = 0."""
+    H = 1/2 g^{mu nu} p_mu p_nu; light rays have H = 0. form "paper": eq. 11 as
+    printed; "compact": the same function written as
+    1/2 (|p|^2 - pt^2) - rg/(2 r) (pt + x.p / r)^2 (g^{mu nu} = eta - (rg/r) l l),
+    whose generated gradient has half the operations (tests/test_render.py
+    checks that the two are one expression)."""
     x, y, z, t = sp.symbols("x y z t")
     px, py, pz, pt = sp.symbols("p_x p_y p_z p_t")
     r_g = sp.Symbol("r_g")
     r = sp.sqrt(x**2 + y**2 + z**2)
-    H = (-(1 + r_g / r) * pt**2 / 2
-         + ((1 - r_g * x**2 / r**3) * px**2 + (1 - r_g * y**2 / r**3) * py**2
-            + (1 - r_g * z**2 / r**3) * pz**2) / 2
-         - r_g * pt / r**2 * (x * px + y * py + z * pz)
-         - r_g / r**3 * (x * y * px * py + x * z * px * pz + y * z * py * pz))
+    if form == "compact":
+        H = (px**2 + py**2 + pz**2 - pt**2) / 2 - r_g / (2 * r) * (pt + (x * px + y * py + z * pz) / r)**2
+    elif form == "paper":
+        H = (-(1 + r_g / r) * pt**2 / 2
+             + ((1 - r_g * x**2 / r**3) * px**2 + (1 - r_g * y**2 / r**3) * py**2
+                + (1 - r_g * z**2 / r**3) * pz**2) / 2
+             - r_g * pt / r**2 * (x * px + y * py + z * pz)
+             - r_g / r**3 * (x * y * px * py + x * z * px * pz + y * z * py * pz))
+    else:
+        raise InputError(f"form must be 'paper' or 'compact', got {form!r}")
     return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={r_g: rg}, name="schwarzschild")
 
 

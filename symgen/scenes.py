@@ -229,7 +229,8 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
         raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance {r_cam:.6g}")
     if r_cam <= rg:
         raise InputError(f"the camera (r = {r_cam:.6g}) is inside the horizon rg = {rg}")
-    full = models.schwarzschild(rg)
+    # eq. 11 written compactly: the same H (tested), half the gradient's operations
+    full = models.schwarzschild(rg, form="compact")
     start_full = _null_start_quadratic(full, time_index=3, orientation=-1)
     # the reduced system: t removed, p_t = +1 (the past-directed normalisation)
     reduced, _ = reduce_cyclic(full, {3: 1.0})

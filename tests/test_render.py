@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import bench, exact, models, scenes
+from symgen import bench, cprint, exact, models, scenes
 from symgen.hamiltonian import reduce_cyclic
 
 RG = 1.0
@@ -254,3 +254,26 @@ def test_black_hole_start_with_several_origins_matches_one_at_a_time():
         qi, pi = sc.start(sc, o[i:i + 1], d[i:i + 1])
         np.testing.assert_allclose(q[i], qi[0], rtol=0, atol=0)
         np.testing.assert_allclose(p[i], pi[0], rtol=1e-15, atol=1e-15)
+
+
+def test_scene_traces_eq11_written_compactly():
+    """The black hole traces eq. 11 written as 1/2 (|p|^2 - pt^2) - rg/(2r) (pt +
+    x.p/r)^2: the same function as the paper's printed form (their difference
+    simplifies to 0), and its generated gradient has half the operations
+    (measured: 94 flops against 187 for the time-transformed K)."""
+    paper, compact = models.schwarzschild(RG), models.schwarzschild(RG, form="compact")
+    assert paper.q == compact.q and paper.p == compact.p
+    assert sp.simplify(sp.expand(paper.expr - compact.expr)) == 0
+    sc = scenes.schwarzschild(rg=RG)
+    assert sc.hamiltonian.expr == compact.expr
+    x, y, z = sc.traced.q
+    r = sp.sqrt(x**2 + y**2 + z**2)
+    g = sc.time_transform
+    reduced_paper, _ = reduce_cyclic(paper, {3: 1.0})
+    k_paper = scenes.time_transformed(reduced_paper, g)
+    _, fl_compact = cprint.symbolic_header(sc.traced, hessian=False)
+    _, fl_paper = cprint.symbolic_header(k_paper, hessian=False)
+    assert fl_compact[0]["grad"] <= 0.55 * fl_paper[0]["grad"], (fl_compact, fl_paper)
+    assert sp.simplify(sp.expand(k_paper.expr - sc.traced.expr)) == 0
+    with pytest.raises(symgen.InputError, match="form"):
+        models.schwarzschild(RG, form="expanded")
