@@ -37,14 +37,21 @@ enum { SG_LANE_IDLE = 0, SG_LANE_RUN = 1, SG_LANE_DONE = 2 };
  * iteration z <- h A f(y0 + z); a lane that converges takes its update
  * h b.f from the derivatives of its last iteration (no extra evaluations, as
  * in sg_gauss_step) and is frozen while the packet goes on for the others. */
-static void sg_gauss_lanes(double *q, double *p, const double *par, const double *h, const sg_options *o,
-                           const sg_tableau *t, double *mem, const int *run, int *st,
-                           long *ngrad, long *niter, double *z)
+static void sg_gauss_lanes(double *q, double *p, const double *par, double dt, const double *h,
+                           const sg_options *o, const sg_tableau *t, double *mem, const int *run,
+                           int *st, long *ngrad, long *niter, double *z)
 {
     enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N, W = SG_W, SW = SG_SW };
     /* f: dH/dq (D components) then dH/dp (D) at y0 + z, same layout as z */
-    double f[N * SW], yq[D * SW], yp[D * SW], isc[N * W], ha[S * S * W];
+    double f[N * SW], yq[D * SW], yp[D * SW], isc[N * W], ha[S][S], rel[2][W];
     double prev[W], nrm[W], bad[W], live[W], step[N * W];
+    /* h a_ij = (h / dt) (dt a_ij): the same dt a_ij for every lane (constants
+     * the multiply-adds take from registers), times a per-lane factor that is
+     * exactly 1 except for lanes re-taking part of a step; the sign of
+     * P' = -dH/dq goes into the factor */
+    for (int i = 0; i < S; i++)
+        for (int j = 0; j < S; j++) ha[i][j] = dt * t->a[i][j];
+    for (int l = 0; l < W; l++) { rel[1][l] = h[l] == dt ? 1.0 : h[l] / dt; rel[0][l] = -rel[1][l]; }
     for (int l = 0; l < W; l++) {
         live[l] = run[l] ? 1.0 : 0.0;
         st[l] = SG_OK;
@@ -52,8 +59,6 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, const double
         const int guess = o->guess && mem[M * W + l] != 0.0;
         for (int k = 0; k < N; k++)
             for (int i = 0; i < S; i++) z[SG_ZI(k, i, l)] = guess ? mem[SG_ZI(k, i, l)] : 0.0;
-        for (int i = 0; i < S; i++)
-            for (int j = 0; j < S; j++) ha[(i * S + j) * W + l] = h[l] * t->a[i][j];
     }
     /* the scale of the stopping rule, max(1, |y0|), once per step */
     for (int k = 0; k < D; k++)
@@ -74,13 +79,13 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, const double
         sg_grad_lanes(SW, yq, yp, par, f, f + D * SW);
         for (int l = 0; l < W; l++) { nrm[l] = 0.0; bad[l] = 0.0; }
         for (int k = 0; k < N; k++) {
-            const double sgn = k < D ? -1.0 : 1.0;   /* P' = -dH/dq, Q' = dH/dp */
+            const double *rk = rel[k < D ? 0 : 1];   /* P' = -dH/dq, Q' = dH/dp */
             for (int i = 0; i < S; i++)
 #pragma omp simd
                 for (int l = 0; l < W; l++) {
                     double s = 0.0;
-                    for (int j = 0; j < S; j++) s += ha[(i * S + j) * W + l] * f[SG_ZI(k, j, l)];
-                    s *= sgn;
+                    for (int j = 0; j < S; j++) s += ha[i][j] * f[SG_ZI(k, j, l)];
+                    s *= rk[l];
                     double *zk = z + SG_ZI(k, i, l);
                     const double e = fabs(s - *zk) * isc[k * W + l];
                     *zk = live[l] != 0.0 ? s : *zk;
@@ -199,7 +204,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
             }
             if (!active) break;
             memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
-            sg_gauss_lanes(q1, p1, par, h, &opts, &tab, mem1, run, st, ngrad, niter, z);
+            sg_gauss_lanes(q1, p1, par, dt, h, &opts, &tab, mem1, run, st, ngrad, niter, z);
             for (int l = 0; l < W; l++) {
                 if (!run[l]) continue;
                 double qa[D], pa[D], qb[D], pb[D], g1[SG_NEVENTS];
