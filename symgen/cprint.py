@@ -246,6 +246,19 @@ def events_function(ham, events):
         check_supported(e, f"object {k}")
         exprs.append(e.xreplace(names))
     lines, _ = _body([(f"g[{k}]", e) for k, e in enumerate(exprs)])
-    return (f"#define SG_NEVENTS {len(exprs)}\n"
-            f"static inline void sg_events({SIGNATURE}, double *restrict g)\n{{\n{UNUSED}\n"
-            + "\n".join(lines) + "\n}\n")
+    src = (f"#define SG_NEVENTS {len(exprs)}\n"
+           f"static inline void sg_events({SIGNATURE}, double *restrict g)\n{{\n{UNUSED}\n"
+           + "\n".join(lines) + "\n}\n")
+    # gradients of the objects: the rate at which a ray approaches one (event location)
+    q = [names[s] for s in ham.q]
+    p = [names[s] for s in ham.p]
+    cases = []
+    for k, e in enumerate(exprs):
+        dq, dp = derivatives.gradient(e, q, p)
+        body, _ = _body([(f"gq[{i}]", d) for i, d in enumerate(dq)] + [(f"gp[{i}]", d) for i, d in enumerate(dp)],
+                        indent="        ")
+        cases.append(f"    case {k}: {{\n" + "\n".join(body) + "\n        return;\n    }\n")
+    src += (f"static inline void sg_event_grad(int k, {SIGNATURE}, double *restrict gq, double *restrict gp)\n"
+            f"{{\n{UNUSED}\n    switch (k) {{\n" + "".join(cases)
+            + "    default: for (int i = 0; i < SG_DIM; i++) gq[i] = gp[i] = __builtin_nan(\"\");\n    }\n}\n")
+    return src

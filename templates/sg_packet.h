@@ -220,7 +220,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     if (!isfinite(g1[L->k])) {
                         fin = SG_NON_FINITE;
                         memcpy(qa, L->q0, sizeof qa); memcpy(pa, L->p0, sizeof pa);
-                    } else if (sg_loc_next(L, &tab, par, qb, pb, g1[L->k])) {
+                    } else if (sg_loc_next(L, &tab, par, qb, pb, g1[L->k], &ngrad[l])) {
                         fin = SG_EVENT;
                         memcpy(qa, L->qbest, sizeof qa); memcpy(pa, L->pbest, sizeof pa);
                     }
@@ -234,7 +234,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                         double Z[M];
                         sg_lane_get_z(z, l, Z);
                         sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
-                        sg_loc_init(&loc[l], &tab, e, qa, pa, Z, par, ga[e], g1[e]);
+                        sg_loc_init(&loc[l], &tab, e, qa, pa, Z, par, ga[e], g1[e], dt);
                         locating[l] = 1;
                     } else {
                         sg_lane_put(q, l, qb); sg_lane_put(p, l, pb);

@@ -24,14 +24,15 @@ static inline int sg_first_crossing(const double *g0, const double *g1)
 /* Event location inside a step of size h from (q0, p0) in which event k went
  * from g0 > 0 to g1 <= 0. Every iterate is a real step of theta h from the
  * start, so the end point is a point of the numerical solution, as accurate as
- * the scheme. With a dense output (Gauss-Legendre: the step's collocation
- * polynomial) theta is where the polynomial meets the object, shifted by the
- * offset between the polynomial and the last real step, and the real step
- * starts from the polynomial's increments: 1-3 real steps of a few iterations.
- * Without one, Illinois regula falsi on the real steps. */
+ * the scheme. The first theta: where the step's dense output meets the object
+ * (Gauss-Legendre: the collocation polynomial, whose increments also start the
+ * real step), else linear interpolation. Then Newton on theta, with the rate
+ * at which the ray approaches the object at the real point (one gradient):
+ * 2-3 real steps. Safeguarded by the bracket: Illinois regula falsi when
+ * Newton leaves it. */
 typedef struct {
     int k, it, side, dense;
-    double lo, hi, glo, ghi, tol, theta, gpoly, gbest, th1, g1;   /* th1, g1: the last real step */
+    double lo, hi, glo, ghi, tol, theta, gpoly, gbest, h;
     double q0[SG_DIM], p0[SG_DIM], qbest[SG_DIM], pbest[SG_DIM];
 #ifdef SG_GAUSS_S
     double Z[SG_S * SG_N];
@@ -92,11 +93,21 @@ static void sg_loc_choose(sg_locator *L, const sg_scheme_ctx *ctx, const double 
     L->theta = th;
 }
 
-/* Z: the step's stage increments (dense output), or NULL. */
-static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, const double *q0, const double *p0,
-                        const double *Z, const double *par, double g0k, double g1k)
+/* dg_k/dtau along the flow of H at (q, p): grad g . (dH/dp, -dH/dq) */
+static double sg_event_rate(int k, const double *q, const double *p, const double *par)
 {
-    L->k = k; L->it = 0; L->side = 0;
+    double dq[SG_DIM], dp[SG_DIM], gq[SG_DIM], gp[SG_DIM], r = 0.0;
+    sg_grad(0, q, p, par, dq, dp);
+    sg_event_grad(k, q, p, par, gq, gp);
+    for (int i = 0; i < SG_DIM; i++) r += gq[i] * dp[i] - gp[i] * dq[i];
+    return r;
+}
+
+/* Z: the step's stage increments (dense output), or NULL; h: the step. */
+static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, const double *q0, const double *p0,
+                        const double *Z, const double *par, double g0k, double g1k, double h)
+{
+    L->k = k; L->it = 0; L->side = 0; L->h = h;
     L->lo = 0.0; L->hi = 1.0; L->glo = g0k; L->ghi = g1k;
     L->tol = 1e-14 * (1.0 + fabs(g0k));
     L->gbest = INFINITY; L->gpoly = 0.0;
@@ -125,9 +136,10 @@ static void sg_loc_guess(const sg_locator *L, const sg_scheme_ctx *ctx, const sg
 }
 
 /* Take the real step's result (q, p) with g_k = gk; returns 1 when done (the
- * point closest to the object is in qbest, pbest), else sets the next theta. */
+ * point closest to the object is in qbest, pbest), else sets the next theta
+ * (counting the gradient that Newton's rate takes in *ngrad). */
 static int sg_loc_next(sg_locator *L, const sg_scheme_ctx *ctx, const double *par,
-                       const double *q, const double *p, double gk)
+                       const double *q, const double *p, double gk, long *ngrad)
 {
     L->it++;
     if (fabs(gk) < L->gbest) {
@@ -144,12 +156,11 @@ static int sg_loc_next(sg_locator *L, const sg_scheme_ctx *ctx, const double *pa
         L->side = -1;
     }
     if (L->gbest <= L->tol || L->hi - L->lo <= 1e-15 || L->it >= 60) return 1;
-    /* from the second real step on, the secant through the last two: they are
-     * both near the root, so it converges faster than the polynomial's slope */
-    double secant = NAN;
-    if (L->it >= 2 && L->dense && gk != L->g1) secant = L->theta - gk * (L->theta - L->th1) / (gk - L->g1);
-    L->th1 = L->theta; L->g1 = gk;
-    sg_loc_choose(L, ctx, par, gk - L->gpoly, secant);
+    /* Newton: d theta = -g / (dg/dtheta), dg/dtheta = h dg/dtau at the real point
+     * (the numerical flow's rate, not the polynomial's, which is off by O(h^(s+1))) */
+    const double rate = L->h * sg_event_rate(L->k, q, p, par);
+    (*ngrad)++;
+    sg_loc_choose(L, ctx, par, gk - L->gpoly, rate != 0.0 ? L->theta - gk / rate : NAN);
     return 0;
 }
 
@@ -168,7 +179,7 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
     (void)mem1;
 #endif
     sg_locator L;
-    sg_loc_init(&L, ctx, k, q, p, Z, par, g0k, g1k);
+    sg_loc_init(&L, ctx, k, q, p, Z, par, g0k, g1k, h);
     for (;;) {
         memcpy(qs, q, sizeof qs); memcpy(ps, p, sizeof ps); memcpy(mem, mem0, sizeof mem);
         sg_loc_guess(&L, ctx, o, mem);
@@ -176,7 +187,7 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
         if (st != SG_OK) return st;
         sg_events(qs, ps, par, g);
         if (!isfinite(g[k])) return SG_NON_FINITE;
-        if (sg_loc_next(&L, ctx, par, qs, ps, g[k])) break;
+        if (sg_loc_next(&L, ctx, par, qs, ps, g[k], &c->grad)) break;
     }
     memcpy(q, L.qbest, sizeof L.qbest);
     memcpy(p, L.pbest, sizeof L.pbest);
