@@ -1121,7 +1121,7 @@ def markdown(res):
                  f"| {b['ns_per_gradient_in_kernel_1t']:.1f} | {b['scalar_gradient_ns']:.1f} "
                  f"| {100 * b['python_share_1t']:.0f}% / {100 * b['python_share_2t']:.0f}% |")
     if res.get("renders"):
-        L += ["", f"| render (symgen.render, {res['symgen_default'][15:-1]}, all threads) | seconds | rays/s | load at end |",
+        L += ["", f"| render (symgen.render, {res['symgen_default'][16:-1]}, all threads) | seconds | rays/s | load at end |",
               "| --- | --- | --- | --- |"]
         for r in res["renders"]:
             L.append(f"| {r['size']} | {r['seconds']:.2f} | {r['rays_per_second']:.0f} "

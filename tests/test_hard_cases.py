@@ -231,11 +231,11 @@ def _slope(n, y, lo=1e4):
 
 def test_roundoff_grows_like_sqrt_t_implicit_midpoint():
     """gl2 (implicit midpoint) on the harmonic oscillator, dt = 0.1, 10^6 steps,
-    32 trajectories: with the compensated state update and the extended-precision
+    32 trajectories: with the compensated state update and the double-double
     stage sums of templates/sg_gauss.h the energy error is a random walk
-    (Brouwer's law). Measured (16 trajectories): spread 3.0e-16, 1.0e-15,
-    3.6e-15 at 10^4, 10^5, 10^6 steps, rms slope 0.54, mean 1.8e-15 at 10^6
-    (without compensation: rms 3.5e-14 at 10^6)."""
+    (Brouwer's law). Measured: spread 3.6e-15 and mean 1.9e-15 at 10^6 steps,
+    rms slope 0.53 (with long double sums on x86: 3.6e-15, slope 0.54;
+    without compensation: rms 3.5e-14 at 10^6)."""
     n, mean, std = _roundoff("gl2", 0.1, m=32)
     rms = np.sqrt(mean**2 + std**2)
     s = _slope(n, rms)
@@ -248,9 +248,9 @@ def test_roundoff_gl4_compensated():
     before templates/sg_gauss.h had it): spread 3.3e-14 and mean -5.1e-14 at
     10^6 steps, a linear drift of about -5e-20 per step. With the Kahan state
     update (compensation kept in the scheme memory and used in the stage
-    values) and the stage sums in long double: spread 7.7e-16 / 3.0e-15 and
-    mean 8.0e-16 / 9.1e-15 at 10^5 / 10^6 steps. The random part still grows
-    like sqrt(t) (slope 0.66); a drift of about 1e-20 per step remains, from the
+    values) and the stage sums in double-double: spread 2.2e-15 and mean
+    1.0e-14 at 10^6 steps (long double on x86: 3.0e-15 and 9.1e-15). The random
+    part grows like sqrt(t) (slope 0.50); a drift of about 1e-20 per step remains, from the
     stage values and gradients, which are double: removing it would need them in
     extended precision too (docs/cost_and_bench.md). Bounds: rms at 10^6 below
     3e-14 (uncompensated: 6e-14), spread slope 0.3-0.75."""
