@@ -26,12 +26,20 @@ def _rays_with_impact(scene, b, planes):
     return bench.impact_rays(scene, b, planes)
 
 
-def test_exit_directions_match_the_exact_deflection(bh):
+@pytest.mark.parametrize("scheme", [None, "gl4"], ids=["default-gl8", "gl4"])
+def test_exit_directions_match_the_exact_deflection(bh, scheme):
+    """The scene's own integrator (gl8, dt 0.75, fixed point to 1e-9) and gl4 at
+    its dt 0.04: exit within 1e-8 rad of the exact orbit for b = 1.05 .. 9 b_c
+    (measured max 2.3e-9 and 5.7e-9), on the sky sphere to round-off, and the
+    default's cost (measured 594 evaluations per ray, 16 steps, the located
+    crossing included: a regression of the locator or the iteration shows here)."""
     b = BC * np.array([1.05, 1.1, 1.3, 1.6, 2.0, 3.0, 5.0, 9.0])
     planes = np.linspace(0, 2 * np.pi, len(b), endpoint=False)
     origins, d, L = _rays_with_impact(bh, b, planes)
-    rays = symgen.trace(bh, origins, d, scheme="gl4")
+    rays = symgen.trace(bh, origins, d, scheme=scheme)
     assert np.all(rays.status == "sky")
+    if scheme is None:
+        assert rays.evaluations.mean() < 650 and rays.steps.mean() < 18, (rays.evaluations, rays.steps)
     R = bh.info["sky_radius"]
     # ends on the sky sphere itself, not at the end of a step
     np.testing.assert_allclose(np.linalg.norm(rays.position, axis=1), R, rtol=1e-13)
