@@ -193,4 +193,6 @@ def load_scene(path):
                         camera, objects, start, dt=_number(integ, "dt", 0.01, "[integration]"),
                         max_steps=_number(integ, "max_steps", 20000, "[integration]", integer=True),
                         sky=data.get("sky"),
-                        sky_lookup=integ.get("sky_lookup", "direction"))
+                        sky_lookup=integ.get("sky_lookup", "direction"),
+                        scheme=_get(integ, "scheme", str, "[integration]", default="gl4", required=False),
+                        newton_tol=_number(integ, "newton_tol", 1e-14, "[integration]"))

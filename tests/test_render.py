@@ -228,9 +228,17 @@ shade = "sky"
 ''')
     from symgen.scenefile import load_scene
     sc = load_scene(f)
+    assert sc.integration() == ("gl4", 0.01, 1e-14)   # the file's defaults
     img = symgen.render(sc)
     ref = symgen.render(scenes.fisheye(camera=sc.camera))
     np.testing.assert_allclose(img.exit, ref.exit, atol=1e-12)
+    # a file may choose its integrator: the render then uses it
+    f.write_text(f.read_text().replace("dt = 0.01", 'dt = 0.02\nscheme = "gl6"\nnewton_tol = 1e-12'))
+    sc6 = load_scene(f)
+    assert sc6.integration() == ("gl6", 0.02, 1e-12)
+    img6 = symgen.render(sc6)
+    assert img6.meta["scheme"] == "gl6"
+    np.testing.assert_allclose(img6.exit, ref.exit, atol=1e-9)
 
 
 def test_malicious_scene_file_runs_nothing(tmp_path):
