@@ -382,7 +382,7 @@ print(json.dumps({"per_ray_all_at_once": one_tile / small**2, "tiled_growth": rs
 
 def test_4096x4096_render_in_bounded_memory():
     import json
-    n = 4096   # ~30 s on the 2-core development machine
+    n = 4096   # ~10 s on the 2-core development machine (the whole subprocess)
     out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(n)], env=_env(), capture_output=True,
                          text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
