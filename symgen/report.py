@@ -173,7 +173,7 @@ def _scene_case(scene, steps=None, rays=8):
     """Rays of a scene from its camera: pixels on the image border (corners and
     edge midpoints), integrated for a fixed number of steps that keeps every
     one inside the scene (90% of the fewest steps any of them needs to meet an
-    object with gl4)."""
+    object with gl4), all at gl4's step."""
     import symgen
     cam = scene.camera
     h, w = cam.height, cam.width
@@ -188,7 +188,10 @@ def _scene_case(scene, steps=None, rays=8):
     o, d = o[free], d[free]
     q0, p0 = scene.start(scene, o, d)
     n = int(steps or max(10, min(2000, int(0.9 * traced.steps[free].min()))))
-    return Case(scene.name, scene.traced, q0, p0, scene.dt, n, reference="gl6 with dt/8",
+    # every scheme at gl4's step (the paper's scheme): the scene's own step may be
+    # that of a high-order scheme (the black hole: gl8 at 0.75), far too long for the rest
+    dt = scene.integration("gl4")[1]
+    return Case(scene.name, scene.traced, q0, p0, dt, n, reference="gl6 with dt/8",
                 info={"rays": int(len(d)), "pixels": [p for p, f in zip(pix, free) if f],
                       "outcomes": list(map(str, traced.status[free]))})
 

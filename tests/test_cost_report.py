@@ -205,3 +205,13 @@ def test_bench_cli_parser():
     assert args.quick and args.out == "x" and args.problems == ["kepler-e0.6"] and args.func is bench.cmd_bench
     with pytest.raises(SystemExit):
         ap.parse_args(["bench", "--problems", "nope"])
+
+
+def test_scene_cost_report_runs_every_scheme_at_gl4s_step():
+    """The black hole's own step (gl8's 0.75) is far too long for the split
+    schemes: the report integrates every scheme at gl4's step (0.04) instead.
+    At 0.75, s4's fixed-count runs failed and the report flagged a mismatch."""
+    rep = cost_report("schwarzschild", schemes=["s4", "gl4", "gl8"], repeats=1, steps=20)
+    assert rep.case.dt == 0.04 and rep.mismatches == []
+    rows = {r["scheme"]: r for r in rep.rows}
+    assert rows["gl8"]["error"] < rows["gl4"]["error"] < 1e-4, rows
