@@ -588,14 +588,15 @@ def _simd_width():
 def gauss_stage_flops(S, D):
     """Flops of Gauss-Legendre's stage arithmetic besides the gradients, from
     the loops of templates/sg_packet.h (fixed-point iteration), N = 2D:
-    per iteration: stage points y = x + z (S N adds), residual
-    z_i - sum_j h a_ij f_j (3 S per unknown), the scaled update norm and the
-    update (3 per unknown); per step: the final stage points (S N), the
-    b-weighted sums (4 D S), the update (2 N), the extrapolated starting guess
-    (S N (2 S + 1)) and the two event functions (about 8)."""
+    per iteration: stage points y = x + z (S N adds), and per unknown the sum
+    h a_ij f_j (2 S), its sign and step factor, the residual, its scaling and
+    the NaN sum (4); per step: the b-weighted sums with h (N (2 S + 1)), the
+    state update (N), the extrapolated starting guess (S N (2 S + 1)) and the
+    two event functions (about 8). The update reuses the last iteration's
+    derivatives: no stage points or gradients of its own."""
     N = 2 * D
-    per_iter = S * N + S * N * (3 * S + 3)
-    per_step = S * N + 4 * D * S + 2 * N + S * N * (2 * S + 1) + 8
+    per_iter = S * N + S * N * (2 * S + 4)
+    per_step = N * (2 * S + 1) + N + S * N * (2 * S + 1) + 8
     return per_iter, per_step
 
 

@@ -23,8 +23,6 @@ static inline void sg_grad_lanes(int nl, const double *q, const double *p, const
 }
 #endif
 
-enum { SG_LANE_IDLE = 0, SG_LANE_RUN = 1, SG_LANE_DONE = 2 };
-
 /* Stage values of a packet: component k (P then Q) of stage i in lane l is
  * x[k * SG_S * SG_W + i * SG_W + l], so that the gradient runs on all stages
  * and lanes of a component at once. The scheme memory (next step's guess)
@@ -51,7 +49,7 @@ static void sg_gauss_lanes(double *q, double *p, const double *par, double dt, c
      * P' = -dH/dq goes into the factor */
     for (int i = 0; i < S; i++)
         for (int j = 0; j < S; j++) ha[i][j] = dt * t->a[i][j];
-    for (int l = 0; l < W; l++) { rel[1][l] = h[l] == dt ? 1.0 : h[l] / dt; rel[0][l] = -rel[1][l]; }
+    for (int l = 0; l < W; l++) { rel[1][l] = h[l] / dt; rel[0][l] = -rel[1][l]; }
     for (int l = 0; l < W; l++) {
         live[l] = run[l] ? 1.0 : 0.0;
         st[l] = SG_OK;
@@ -179,6 +177,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
         long ray[W], steps[W], ngrad[W], niter[W];
         int run[W], st[W], locating[W];
         sg_locator loc[W];
+        double Zloc[W][M];   /* a locating lane's crossing step: its polynomial's increments */
         for (int l = 0; l < W; l++) { ray[l] = -1; run[l] = 0; }
         for (;;) {
             int active = 0;
@@ -220,7 +219,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     if (!isfinite(g1[L->k])) {
                         fin = SG_NON_FINITE;
                         memcpy(qa, L->q0, sizeof qa); memcpy(pa, L->p0, sizeof pa);
-                    } else if (sg_loc_next(L, &tab, par, qb, pb, g1[L->k], &ngrad[l])) {
+                    } else if (sg_loc_next(L, par, qb, pb, g1[L->k], &ngrad[l])) {
                         fin = SG_EVENT;
                         memcpy(qa, L->qbest, sizeof qa); memcpy(pa, L->pbest, sizeof pa);
                     }
@@ -231,10 +230,9 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     int e = sg_first_crossing(ga, g1);
                     steps[l]++;
                     if (e >= 0) {   /* stay at the step's start; locate from its polynomial */
-                        double Z[M];
-                        sg_lane_get_z(z, l, Z);
+                        sg_lane_get_z(z, l, Zloc[l]);
                         sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
-                        sg_loc_init(&loc[l], &tab, e, qa, pa, Z, par, ga[e], g1[e], dt);
+                        sg_loc_init(&loc[l], &tab, e, qa, pa, Zloc[l], par, ga[e], g1[e], dt);
                         locating[l] = 1;
                     } else {
                         sg_lane_put(q, l, qb); sg_lane_put(p, l, pb);
@@ -249,7 +247,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     double m[M + 1];
                     sg_lane_get_z(mem, l, m);
                     m[M] = mem[M * W + l];
-                    sg_loc_guess(&loc[l], &tab, &opts, m);
+                    sg_loc_guess(&loc[l], &tab, &opts, Zloc[l], m);
                     sg_lane_put_z(mem, l, m);
                     mem[M * W + l] = m[M];
                     h[l] = loc[l].theta * dt;

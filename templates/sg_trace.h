@@ -26,72 +26,63 @@ static inline int sg_first_crossing(const double *g0, const double *g1)
  * start, so the end point is a point of the numerical solution, as accurate as
  * the scheme. The first theta: where the step's dense output meets the object
  * (Gauss-Legendre: the collocation polynomial, whose increments also start the
- * real step), else linear interpolation. Then Newton on theta, with the rate
- * at which the ray approaches the object at the real point (one gradient):
- * 2-3 real steps. Safeguarded by the bracket: Illinois regula falsi when
- * Newton leaves it. */
+ * real step), else regula falsi. Then Newton on theta, with the rate at which
+ * the ray approaches the object at the real point (one gradient): 2-3 real
+ * steps. Safeguarded by the bracket: Illinois regula falsi when Newton leaves
+ * it. */
 typedef struct {
-    int k, it, side, dense;
-    double lo, hi, glo, ghi, tol, theta, gpoly, gbest, h;
+    double lo, hi, glo, ghi;   /* g_k > 0 at lo, <= 0 at hi */
+    int side;                  /* which end moved last (Illinois) */
+} sg_bracket;
+
+/* Move the end of the bracket that (x, gx) replaces; Illinois: halve the
+ * stale end's weight when the same end moves twice. */
+static inline void sg_bracket_update(sg_bracket *B, double x, double gx)
+{
+    if (gx > 0.0) { B->lo = x; B->glo = gx; if (B->side == 1) B->ghi *= 0.5; B->side = 1; }
+    else          { B->hi = x; B->ghi = gx; if (B->side == -1) B->glo *= 0.5; B->side = -1; }
+}
+
+static inline double sg_bracket_falsi(const sg_bracket *B)
+{
+    double x = isfinite(B->ghi) ? (B->lo * B->ghi - B->hi * B->glo) / (B->ghi - B->glo) : 0.5 * (B->lo + B->hi);
+    return (x > B->lo && x < B->hi) ? x : 0.5 * (B->lo + B->hi);
+}
+
+typedef struct {
+    int k, it;
+    sg_bracket b;
+    double tol, theta, gbest, h;
     double q0[SG_DIM], p0[SG_DIM], qbest[SG_DIM], pbest[SG_DIM];
-#ifdef SG_GAUSS_S
-    double Z[SG_S * SG_N];
-#endif
 } sg_locator;
 
 #ifdef SG_GAUSS_S
-static double sg_dense_event(const sg_locator *L, const sg_tableau *t, const double *par, double tau)
+static double sg_dense_event(const sg_locator *L, const sg_tableau *t, const double *Z,
+                             const double *par, double tau)
 {
     double q[SG_DIM], p[SG_DIM], g[SG_NEVENTS];
-    sg_gauss_dense(t, tau, L->q0, L->p0, L->Z, q, p);
+    sg_gauss_dense(t, tau, L->q0, L->p0, Z, q, p);
     sg_events(q, p, par, g);
     return g[L->k];
 }
 
-/* theta in (lo, hi) where the polynomial's g_k + shift = 0 (Illinois on the
+/* theta in (0, 1) where the polynomial meets the object (Illinois on the
  * polynomial: event functions only, no gradients); NAN if it keeps its sign. */
-static double sg_dense_root(sg_locator *L, const sg_tableau *t, const double *par, double shift)
+static double sg_dense_root(const sg_locator *L, const sg_tableau *t, const double *Z, const double *par)
 {
-    double a = L->lo, b = L->hi;
-    double ga = sg_dense_event(L, t, par, a) + shift, gb = sg_dense_event(L, t, par, b) + shift;
-    if (!(ga > 0.0 && gb <= 0.0)) return NAN;
-    double x = a, gx = ga;
-    int side = 0;
+    sg_bracket B = {0.0, 1.0, sg_dense_event(L, t, Z, par, 0.0), sg_dense_event(L, t, Z, par, 1.0), 0};
+    if (!(B.glo > 0.0 && B.ghi <= 0.0)) return NAN;
+    double x = NAN;
     for (int it = 0; it < 100; it++) {
-        x = (a * gb - b * ga) / (gb - ga);
-        if (!(x > a && x < b)) x = 0.5 * (a + b);
-        gx = sg_dense_event(L, t, par, x) + shift;
+        x = sg_bracket_falsi(&B);
+        const double gx = sg_dense_event(L, t, Z, par, x);
         if (!isfinite(gx)) return NAN;
-        if (gx > 0.0) { a = x; ga = gx; if (side == 1) gb *= 0.5; side = 1; }
-        else          { b = x; gb = gx; if (side == -1) ga *= 0.5; side = -1; }
-        if (fabs(gx) <= 0.1 * L->tol || b - a <= 1e-16) break;
+        sg_bracket_update(&B, x, gx);
+        if (fabs(gx) <= 0.1 * L->tol || B.hi - B.lo <= 1e-16) break;
     }
-    L->gpoly = gx - shift;
     return x;
 }
 #endif
-
-/* The next theta: th if it lies inside the bracket, else from the dense
- * output if that brackets the root, else Illinois. */
-static void sg_loc_choose(sg_locator *L, const sg_scheme_ctx *ctx, const double *par, double shift,
-                          double th)
-{
-#ifdef SG_GAUSS_S
-    if (th > L->lo && th < L->hi) {
-        if (L->dense) L->gpoly = sg_dense_event(L, ctx, par, th);
-    } else if (L->dense) {
-        th = sg_dense_root(L, ctx, par, shift);
-    }
-#else
-    (void)ctx; (void)par; (void)shift;
-#endif
-    if (!(th > L->lo && th < L->hi)) {
-        L->dense = 0;   /* the polynomial does not bracket: stay with the real steps */
-        th = isfinite(L->ghi) ? (L->lo * L->ghi - L->hi * L->glo) / (L->ghi - L->glo) : 0.5 * (L->lo + L->hi);
-        if (!(th > L->lo && th < L->hi)) th = 0.5 * (L->lo + L->hi);
-    }
-    L->theta = th;
-}
 
 /* dg_k/dtau along the flow of H at (q, p): grad g . (dH/dp, -dH/dq) */
 static double sg_event_rate(int k, const double *q, const double *p, const double *par)
@@ -107,60 +98,54 @@ static double sg_event_rate(int k, const double *q, const double *p, const doubl
 static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, const double *q0, const double *p0,
                         const double *Z, const double *par, double g0k, double g1k, double h)
 {
-    L->k = k; L->it = 0; L->side = 0; L->h = h;
-    L->lo = 0.0; L->hi = 1.0; L->glo = g0k; L->ghi = g1k;
+    L->k = k; L->it = 0; L->h = h;
+    L->b = (sg_bracket){0.0, 1.0, g0k, g1k, 0};
     L->tol = 1e-14 * (1.0 + fabs(g0k));
-    L->gbest = INFINITY; L->gpoly = 0.0;
+    L->gbest = INFINITY;
     memcpy(L->q0, q0, sizeof L->q0); memcpy(L->p0, p0, sizeof L->p0);
-    L->dense = 0;
+    double th = NAN;
 #ifdef SG_GAUSS_S
-    if (Z) { memcpy(L->Z, Z, sizeof L->Z); L->dense = 1; }
+    if (Z) th = sg_dense_root(L, ctx, Z, par);
 #else
-    (void)Z;
+    (void)ctx; (void)Z; (void)par;
 #endif
-    sg_loc_choose(L, ctx, par, 0.0, NAN);
+    L->theta = (th > 0.0 && th < 1.0) ? th : sg_bracket_falsi(&L->b);
 }
 
-/* The start of the real step of theta h: the polynomial's increments (into mem,
- * the scheme memory, if the scheme has a guess). */
-static void sg_loc_guess(const sg_locator *L, const sg_scheme_ctx *ctx, const sg_options *o, double *mem)
+/* The start of the real step of theta h: the polynomial's increments Z (into
+ * mem, the scheme memory) when the scheme has them and uses a guess. */
+static void sg_loc_guess(const sg_locator *L, const sg_scheme_ctx *ctx, const sg_options *o,
+                         const double *Z, double *mem)
 {
 #ifdef SG_GAUSS_S
-    if (o->guess && L->dense) {
-        sg_gauss_partial_guess(ctx, L->theta, L->Z, mem);
+    if (o->guess && Z) {
+        sg_gauss_partial_guess(ctx, L->theta, Z, mem);
         mem[SG_S * SG_N] = 1.0;
     }
 #else
-    (void)L; (void)ctx; (void)o; (void)mem;
+    (void)L; (void)ctx; (void)o; (void)Z; (void)mem;
 #endif
 }
 
 /* Take the real step's result (q, p) with g_k = gk; returns 1 when done (the
  * point closest to the object is in qbest, pbest), else sets the next theta
  * (counting the gradient that Newton's rate takes in *ngrad). */
-static int sg_loc_next(sg_locator *L, const sg_scheme_ctx *ctx, const double *par,
-                       const double *q, const double *p, double gk, long *ngrad)
+static int sg_loc_next(sg_locator *L, const double *par, const double *q, const double *p,
+                       double gk, long *ngrad)
 {
     L->it++;
     if (fabs(gk) < L->gbest) {
         L->gbest = fabs(gk);
         memcpy(L->qbest, q, sizeof L->qbest); memcpy(L->pbest, p, sizeof L->pbest);
     }
-    if (gk > 0.0) {
-        L->lo = L->theta; L->glo = gk;
-        if (L->side == 1) L->ghi *= 0.5;   /* Illinois: halve the stale end's weight */
-        L->side = 1;
-    } else {
-        L->hi = L->theta; L->ghi = gk;
-        if (L->side == -1) L->glo *= 0.5;
-        L->side = -1;
-    }
-    if (L->gbest <= L->tol || L->hi - L->lo <= 1e-15 || L->it >= 60) return 1;
+    sg_bracket_update(&L->b, L->theta, gk);
+    if (L->gbest <= L->tol || L->b.hi - L->b.lo <= 1e-15 || L->it >= 60) return 1;
     /* Newton: d theta = -g / (dg/dtheta), dg/dtheta = h dg/dtau at the real point
      * (the numerical flow's rate, not the polynomial's, which is off by O(h^(s+1))) */
     const double rate = L->h * sg_event_rate(L->k, q, p, par);
     (*ngrad)++;
-    sg_loc_choose(L, ctx, par, gk - L->gpoly, rate != 0.0 ? L->theta - gk / rate : NAN);
+    const double th = rate != 0.0 ? L->theta - gk / rate : NAN;
+    L->theta = (th > L->b.lo && th < L->b.hi) ? th : sg_bracket_falsi(&L->b);
     return 0;
 }
 
@@ -182,12 +167,12 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
     sg_loc_init(&L, ctx, k, q, p, Z, par, g0k, g1k, h);
     for (;;) {
         memcpy(qs, q, sizeof qs); memcpy(ps, p, sizeof ps); memcpy(mem, mem0, sizeof mem);
-        sg_loc_guess(&L, ctx, o, mem);
+        sg_loc_guess(&L, ctx, o, Z, mem);
         int st = sg_step(qs, ps, par, L.theta * h, o, c, ctx, mem);
         if (st != SG_OK) return st;
         sg_events(qs, ps, par, g);
         if (!isfinite(g[k])) return SG_NON_FINITE;
-        if (sg_loc_next(&L, ctx, par, qs, ps, g[k], &c->grad)) break;
+        if (sg_loc_next(&L, par, qs, ps, g[k], &c->grad)) break;
     }
     memcpy(q, L.qbest, sizeof L.qbest);
     memcpy(p, L.pbest, sizeof L.pbest);
