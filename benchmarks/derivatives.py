@@ -19,8 +19,8 @@ through cffi on buffers allocated once, so they time the loop over the points
 (and the stores of the results) alone. One thread: sg_derivatives is a plain
 loop. Without --quick a last table gives the seconds to generate each header
 (sympy) and to compile it, with an empty cache. Flops per point are the
-counts of the generated code (Kernel.flops, see symgen/autodiff.py for the
-counting rule of the dual code and symgen/cprint.py for the symbolic one).
+counts of the generated code (Kernel.flops, see symgen/codegen/autodiff.py for the
+counting rule of the dual code and symgen/codegen/cprint.py for the symbolic one).
 """
 from __future__ import annotations
 
@@ -41,8 +41,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import symgen  # noqa: E402
 from symgen import build, models  # noqa: E402
-from symgen.schemes import get as get_scheme  # noqa: E402
-from symgen import kernel as kernel_mod  # noqa: E402
+from symgen.integrators.registry import get as get_scheme  # noqa: E402
+from symgen.runtime import kernel as kernel_mod  # noqa: E402
+from symgen.codegen.generate import generate  # noqa: E402
 
 
 def fpu_chain(n=8, beta=1.0):
@@ -190,7 +191,7 @@ def build_times(scheme_name):
             for label, ham in cases():
                 for mode in ("symbolic", "autodiff"):
                     t0 = time.perf_counter()
-                    src, _ = kernel_mod.generate(ham, sch.parts, mode)
+                    src = generate(ham, sch.parts, mode).source
                     t1 = time.perf_counter()
                     build.build(src, (f"SG_SCHEME_{sch.macro}",))
                     t2 = time.perf_counter()

@@ -17,8 +17,11 @@ import numpy as np
 import sympy as sp
 
 import symgen
-from symgen import bench, exact, models, scenes, tracing
-from symgen.hamiltonian import reduce_cyclic
+from symgen import models, scenes
+from symgen.tools import bench
+from symgen.tools import exact
+from symgen.tracing import trace as tracing
+from symgen.model.hamiltonian import reduce_cyclic
 
 
 def median_time(fn, repeats):

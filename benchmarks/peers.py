@@ -8,7 +8,7 @@ The rays: N (default 2000) rays of the paper's Schwarzschild scene
 r = 1000), leaving the camera with impact parameters b log-uniform over
 [1.05 b_c, 20] (b_c = 3 sqrt(3)/2 rg; the two ends included) in random orbit
 planes (seed 1). Every ray escapes to the sky sphere. The reference is the
-exact orbit integral symgen.exact.schwarzschild_sweep(b, rg, 30, 1000) (mpmath,
+exact orbit integral symgen.tools.exact.schwarzschild_sweep(b, rg, 30, 1000) (mpmath,
 cached on disk after the first run). The error of a ray is the angle between
 where it meets the sky sphere and where the exact solution meets it (in-plane
 and out-of-plane error together); the error of a peer is the maximum over the
@@ -99,7 +99,10 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import symgen  # noqa: E402
-from symgen import bench, exact, scenes, tracing  # noqa: E402
+from symgen import scenes  # noqa: E402
+from symgen.tools import bench
+from symgen.tools import exact
+from symgen.tracing import trace as tracing
 
 RG = 1.0
 CAM = np.array([-30.0, 0.0, 0.0])
@@ -126,7 +129,7 @@ def log(*a):
 # --- the rays and their exact exits ----------------------------------------------
 def rays_with_impact(scene, b, planes):
     """Directions from CAM whose conserved impact parameter L/E is b, in orbit
-    planes rotated about the x axis (symgen.bench.impact_rays), with their
+    planes rotated about the x axis (symgen.tools.bench.impact_rays), with their
     initial states."""
     origins, d, L = bench.impact_rays(scene, b, planes)
     q, p = scene.start(scene, origins, d)
@@ -611,7 +614,7 @@ def scalar_gradient_ns(kernel, params, npts=100_000, repeats=5):
     q, p = np.ascontiguousarray(q), np.ascontiguousarray(p)
     dq, dp = np.empty_like(q), np.empty_like(p)
     par = np.array(kernel.hamiltonian.param_vector(params), dtype=float)
-    ffi = kernel._lib and __import__("symgen.kernel", fromlist=["_ffi"])._ffi
+    ffi = kernel._lib and __import__("symgen.runtime.kernel", fromlist=["_ffi"])._ffi
     b = lambda a: ffi.from_buffer("double[]", a)
     args = (b(q), b(p), b(par), b(dq), b(dp), ffi.NULL, ffi.NULL, ffi.NULL)
     ts = [timed(lambda: kernel._lib.sg_derivatives(0, npts, *args)) for _ in range(repeats)]

@@ -3,6 +3,7 @@
 #include <math.h>
 #define SG_DIM 3
 #define SG_NPAR 1
+enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 #include "sg_dual.h"
 
 /* part 0: flops H 16, gradient 115, Hessian 851 (dual numbers, SG_NV = 6) */

@@ -3,6 +3,7 @@
 #include <math.h>
 #define SG_DIM 2
 #define SG_NPAR 1
+enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 #include "sg_dual.h"
 
 /* part 0: flops H 12, gradient 55, Hessian 263 (dual numbers, SG_NV = 4) */

@@ -3,6 +3,7 @@
 #include <math.h>
 #define SG_DIM 3
 #define SG_NPAR 3
+enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 #include "sg_dual.h"
 
 /* part 0: flops H 15, gradient 102, Hessian 703 (dual numbers, SG_NV = 6) */

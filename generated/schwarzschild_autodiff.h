@@ -3,6 +3,7 @@
 #include <math.h>
 #define SG_DIM 4
 #define SG_NPAR 1
+enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 #define SG_DUAL_FULL 1   /* sg_d2 holds the whole square Hessian */
 #include "sg_dual.h"
 

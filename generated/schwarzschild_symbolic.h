@@ -3,6 +3,7 @@
 #include <math.h>
 #define SG_DIM 4
 #define SG_NPAR 1
+enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
 
 /* part 0: flops H 51, gradient 152, Hessian 421 */
 static inline double sg_H_0(const double *restrict q, const double *restrict p, const double *restrict par)

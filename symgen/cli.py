@@ -5,7 +5,7 @@ import argparse
 import sys
 import time
 
-from .errors import SymgenError
+from symgen.errors import SymgenError
 
 
 def _size(text):
@@ -40,19 +40,19 @@ class ProgressBar:
 
 
 def cmd_render(args):
-    from . import scenes as scn
-    from .render.camera import Camera
-    from .render.render import render
+    from symgen.tracing import scenes as scn
+    from symgen.tracing.camera import Camera
+    from symgen.render.render import render
     if args.scene in scn.BUILTIN:
         scene = scn.BUILTIN[args.scene](**({"sky": args.sky} if args.sky else {}))
     else:
-        from .scenefile import load_scene
+        from symgen.tracing.scenefile import load_scene
         scene = load_scene(args.scene)
     if args.size:
         c = scene.camera
         scene = scene.with_camera(Camera(c.position, c.look_at, c.up, c.fov_deg, *args.size))
     bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar()
-    from .distributed import client_for   # imports dask only with --scheduler
+    from symgen.render.distributed import client_for   # imports dask only with --scheduler
     with client_for(args.scheduler) as client:
         img = render(scene, scheme=args.scheme, mode=args.mode, supersample=args.supersample,
                      threads=args.threads, progress=bar, client=client)
@@ -68,25 +68,25 @@ def cmd_render(args):
 
 
 def cmd_scenes(args):
-    from . import scenes as scn
+    from symgen.tracing import scenes as scn
     for name, text in scn.describe():
         print(f"{name:14s} {text}")
 
 
 def cmd_generate(args):
-    from . import examples
+    from symgen.tools import examples
     for path in examples.write_generated(args.directory, modes=tuple(args.modes)):
         print(path)
 
 
 def cmd_figures(args):
-    from . import figures
+    from symgen.tools import figures
     for path in figures.make_all(args.out, size=args.size):
         print(path)
 
 
 def cmd_cache(args):
-    from . import build
+    from symgen.build import cache as build
     if args.action == "info":
         info = build.cache_info()
         print(f"{info['path']}: {info['entries']} kernels, {info['bytes'] / 1e6:.1f} MB")
@@ -132,8 +132,8 @@ def main(argv=None):
     c.add_argument("action", choices=["info", "clear"])
     c.set_defaults(func=cmd_cache)
 
-    from .bench import add_bench_parser
-    from .report import add_cost_parser
+    from symgen.tools.bench import add_bench_parser
+    from symgen.tools.cost import add_cost_parser
     add_cost_parser(sub)
     add_bench_parser(sub)
 

@@ -11,8 +11,8 @@
 #define SG_W 4
 #endif
 
-/* Outcome of a trajectory (mirrored in symgen/kernel.py _STATUS_NAMES). */
-enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };
+/* Outcome codes SG_OK, SG_NEWTON_FAILED, ...: written into the generated header
+ * from symgen/outcomes.py, the one list of outcomes. */
 
 typedef struct {
     double tol;      /* Newton: stop when the scaled update falls below tol */

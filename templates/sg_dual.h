@@ -25,7 +25,7 @@
  * and a binary function (atan2, dual ^ dual) likewise through its partials
  * (sg_tc2, sg_d1_chain2, sg_d2_chain2).
  *
- * Flop counts (symgen/autodiff.py OP_FLOPS and TC_FLOPS repeat them; keep both in
+ * Flop counts (symgen/codegen/autodiff.py OP_FLOPS and TC_FLOPS repeat them; keep both in
  * sync). Counting rule: every +, -, *, /, negation and libm call on a double is
  * one flop; comparisons, copies, seeds and branch selection are free; products
  * with the literals 1 and 0 do not exist in the code. With n = SG_NV and
@@ -56,7 +56,7 @@
 /* SG_DUAL_FULL: the whole square, row-major. Every entry is computed (almost
  * twice the flops), but each row is a regular loop of SG_NV doubles, which
  * the compiler vectorises well when SG_NV is the vector width (see
- * symgen/autodiff.py FULL_HESSIAN_NV). */
+ * symgen/codegen/autodiff.py FULL_HESSIAN_NV). */
 #define SG_NH (SG_NV * SG_NV)
 #define SG_HIDX(i, j) ((i) * SG_NV + (j))
 #define SG_J0(i) 0

@@ -12,7 +12,7 @@
  * coefficient is not exactly 0 costs one evaluation (sg_eval_grad: c->grad++);
  * nothing is merged at run time, in particular not the last drift of a step
  * with the first drift of the next one (FSAL), so the evaluations per step
- * are the number of nonzero entries: symgen/schemes.py's cost. */
+ * are the number of nonzero entries: symgen/integrators/registry.py's cost. */
 #ifndef SG_EXPLICIT_H
 #define SG_EXPLICIT_H
 

@@ -14,7 +14,7 @@
 #endif
 #endif
 
-/* cffi declarations: keep in sync with symgen/kernel.py CDEF */
+/* cffi declarations: keep in sync with symgen/runtime/kernel.py CDEF */
 int sg_dim(void) { return SG_DIM; }
 
 int sg_openmp(void)

@@ -9,9 +9,12 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import autodiff, build, cprint, models
+from symgen import build, models
+from symgen.codegen import autodiff
+from symgen.codegen.generate import generate
+from symgen.codegen import cprint
 from symgen.errors import UnsupportedFunctionError
-from symgen.schemes import REGISTRY
+from symgen.integrators.registry import REGISTRY
 
 MODES = ("symbolic", "autodiff")
 MODELS = ["harmonic", "kepler", "henon_heiles", "optical", "nonseparable_product",
@@ -121,18 +124,18 @@ def test_flop_count_of_a_product_follows_the_documented_rule():
     """H = q0 p0 with d = 1 (n = SG_NV = 2, m = 3): one sg_d1_mul costs 1 + 3n = 7,
     one sg_d2_mul 1 + 3n + 7m = 28."""
     q, p = sp.symbols("q p")
-    _, fl = autodiff.autodiff_header(symgen.Hamiltonian(q * p, [q], [p]), (0,))
+    fl = generate(symgen.Hamiltonian(q * p, [q], [p]), (0,), "autodiff").flops
     assert fl[0]["grad"] == 7 and fl[0]["hess"] == 28
     x = sp.symbols("x0:3")
     k = sp.symbols("k0:3")
     # sin of a sum of three variables, d = 3 (n = 6, m = 21): two adds, one chain rule
-    _, fl = autodiff.autodiff_header(symgen.Hamiltonian(sp.sin(x[0] + x[1] + k[2]), x, k), (0,))
+    fl = generate(symgen.Hamiltonian(sp.sin(x[0] + x[1] + k[2]), x, k), (0,), "autodiff").flops
     n, m = 6, 21
     assert fl[0]["grad"] == 2 * (1 + n) + 2 + n
     assert fl[0]["hess"] == 2 * (1 + n + m) + 3 + 2 * n + 3 * m
     # q^5 (d = 1): x^3 by squaring (2 multiplications), then x^4, x^5 and 5 x^4 (3),
     # f'' = 20 x^3 (1); the chain rule n and 2n + 3m
-    _, fl = autodiff.autodiff_header(symgen.Hamiltonian(q**5 + p, [q], [p]), (0,))
+    fl = generate(symgen.Hamiltonian(q**5 + p, [q], [p]), (0,), "autodiff").flops
     assert fl[0]["grad"] == 5 + 2 + (1 + 2)             # powi, chain, the add
     assert fl[0]["hess"] == 6 + 2 * 2 + 3 * 3 + (1 + 2 + 3)
 
@@ -149,7 +152,7 @@ def _parse_cost(text):
 
 
 def test_flop_tables_match_the_comments_in_sg_dual_h():
-    """symgen/autodiff.py charges what templates/sg_dual.h says each operation costs."""
+    """symgen/codegen/autodiff.py charges what templates/sg_dual.h says each operation costs."""
     import re
     text = (build.templates_dir() / "sg_dual.h").read_text()
     ops = re.findall(r"flops: ([^|*]+)\|([^*]+)\*/\s*static inline sg_d1 sg_d1_(\w+)\(", text)
@@ -241,7 +244,8 @@ def test_compile_without_sympy_diff(no_sympy_diff):
 def test_builtin_scenes_generate_without_sympy_diff(no_sympy_diff):
     for name in ("schwarzschild", "mirage", "kepler"):
         ham = models.BUILTIN[name]()
-        src, flops = autodiff.autodiff_header(ham, (0, 1, 2))
+        g = generate(ham, (0, 1, 2), "autodiff")
+        src, flops = g.source, g.flops
         assert "sg_hess_2" in src and flops[2]["hess"] > 0
 
 

@@ -10,8 +10,9 @@ import sympy as sp
 
 import symgen
 from symgen import (Camera, ExpressionTooLargeError, HamiltonianError, InputError,
-                    UnsupportedFunctionError, cprint, scenes)
-from symgen.scenefile import load_scene
+                    UnsupportedFunctionError, scenes)
+from symgen.model import hamiltonian
+from symgen.tracing.scenefile import load_scene
 
 q, p, a = sp.symbols("q p a")
 x, y, px, py, lam = sp.symbols("x y px py lam")
@@ -396,12 +397,12 @@ def test_huge_expression_is_refused_quickly():
 
 def test_size_limit_is_checked_at_compile_and_can_be_raised(monkeypatch):
     ham = H1(p**2 / 2 + sum(sp.cos(i * q) for i in range(1, 12)))
-    monkeypatch.setattr(cprint, "MAX_OPS", 10)
+    monkeypatch.setattr(hamiltonian, "MAX_OPS", 10)
     with pytest.raises(ExpressionTooLargeError, match=r"more than the limit of 10"):
         symgen.compile(ham)          # built before the limit was lowered: refused at compile
     with pytest.raises(ExpressionTooLargeError, match=r"limit of 10"):
         H1(p**2 / 2 + sum(sp.cos(i * q) for i in range(1, 12)))
-    monkeypatch.setattr(cprint, "MAX_OPS", 10**6)
+    monkeypatch.setattr(hamiltonian, "MAX_OPS", 10**6)
     assert H1(p**2 / 2 + _deep(14)).dim == 1   # the user may raise the limit
 
 

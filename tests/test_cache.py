@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from symgen import build
+from symgen.build import cache as build
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -1,5 +1,5 @@
-"""The cost counter report (symgen.report, `symgen cost`) and the work-precision
-benchmark (symgen.bench, `symgen bench`): counts against the formulas, the
+"""The cost counter report (symgen.tools.cost, `symgen cost`) and the work-precision
+benchmark (symgen.tools.bench, `symgen bench`): counts against the formulas, the
 flagging of a mismatch, the outputs, and the benchmark's references."""
 import argparse
 import csv
@@ -11,9 +11,10 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import bench, models
-from symgen.report import PAPER_COST, cost_report
-from symgen.schemes import REGISTRY
+from symgen import models
+from symgen.tools import bench
+from symgen.tools.cost import PAPER_COST, cost_report
+from symgen.integrators.registry import REGISTRY
 
 FEW = ["euler", "s2", "s4-sym", "gl4", "rk4"]
 
@@ -129,7 +130,7 @@ def _run_cli(add, argv):
 
 
 def test_cost_cli(tmp_path, capsys):
-    from symgen.report import add_cost_parser
+    from symgen.tools.cost import add_cost_parser
     out = tmp_path / "r.json"
     rc = _run_cli(add_cost_parser, ["cost", "--hamiltonian", "p^2/2 + w^2*q^2/2", "--q", "q", "--p", "p",
                                     "--param", "w=2", "--q0", "1", "--p0", "0", "--dt", "0.01", "--steps", "100",

@@ -17,7 +17,7 @@ distributed = pytest.importorskip("distributed")
 import dask  # noqa: E402
 
 import symgen  # noqa: E402
-from symgen import distributed as sgd  # noqa: E402
+from symgen.render import distributed as sgd  # noqa: E402
 from symgen.errors import InputError  # noqa: E402
 
 FIELDS = ("rgb", "status", "exit", "energy_error", "evaluations")
@@ -91,7 +91,7 @@ def test_kernels_travel_as_source_and_are_built_once_per_worker(client, scene, r
         # shipped source: a cache hit here (one machine, one cache), never a sympy run or a compile
         assert sorted(k["scheme"] for k in w["kernels"]) == ["gl8", "rk4"]
         assert all(k["cached"] for k in w["kernels"])
-    from symgen import tracing
+    from symgen.tracing import trace as tracing
     local, _ = tracing.kernel_for(scene, None, "symbolic")   # the kernel trace() uses
     assert {k["key"] for w in info.values() for k in w["kernels"] if k["scheme"] == "gl8"} \
         == {local.build_info["key"]}
@@ -161,7 +161,7 @@ def test_a_worker_killed_mid_render_loses_no_tile(cluster, client, scene, refere
 def test_the_core_does_not_import_dask():
     code = textwrap.dedent("""
         import sys
-        import symgen, symgen.distributed
+        import symgen, symgen.render.distributed
         cam = symgen.Camera(position=(-30, 0, 0), look_at=(0, 0, 0), fov_deg=20, width=4, height=4)
         img = symgen.render(symgen.scenes.schwarzschild(rg=1.0, camera=cam), threads=1)
         assert img.counts(), img

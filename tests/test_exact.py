@@ -1,4 +1,4 @@
-"""Tests for symgen.exact: each check would fail if the reference were wrong."""
+"""Tests for symgen.tools.exact: each check would fail if the reference were wrong."""
 
 import math
 
@@ -6,7 +6,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from symgen import exact as ex
+from symgen.tools import exact as ex
 
 
 # --------------------------------------------------------------------------

@@ -7,9 +7,10 @@ import pytest
 
 import symgen
 from symgen import build
-from symgen import exact, models
+from symgen import models
+from symgen.tools import exact
 from symgen.errors import InputError
-from symgen.schemes import REGISTRY
+from symgen.integrators.registry import REGISTRY
 
 # name: (nominal order, drifts + kicks per step, kicks per step)
 EXPLICIT = {"sv": (2, 3, 1), "yoshida4": (4, 7, 3), "bm4": (4, 13, 6),
@@ -65,7 +66,7 @@ KEPLER_STEPS = {"sv": [400, 800, 1600, 3200, 6400], "yoshida4": [400, 800, 1600,
 
 @pytest.mark.parametrize("scheme", NAMES)
 def test_convergence_order_kepler_e06(get_kernel, scheme):
-    """Against Kepler's equation (symgen.exact.kepler_state) after one period."""
+    """Against Kepler's equation (symgen.tools.exact.kepler_state) after one period."""
     q0, p0 = exact.kepler_initial(0.6)
     T = 2 * np.pi
     qe, pe = exact.kepler_state(q0, p0, T)

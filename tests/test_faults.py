@@ -16,9 +16,11 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import BuildError, Camera, CompilerNotFoundError, InputError, build, models, scenes
-from symgen.render.shading import STATUS_COLOURS
-from symgen.scenefile import load_scene, parse_expression
+from symgen import BuildError, Camera, CompilerNotFoundError, InputError, models, scenes
+from symgen.build import cache as build
+from symgen.build import probe
+from symgen.tracing.shading import STATUS_COLOURS
+from symgen.tracing.scenefile import load_scene, parse_expression
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTCOMES = {"ok", "newton_failed", "non_finite", "max_steps", "event"}
@@ -144,7 +146,7 @@ def test_oversized_scene_file_is_refused(tmp_path):
 # --- the toolchain ------------------------------------------------------------------------
 def _reset_toolchain():
     for name in ("toolchain", "compiler", "base_flags", "simd_width"):
-        fn = getattr(build, name, None)
+        fn = getattr(probe, name)
         if hasattr(fn, "cache_clear"):
             fn.cache_clear()
 

@@ -11,7 +11,10 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import bench, exact, models, scenes, tracing
+from symgen import models, scenes
+from symgen.tools import bench
+from symgen.tools import exact
+from symgen.tracing import trace as tracing
 
 RG = 1.0
 BC = exact.critical_impact_parameter(RG)

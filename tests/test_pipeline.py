@@ -94,7 +94,7 @@ def test_generated_derivatives_equal_sympy(get_kernel, get_ham, name):
 
 @pytest.mark.parametrize("dim", [1, 3, 8])
 def test_any_dimension_harmonic_exact(dim):
-    from symgen import exact
+    from symgen.tools import exact
     k = symgen.compile(models.harmonic(dim=dim, omega=1.3), scheme="gl6")
     rng = np.random.default_rng(dim)
     q0, p0 = rng.normal(size=(4, dim)), rng.normal(size=(4, dim))
@@ -142,7 +142,7 @@ def test_second_process_loads_from_cache(readme_ham):
 
 
 def test_generated_directory_is_up_to_date():
-    from symgen import examples
+    from symgen.tools import examples
     for path, text in examples.generated_files().items():
         assert (ROOT / "generated" / path).read_text() == text, \
             f"generated/{path} is stale: run `symgen generate`"

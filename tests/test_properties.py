@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, example, given, note, settings
 from hypothesis import strategies as st
 
 import symgen
-from symgen import cprint
+from symgen.codegen import cprint
 
 q0, q1, p0, p1, a = sp.symbols("q0 q1 p0 p1 a", real=True)
 QS, PS = [q0, q1], [p0, p1]
@@ -98,13 +98,13 @@ def _kernel(expr, mode):
 def _autodiff_problem():
     """None if autodiff mode works, else why not."""
     try:
-        import symgen.autodiff  # noqa: F401
+        import symgen.codegen.autodiff  # noqa: F401
         k = _kernel(p0**2 / 2 + sp.cos(q0) + q1 * p1, "autodiff")
         dq, dp = k.derivatives([[0.3, 0.1]], [[0.5, -0.2]], hessian=False)
         if not np.allclose(np.r_[dq[0], dp[0]], [-np.sin(0.3), -0.2, 0.5, 0.1]):
             return "autodiff mode gives wrong derivatives on a trivial H"
     except Exception as e:   # noqa: BLE001 - any failure means: not ready
-        return f"symgen.autodiff is not usable: {type(e).__name__}: {e}"
+        return f"symgen.codegen.autodiff is not usable: {type(e).__name__}: {e}"
     return None
 
 

@@ -1,11 +1,14 @@
-"""Shared reciprocals in the generated code (symgen/reciprocals.py)."""
+"""Shared reciprocals in the generated code (symgen/codegen/reciprocals.py)."""
 import re
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from symgen import cprint, reciprocals, scenes
+from symgen import scenes
+from symgen.codegen import cprint
+from symgen.codegen.generate import generate
+from symgen.codegen import reciprocals
 
 
 def _grad_body(source):
@@ -18,7 +21,7 @@ def test_eq11_gradient_has_two_divisions_and_one_square_root():
     r^-5 and sqrt(r^2) share w = 1/sqrt(r^2), and 1/(r + 5 rg)^k shares
     1/(r + 5 rg). Before: 7 divisions (printed '/') and 3 square roots."""
     sc = scenes.schwarzschild()
-    src, _ = cprint.symbolic_header(sc.traced, hessian=False)
+    src = generate(sc.traced, hessian=False).source
     body = _grad_body(src)
     assert len(re.findall(r"sqrt\(", body)) == 1
     assert body.count("/") - body.count("1.0/2.0") - body.count("3.0/2.0") == 2, body

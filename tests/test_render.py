@@ -7,8 +7,12 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import bench, cprint, exact, models, scenes
-from symgen.hamiltonian import reduce_cyclic
+from symgen import models, scenes
+from symgen.tools import bench
+from symgen.codegen import cprint
+from symgen.codegen.generate import generate
+from symgen.tools import exact
+from symgen.model.hamiltonian import reduce_cyclic
 
 RG = 1.0
 CAM = np.array([-30.0, 0.0, 0.0])
@@ -226,7 +230,7 @@ name = "sky"
 g = "6 - sqrt(x^2 + y^2 + z^2)"
 shade = "sky"
 ''')
-    from symgen.scenefile import load_scene
+    from symgen.tracing.scenefile import load_scene
     sc = load_scene(f)
     assert sc.integration() == ("gl4", 0.01, 1e-14)   # the file's defaults
     img = symgen.render(sc)
@@ -242,7 +246,7 @@ shade = "sky"
 
 
 def test_malicious_scene_file_runs_nothing(tmp_path):
-    from symgen.scenefile import load_scene
+    from symgen.tracing.scenefile import load_scene
     marker = tmp_path / "pwned"
     attacks = [f"__import__('os').system('touch {marker}')",
                f"open('{marker}', 'w')",
@@ -287,8 +291,8 @@ def test_scene_traces_eq11_written_compactly():
     g = sc.time_transform
     reduced_paper, _ = reduce_cyclic(paper, {3: 1.0})
     k_paper = scenes.time_transformed(reduced_paper, g)
-    _, fl_compact = cprint.symbolic_header(sc.traced, hessian=False)
-    _, fl_paper = cprint.symbolic_header(k_paper, hessian=False)
+    fl_compact = generate(sc.traced, hessian=False).flops
+    fl_paper = generate(k_paper, hessian=False).flops
     assert fl_compact[0]["grad"] <= 0.55 * fl_paper[0]["grad"], (fl_compact, fl_paper)
     assert sp.simplify(sp.expand(k_paper.expr - sc.traced.expr)) == 0
     with pytest.raises(symgen.InputError, match="form"):

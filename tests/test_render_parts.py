@@ -21,7 +21,7 @@ from symgen.render import (
     sky_from_spec,
     srgb_to_linear,
 )
-from symgen.render.sky import AXIS_COLOURS
+from symgen.tracing.sky import AXIS_COLOURS
 
 PIL = pytest.importorskip("PIL")
 from PIL import Image  # noqa: E402

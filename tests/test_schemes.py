@@ -3,8 +3,9 @@ energy behaviour, symplecticity and the evaluation counts of the cost model."""
 import numpy as np
 import pytest
 
-from symgen import exact, schemes
-from symgen.schemes import REGISTRY
+from symgen import schemes
+from symgen.tools import exact
+from symgen.integrators.registry import REGISTRY
 
 ALL = list(REGISTRY)
 SYMPLECTIC = [s for s in ALL if REGISTRY[s].symplectic]

@@ -4,11 +4,11 @@ The ray integration itself lives elsewhere; these parts only turn pixels into pr
 rays and ray end states into colours and files.
 """
 
-from .atomic import atomic_write
-from .camera import Camera, average_samples
-from .image import RenderImage, linear_to_srgb, srgb_to_linear
-from .shading import STATUS_COLOURS, apply_status_colours, checker
-from .sky import ImageSky, ProceduralSky, sky_from_spec
+from symgen.files import atomic_write
+from symgen.tracing.camera import Camera, average_samples
+from symgen.render.image import RenderImage, linear_to_srgb, srgb_to_linear
+from symgen.tracing.shading import STATUS_COLOURS, apply_status_colours, checker
+from symgen.tracing.sky import ImageSky, ProceduralSky, sky_from_spec
 
 __all__ = [
     "Camera",

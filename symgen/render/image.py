@@ -1,6 +1,6 @@
 """The rendered image: per-pixel colour and diagnostics, and writing them to PNG files.
 
-All writes are atomic (see :mod:`symgen.render.atomic`).  Pillow and matplotlib are
+All writes are atomic (see :mod:`symgen.files`).  Pillow and matplotlib are
 imported lazily, so importing this module is cheap; matplotlib is used only through
 ``matplotlib.figure.Figure`` and the Agg canvas, never through pyplot's global state.
 """
@@ -12,25 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .atomic import atomic_write
+from symgen.files import atomic_write
+from symgen.tracing.colour import linear_to_srgb, srgb_to_linear
 
 __all__ = ["RenderImage", "linear_to_srgb", "srgb_to_linear", "ERROR_FLOOR"]
 
 ERROR_FLOOR = 1e-17  # energy errors below this (including exact zeros) are drawn at this value
-
-
-def linear_to_srgb(linear) -> np.ndarray:
-    """sRGB transfer function: linear [0,1] -> encoded [0,1].  Clips; non-finite -> 0."""
-    x = np.asarray(linear, dtype=np.float64)
-    x = np.where(np.isfinite(x), x, 0.0)
-    x = np.clip(x, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
-
-
-def srgb_to_linear(encoded) -> np.ndarray:
-    """Inverse sRGB transfer function: encoded [0,1] -> linear [0,1]."""
-    x = np.clip(np.asarray(encoded, dtype=np.float64), 0.0, 1.0)
-    return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4))
 
 
 def _as_array(name: str, value, shape: tuple, dtype) -> np.ndarray:

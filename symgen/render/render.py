@@ -7,10 +7,11 @@ import time
 
 import numpy as np
 
-from ..errors import InputError
-from .camera import average_samples
-from .image import RenderImage
-from .shading import apply_status_colours
+from symgen.errors import InputError
+from symgen.tracing.camera import average_samples
+from symgen.render.image import RenderImage
+from symgen.tracing.shading import apply_status_colours
+from symgen.outcomes import FAILED
 
 
 def shade(scene, rays):
@@ -21,7 +22,7 @@ def shade(scene, rays):
         sel = rays.status == obj.name
         if np.any(sel) and obj.shade is not None:
             rgb[sel] = obj.shade(scene, rays.position[sel], rays.direction[sel])
-    failed = np.isin(rays.status, ["max_steps", "newton_failed", "non_finite", "cancelled"])
+    failed = np.isin(rays.status, FAILED)
     return np.where(failed[:, None], apply_status_colours(rgb, rays.status), rgb)
 
 
@@ -29,7 +30,7 @@ def render_rows(scene, r0, r1, scheme=None, mode="symbolic", supersample=1, thre
                 dt=None, max_steps=None, solver="auto", progress=None):
     """Pixel rows r0..r1-1 of the image: {rgb, status, exit, energy_error,
     evaluations} arrays of those rows. One tile of render(), local or on Dask."""
-    from ..tracing import trace
+    from symgen.tracing.trace import trace
     cam = scene.camera
     w, s2, nr = cam.width, supersample * supersample, r1 - r0
     dirs = cam.directions(supersample=supersample, rows=range(r0, r1))
@@ -55,7 +56,7 @@ def render(scene, scheme=None, mode="symbolic", supersample=1, threads=None, pro
     rows are traced in tiles of tile_rows rows, one task per tile. scheme, dt:
     None takes the scene's (Scene.integration)."""
     if client is not None:   # tiles on a Dask cluster (the optional extra symgen[dask])
-        from ..distributed import render_distributed
+        from symgen.render.distributed import render_distributed
         return render_distributed(scene, client, scheme=scheme, mode=mode, supersample=supersample,
                                   threads=threads, progress=progress, tile_rows=tile_rows, dt=dt,
                                   max_steps=max_steps, solver=solver)

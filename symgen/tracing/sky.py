@@ -17,7 +17,7 @@ import os
 
 import numpy as np
 
-from .image import srgb_to_linear
+from symgen.tracing.colour import srgb_to_linear
 
 __all__ = ["ProceduralSky", "ImageSky", "sky_from_spec", "AXIS_COLOURS"]
 

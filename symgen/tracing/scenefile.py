@@ -10,8 +10,8 @@ from pathlib import Path
 
 import sympy as sp
 
-from .errors import InputError
-from .hamiltonian import Hamiltonian, reduce_cyclic
+from symgen.errors import InputError
+from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
 
 FUNCTIONS = {name: getattr(sp, name) for name in (
     "sqrt", "exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
@@ -88,8 +88,8 @@ def parse_expression(text, symbols):
         expr = conv(tree)
     except RecursionError:
         raise InputError(f"expression {text[:60]!r}... is nested too deeply; split it up")
-    from .errors import HamiltonianError
-    from .hamiltonian import _free_of_complex
+    from symgen.errors import HamiltonianError
+    from symgen.model.hamiltonian import _free_of_complex
     try:   # 1/0, 1e400, sqrt(-1): refuse here, with the text, for objects as well as H
         _free_of_complex(expr, f"expression {text!r}")
     except HamiltonianError as e:
@@ -119,8 +119,8 @@ def _number(table, key, default, where, integer=False):
 
 def load_scene(path):
     """Build a Scene from a TOML file (format: README, "Scene files")."""
-    from . import scenes
-    from .render.camera import Camera
+    from symgen.tracing import scenes
+    from symgen.tracing.camera import Camera
     path = Path(path)
     try:
         if path.stat().st_size > MAX_FILE_BYTES:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .errors import ExpressionTooLargeError, HamiltonianError, InputError
+from symgen.errors import ExpressionTooLargeError, HamiltonianError, InputError
 
 
 def _as_symbol_list(items, what):
@@ -38,14 +38,16 @@ def _free_of_complex(expr, what):
                 f"{what} contains the complex constant {atom}; a Hamiltonian must be real")
 
 
+MAX_OPS = 20000   # operations in H; beyond this compile times become minutes
+
+
 def _check_size(expr, what):
-    from . import cprint   # the limit lives with the printer; read it at call time
     nops = sp.count_ops(expr)
-    if nops > cprint.MAX_OPS:
+    if nops > MAX_OPS:
         raise ExpressionTooLargeError(
-            f"{what} has {nops} operations, more than the limit of {cprint.MAX_OPS}; compiling it "
+            f"{what} has {nops} operations, more than the limit of {MAX_OPS}; compiling it "
             "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
-            "or raise symgen.cprint.MAX_OPS")
+            "or raise symgen.model.hamiltonian.MAX_OPS")
 
 
 def _cheap_to_expand(exprs, max_power=16):

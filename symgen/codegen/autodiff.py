@@ -35,8 +35,8 @@ from __future__ import annotations
 import sympy as sp
 from sympy.logic.boolalg import Boolean
 
-from . import cprint
-from .errors import UnsupportedFunctionError
+from symgen.codegen import cprint
+from symgen.errors import UnsupportedFunctionError
 
 # Cost of one dual operation as (constant, coefficient of n, coefficient of m)
 # for (sg_d1, sg_d2); templates/sg_dual.h gives the same numbers.
@@ -409,29 +409,10 @@ def part_functions(expr, q, p, tag, hessian=True, full=False):
     return "\n".join(out), flops
 
 
-def autodiff_header(ham, parts=(0,), hessian=True, full_hessian=None):
-    """The generated header for autodiff mode; the same contract as
-    cprint.symbolic_header: (C source, {part: {"H", "grad", "hess": flops}}).
-    full_hessian: store the whole square Hessian in sg_d2 (SG_DUAL_FULL) instead
-    of the upper triangle; default: when 2 d is in FULL_HESSIAN_NV."""
-    names = cprint.c_names(ham)
-    exprs = {0: ham.expr}
-    if 1 in parts or 2 in parts:
-        exprs[1], exprs[2] = ham.parts()
-    q = [names[s] for s in ham.q]
-    p = [names[s] for s in ham.p]
-    full = (2 * ham.dim in FULL_HESSIAN_NV) if full_hessian is None else bool(full_hessian)
-    layout = ("#define SG_DUAL_FULL 1   /* sg_d2 holds the whole square Hessian */\n"
-              if full else "")
-    chunks = [cprint.header_preamble(ham, "autodiff", parts) + layout + '#include "sg_dual.h"\n']
-    flops = {}
-    for tag in sorted(parts):
-        cprint.check_supported(exprs[tag], "H" if tag == 0 else ("HA" if tag == 1 else "HB"))
-        e = sp.sympify(exprs[tag]).xreplace(names)
-        src, fl = part_functions(e, q, p, tag, hessian=hessian, full=full)
-        chunks.append(f"/* part {tag}: flops H {fl['H']}, gradient {fl['grad']}"
-                      + (f", Hessian {fl['hess']}" if hessian else "")
-                      + f" (dual numbers, SG_NV = {2 * ham.dim}) */\n" + src)
-        flops[tag] = fl
-    chunks.append(cprint.dispatchers(sorted(parts), hessian=hessian))
-    return "\n".join(chunks), flops
+def full_layout(ham) -> bool:
+    """Whether sg_d2 holds the whole square Hessian (SG_DUAL_FULL) for this H."""
+    return 2 * ham.dim in FULL_HESSIAN_NV
+
+
+def layout_define(ham) -> str:
+    return "#define SG_DUAL_FULL 1   /* sg_d2 holds the whole square Hessian */\n" if full_layout(ham) else ""

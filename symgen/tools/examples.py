@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import kernel, models
+from symgen.codegen.generate import generate
+from symgen.model import builtin as models
 
 # (model, parts): the paper's two scenes and the fish-eye, with the parts the
 # default render scheme (gl4) and the splitting schemes need.
@@ -15,8 +16,7 @@ def generated_files(modes=("symbolic", "autodiff")) -> dict:
     out = {}
     for name, parts in EXAMPLES:
         for mode in modes:
-            src, _ = kernel.generate(models.BUILTIN[name](), parts, mode)
-            out[f"{name}_{mode}.h"] = src
+            out[f"{name}_{mode}.h"] = generate(models.BUILTIN[name](), parts, mode).source
     return out
 
 

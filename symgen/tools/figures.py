@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import scenes
-from .kernel import Kernel
-from .render.atomic import atomic_write
-from .render.camera import Camera
-from .render.render import render
+from symgen.tracing import scenes
+from symgen.runtime.kernel import Kernel
+from symgen.files import atomic_write
+from symgen.tracing.camera import Camera
+from symgen.render.render import render
 
 
 def energy_along_ray(scene, direction, schemes=("rk4", "gl4"), dt=0.1, steps=3000):

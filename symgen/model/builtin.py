@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .errors import InputError
-from .hamiltonian import Hamiltonian
+from symgen.errors import InputError
+from symgen.model.hamiltonian import Hamiltonian
 
 
 def harmonic(dim=1, omega=1.0):

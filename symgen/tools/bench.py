@@ -27,7 +27,7 @@ Problems (each against an exact or independent reference):
 
 Every series is one scheme, one implicit solver ("newton", and for the
 Gauss-Legendre schemes also "fixed_point") and one mode ("symbolic", and
-"autodiff" when symgen.compile(H, mode="autodiff") works). Times are medians of
+"autodiff" when compile_kernel(H, mode="autodiff") works). Times are medians of
 several repeats (time.perf_counter) with threads=1, taken in interleaved rounds:
 each round times every point of every series of a problem once, in a random
 order, so that the load of other processes on a shared machine falls on all
@@ -54,8 +54,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import exact, models
-from .schemes import REGISTRY
+from symgen.tools import exact
+from symgen.model import builtin as models
+from symgen.integrators.registry import REGISTRY
+from symgen.runtime.kernel import compile as compile_kernel
+from symgen.tracing.trace import trace
 
 DEFAULT_OUT = "docs/bench"
 TARGETS = (1e-2, 1e-4, 1e-6, 1e-8, 1e-10)
@@ -218,7 +221,7 @@ def wrap(a):
 
 
 def _schwarzschild(rg=1.0):
-    from . import scenes
+    from symgen.tracing import scenes
     sc = scenes.schwarzschild(rg=rg)
     bc = exact.critical_impact_parameter(rg)
     b = bc * np.array([1.05, 1.1, 1.3, 1.6, 2.0, 3.0, 5.0, 9.0])
@@ -242,8 +245,7 @@ def _schwarzschild(rg=1.0):
 
 
 def _mirage(quick=False):
-    import symgen
-    from . import scenes
+    from symgen.tracing import scenes
     sc = scenes.mirage()
     cam = sc.camera
     # rows 120-160 of the default camera look below the horizon (row 116.6) yet
@@ -254,8 +256,8 @@ def _mirage(quick=False):
     origins = np.repeat(np.array(cam.position, dtype=float)[None], len(d), axis=0)
     dt_ref = 0.001
     kw = dict(scheme="gl6", max_steps=10**7, threads=1, solver="newton")
-    ref = symgen.trace(sc, origins, d, dt=dt_ref, **kw)
-    ref2 = symgen.trace(sc, origins, d, dt=2 * dt_ref, **kw)
+    ref = trace(sc, origins, d, dt=dt_ref, **kw)
+    ref2 = trace(sc, origins, d, dt=2 * dt_ref, **kw)
     if np.any(ref.status != ref2.status):
         raise RuntimeError("mirage reference: statuses differ between dt = 0.001 and 0.002")
     ref_err = float(np.max(np.linalg.norm(ref.position - ref2.position, axis=1)))
@@ -312,10 +314,9 @@ def timed(fn, t_guess, repeats, min_total=0.02, cap=25):
 
 
 def autodiff_available(ham=None):
-    """(True, "") if symgen.compile(H, mode="autodiff") works here, else (False, reason)."""
-    import symgen
+    """(True, "") if compile_kernel(H, mode="autodiff") works here, else (False, reason)."""
     try:
-        k = symgen.compile(ham or models.harmonic(), "gl4", mode="autodiff")
+        k = compile_kernel(ham or models.harmonic(), "gl4", mode="autodiff")
         k.integrate([0.5] * k.dim, [0.1] * k.dim, dt=0.1, steps=2)
         return True, ""
     except Exception as e:   # the mode is written elsewhere: any failure means "not available"
@@ -327,21 +328,19 @@ class _Kernels:
         self.cache = {}
 
     def ode(self, problem, scheme, mode):
-        import symgen
         key = (problem.name, scheme, mode)
         if key not in self.cache:
-            self.cache[key] = symgen.compile(problem.ham, scheme=scheme, mode=mode)
+            self.cache[key] = compile_kernel(problem.ham, scheme=scheme, mode=mode)
         return self.cache[key]
 
     def scene(self, problem, scheme, mode):
         try:
-            from .tracing import scene_kernel
+            from symgen.tracing.trace import scene_kernel
             return scene_kernel(problem.scene, scheme, mode)
         except ImportError:   # pragma: no cover - the same kernel through the public API
-            import symgen
             key = (problem.name, scheme, mode)
             if key not in self.cache:
-                self.cache[key] = symgen.compile(problem.scene.traced, scheme=scheme, mode=mode,
+                self.cache[key] = compile_kernel(problem.scene.traced, scheme=scheme, mode=mode,
                                                  events=[o.expr for o in problem.scene.objects])
             return self.cache[key]
 
@@ -409,10 +408,9 @@ def time_rounds(rows, repeats):
 
 def measure_rays(problem, series, dt, kernels, repeats, threads=1):
     """One point of a ray sweep: symgen.trace at this dt, and the time of the C loop."""
-    import symgen
     sc = problem.scene
     solver = series.solver if REGISTRY[series.scheme].implicit else "newton"
-    rays = symgen.trace(sc, problem.origins, problem.directions, scheme=series.scheme, mode=series.mode,
+    rays = trace(sc, problem.origins, problem.directions, scheme=series.scheme, mode=series.mode,
                         dt=dt, max_steps=10**7, threads=threads, solver=solver)
     err, bad = problem.error(rays)
     k = kernels.scene(problem, series.scheme, series.mode)
@@ -463,7 +461,7 @@ def _ham(problem):
 
 
 def series_for(problem, cfg, modes):
-    from .report import applicable
+    from symgen.tools.cost import applicable
     schemes = cfg["ray_schemes"] if problem.kind == "rays" else cfg["schemes"]
     schemes = [s for s in schemes if applicable(s, _ham(problem))[0]]
     out = []
@@ -628,7 +626,7 @@ def machine_info():
     except OSError:
         pass
     try:
-        from . import build
+        from symgen.build import cache as build
         info["compiler"] = build.compiler()[1]
         info["flags"] = " ".join(build.base_flags())
     except Exception:
@@ -659,13 +657,12 @@ def _prebuild(jobs, tasks, log):
 
 
 def _build_one(kind, name, scheme, mode):
-    import symgen
     if kind == "model":
-        symgen.compile(models.BUILTIN[name](), scheme=scheme, mode=mode)
+        compile_kernel(models.BUILTIN[name](), scheme=scheme, mode=mode)
     else:
-        from . import scenes
+        from symgen.tracing import scenes
         sc = scenes.BUILTIN[name]()
-        symgen.compile(sc.traced, scheme=scheme, mode=mode, events=[o.expr for o in sc.objects])
+        compile_kernel(sc.traced, scheme=scheme, mode=mode, events=[o.expr for o in sc.objects])
 
 
 def _build_spec(problem, series):
@@ -702,7 +699,7 @@ def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, r
     probs = {}
     for name in wanted:
         prob = probs[name] = PROBLEMS[name](quick)
-        from .report import applicable
+        from symgen.tools.cost import applicable
         allowed = cfg["ray_schemes"] if prob.kind == "rays" else cfg["schemes"]
         meta["problems"][name] = dict(
             title=prob.title, reference=prob.reference, kind=prob.kind,

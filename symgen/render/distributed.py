@@ -45,7 +45,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .errors import InputError
+from symgen.errors import InputError
 
 __all__ = ["render_distributed", "render_many", "SceneRecipe", "client_for", "connect",
            "measure_tile_sizes", "worker_info"]
@@ -72,13 +72,13 @@ class SceneRecipe:
         self.kwargs = kwargs
 
     def build(self):
-        from . import scenes
+        from symgen.tracing import scenes
         if self.name in scenes.BUILTIN:
             return scenes.BUILTIN[self.name](**self.kwargs)
         if self.name.endswith(".toml"):
             if self.kwargs:
                 raise InputError("a scene file recipe takes no keyword arguments")
-            from .scenefile import load_scene
+            from symgen.tracing.scenefile import load_scene
             return load_scene(self.name)
         raise InputError(f"unknown scene {self.name!r}: a recipe names one of "
                          f"{', '.join(scenes.BUILTIN)} or a .toml scene file")
@@ -103,7 +103,7 @@ def _reduce_kernel(kern):
     loaded library); the worker compiles or finds it in its own cache. If the
     source/defines do not reproduce the kernel's cache key (build.py changed in a
     way this module does not know), fall back to regenerating it on the worker."""
-    from . import build
+    from symgen.build import cache as build
     defines = _kernel_defines(kern)
     try:
         same = build.cache_key(kern.source, defines) == kern.build_info.get("key")
@@ -117,7 +117,7 @@ def _reduce_kernel(kern):
 
 
 def _regenerate_kernel(ham, scheme, mode, events):
-    from .kernel import Kernel
+    from symgen.runtime.kernel import Kernel
     return Kernel(ham, scheme=scheme, mode=mode, events=list(events) or None)
 
 
@@ -126,9 +126,9 @@ def _rebuild_kernel(state, defines):
     first time on this machine) and load the library once per process. Each
     unpickled Kernel is its own object: kernels with the same source may belong
     to Hamiltonians with different default parameters (a sweep over rg)."""
-    from . import build
-    from . import kernel as kmod
-    from .schemes import get as get_scheme   # (symgen.schemes is also a function's name)
+    from symgen.build import cache as build
+    from symgen.runtime import kernel as kmod
+    from symgen.integrators.registry import get as get_scheme   # (symgen.schemes is also a function's name)
     key = (hashlib.sha256(state["source"].encode()).hexdigest(), tuple(defines))
     with _libraries_lock:
         if key not in _libraries:
@@ -154,7 +154,7 @@ def _dumps(obj):
 
         import cloudpickle
 
-        from .kernel import Kernel
+        from symgen.runtime.kernel import Kernel
 
         class Pickler(cloudpickle.Pickler):
             # the C pickler reads dispatch_table when it is created: a class attribute
@@ -168,7 +168,7 @@ def _dumps(obj):
 def _tracing_key(kern):
     """The key under which symgen.tracing caches this kernel, so that a worker can
     put the shipped kernel there (None if tracing's cache is not a dict)."""
-    from . import tracing
+    from symgen.tracing import trace as tracing
     cache = getattr(tracing, "_kernels", None)
     if not isinstance(cache, dict):
         return None
@@ -179,7 +179,7 @@ def _pack(scene, scheme, mode, solver="auto", warm=True):
     """(token, payload bytes, scene on the client). Builds the traced kernel here
     (it is needed to ship its source) and, with warm, runs the start rule on one
     ray so that its kernel is built too and errors show up before any task runs."""
-    from . import tracing
+    from symgen.tracing import trace as tracing
     if isinstance(scene, SceneRecipe):
         recipe, scene = scene, scene.build()
         blob = _dumps(("recipe", recipe, None, None))
@@ -195,7 +195,7 @@ def _pack(scene, scheme, mode, solver="auto", warm=True):
         except Exception as e:
             raise InputError(
                 f"scene {scene.name!r} does not pickle ({type(e).__name__}: {e}); "
-                "render a symgen.distributed.SceneRecipe(name, **kwargs) instead, "
+                "render a symgen.SceneRecipe(name, **kwargs) instead, "
                 "which every worker builds itself") from e
     return hashlib.sha256(blob).hexdigest()[:20], blob, scene
 
@@ -214,7 +214,7 @@ def _worker_scene(token, blob):
         kind, obj, kern, key = pickle.loads(blob)
         scene = obj.build() if kind == "recipe" else obj
         if kern is not None and key is not None:
-            from . import tracing
+            from symgen.tracing import trace as tracing
             cache = getattr(tracing, "_kernels", None)
             if isinstance(cache, dict):
                 cache.setdefault(key, kern)
@@ -238,7 +238,7 @@ def worker_info():
 # --- one tile -----------------------------------------------------------------------
 def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver):
     """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
-    from .render.render import render_rows
+    from symgen.render.render import render_rows
     return render_rows(scene, r0, r1, scheme=scheme, mode=mode, supersample=supersample,
                        threads=threads, dt=dt, max_steps=max_steps, solver=solver)
 
@@ -255,7 +255,7 @@ def _tile_task(blob, token, r0, r1, opts):
 
 
 def _frame_task(blob, token, kwargs):
-    from .render.render import render
+    from symgen.render.render import render
     scene = _worker_scene(token, blob)
     return render(scene, **kwargs)
 
@@ -338,7 +338,7 @@ def render_distributed(scene, client, scheme=None, mode="symbolic", supersample=
         raise
     finally:
         payload.release()
-    from .render.image import RenderImage
+    from symgen.render.image import RenderImage
     meta = {"scene": scene.name, "scheme": scene.integration(scheme)[0], "mode": mode,
             "seconds": time.perf_counter() - t0,
             "width": w, "height": h, "supersample": supersample,
@@ -356,7 +356,7 @@ def render_many(scenes, client=None, progress=None, **render_kwargs):
     render_kwargs (threads defaults to 1 per task there); without one, frame after
     frame here. Items may be Scenes or SceneRecipes. progress(done_frames,
     total_frames) is called as frames arrive."""
-    from .render.render import render
+    from symgen.render.render import render
     scenes = list(scenes)
     if "client" in render_kwargs:
         raise InputError("render_many takes client= itself, not inside render_kwargs")
@@ -451,9 +451,9 @@ def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_work
     checked to be identical to the local one. Prints a markdown table and the
     load average; returns the rows."""
     distributed = _require_distributed()
-    from . import scenes
-    from .render.camera import Camera
-    from .render.render import render
+    from symgen.tracing import scenes
+    from symgen.tracing.camera import Camera
+    from symgen.render.render import render
     tile_rows = [t for t in tile_rows if t <= size]
     cam = Camera(position=(-30, 0, 0), look_at=look_at, up=(0, 0, 1), fov_deg=fov_deg,
                  width=size, height=size)
@@ -511,12 +511,12 @@ def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_work
     return rows
 
 
-if __name__ == "__main__":   # python -m symgen.distributed [SIZE] [REPEAT]
+if __name__ == "__main__":   # python -m symgen.render.distributed [SIZE] [REPEAT]
     import sys
 
     # the functions of the imported module, not of __main__ (which cloudpickle ships by value)
-    from symgen.distributed import measure_tile_sizes as _measure
-    # python -m symgen.distributed SIZE REPEAT FOV LOOK_AT_Z
+    from symgen.render.distributed import measure_tile_sizes as _measure
+    # python -m symgen.render.distributed SIZE REPEAT FOV LOOK_AT_Z
     _measure(size=int(sys.argv[1]) if len(sys.argv) > 1 else 128,
              repeat=int(sys.argv[2]) if len(sys.argv) > 2 else 5,
              fov_deg=float(sys.argv[3]) if len(sys.argv) > 3 else 20.0,

@@ -16,8 +16,10 @@ import re
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from . import derivatives, reciprocals
-from .errors import ExpressionTooLargeError, UnsupportedFunctionError
+from symgen.codegen import derivatives
+from symgen.codegen import reciprocals
+from symgen.errors import ExpressionTooLargeError, UnsupportedFunctionError
+from symgen.model import hamiltonian
 
 # Functions the C printer and the dual-number header both implement.
 SUPPORTED_FUNCTIONS = {
@@ -29,7 +31,6 @@ SUPPORTED_FUNCTIONS = {
 _STRUCTURAL = {"Add", "Mul", "Pow", "ExprCondPair", "And", "Or", "Not",
                "StrictGreaterThan", "StrictLessThan", "GreaterThan", "LessThan",
                "Equality", "Unequality", "BooleanTrue", "BooleanFalse"}
-MAX_OPS = 20000   # operations in H; beyond this compile times become minutes
 
 
 def check_supported(expr, what="H"):
@@ -48,11 +49,11 @@ def check_supported(expr, what="H"):
             f"supported functions: {', '.join(sorted(SUPPORTED_FUNCTIONS))}. "
             "Rewrite H with these (e.g. sympy's .rewrite) or substitute a numeric value")
     nops = sp.count_ops(expr)
-    if nops > MAX_OPS:
+    if nops > hamiltonian.MAX_OPS:
         raise ExpressionTooLargeError(
-            f"{what} has {nops} operations, more than the limit of {MAX_OPS}; compiling it "
+            f"{what} has {nops} operations, more than the limit of {hamiltonian.MAX_OPS}; compiling it "
             "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
-            "or raise symgen.cprint.MAX_OPS")
+            "or raise symgen.model.hamiltonian.MAX_OPS")
 
 
 def c_names(ham):
@@ -207,28 +208,6 @@ def header_preamble(ham, mode, parts):
             f"{len(ham.params)} parameters, parts {sorted(parts)}.\n"
             " * Do not edit: regenerate with symgen. */\n#include <math.h>\n"
             f"#define SG_DIM {ham.dim}\n#define SG_NPAR {max(len(ham.params), 1)}\n")
-
-
-def symbolic_header(ham, parts=(0,), hessian=True):
-    """The generated header for symbolic mode. parts: which of H (0), HA (1), HB (2)."""
-    names = c_names(ham)
-    exprs = {0: ham.expr}
-    if 1 in parts or 2 in parts:
-        ha, hb = ham.parts()
-        exprs[1], exprs[2] = ha, hb
-    q = [names[s] for s in ham.q]
-    p = [names[s] for s in ham.p]
-    chunks = [header_preamble(ham, "symbolic", parts)]
-    flops = {}
-    for tag in sorted(parts):
-        check_supported(exprs[tag], "H" if tag == 0 else ("HA" if tag == 1 else "HB"))
-        e = exprs[tag].xreplace(names)
-        src, fl = part_functions(e, q, p, tag, hessian=hessian)
-        chunks.append(f"/* part {tag}: flops H {fl['H']}, gradient {fl['grad']}"
-                      + (f", Hessian {fl['hess']}" if hessian else "") + " */\n" + src)
-        flops[tag] = fl
-    chunks.append(dispatchers(sorted(parts), hessian=hessian))
-    return "\n".join(chunks), flops
 
 
 def events_function(ham, events):

@@ -45,7 +45,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .schemes import REGISTRY
+from symgen.integrators.registry import REGISTRY
+from symgen.runtime.kernel import compile as compile_kernel
+from symgen.tracing.trace import trace
 
 # The paper's section 4.3, in its own units (None: the paper gives no formula).
 PAPER_COST = {"euler": lambda n: 2 * n, "s2": lambda n: 6 * n, "s4": lambda n: 18 * n,
@@ -138,8 +140,9 @@ def _json_default(o):
 # --------------------------------------------------------------------------
 
 def _model_case(name):
-    from . import exact, models
-    from .bench import nonseparable_product_period, nonseparable_product_state
+    from symgen.tools import exact
+    from symgen.model import builtin as models
+    from symgen.tools.bench import nonseparable_product_period, nonseparable_product_state
     if name == "harmonic":
         H = models.harmonic()
         q0, p0 = np.array([[1.0]]), np.array([[0.5]])
@@ -174,14 +177,13 @@ def _scene_case(scene, steps=None, rays=8):
     edge midpoints), integrated for a fixed number of steps that keeps every
     one inside the scene (90% of the fewest steps any of them needs to meet an
     object with gl4), all at gl4's step."""
-    import symgen
     cam = scene.camera
     h, w = cam.height, cam.width
     pix = [(0, 0), (0, w // 2), (0, w - 1), (h // 2, 0), (h // 2, w - 1), (h - 1, 0), (h - 1, w // 2), (h - 1, w - 1)]
     pix = pix[:rays]
     d = np.array([cam.pixel_direction(r, c) for r, c in pix])
     o = np.repeat(np.array(cam.position, dtype=float)[None], len(d), axis=0)
-    traced = symgen.trace(scene, o, d, scheme="gl4")
+    traced = trace(scene, o, d, scheme="gl4")
     free = np.isin(traced.status, [obj.name for obj in scene.objects])
     if not np.any(free):
         raise ValueError(f"no border ray of the scene {scene.name} meets an object")
@@ -199,8 +201,9 @@ def _scene_case(scene, steps=None, rays=8):
 def resolve(target, q0=None, p0=None, dt=None, steps=None, params=None):
     """A Case from a Hamiltonian (with q0, p0), a Scene, a built-in scene or
     model name, or a path to a .toml scene file."""
-    from . import models, scenes
-    from .hamiltonian import Hamiltonian
+    from symgen.model import builtin as models
+    from symgen.tracing import scenes
+    from symgen.model.hamiltonian import Hamiltonian
     if isinstance(target, Hamiltonian):
         if q0 is None or p0 is None:
             raise ValueError("a Hamiltonian needs initial states q0 and p0")
@@ -210,7 +213,7 @@ def resolve(target, q0=None, p0=None, dt=None, steps=None, params=None):
     elif isinstance(target, scenes.Scene):
         case = _scene_case(target, steps)
     elif isinstance(target, (str, Path)) and str(target).endswith(".toml"):
-        from .scenefile import load_scene
+        from symgen.tracing.scenefile import load_scene
         case = _scene_case(load_scene(target), steps)
     elif isinstance(target, str) and target in scenes.BUILTIN:
         case = _scene_case(scenes.BUILTIN[target](), steps)
@@ -287,7 +290,7 @@ def _fixed_counts(case, s, mode, kernel, fixed, threads, row, flags):
 
 
 def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, ref):
-    from .bench import timed
+    from symgen.tools.bench import timed
     s = REGISTRY[scheme]
     n_traj = case.q0.shape[0]
     row = dict(scheme=scheme, mode=mode, formula=s.cost_formula, paper_formula=PAPER_FORMULA.get(scheme, ""),
@@ -364,7 +367,6 @@ def cost_report(target, q0=None, p0=None, dt=None, steps=None, schemes=None, mod
     (N, d)), a Scene, a built-in scene or model name, or a .toml scene file.
     Returns a CostReport (.rows, .mismatches, .text(), .save(path)). With
     strict=True a count that differs from its formula raises AssertionError."""
-    import symgen
     case = resolve(target, q0, p0, dt, steps, params)
     names = list(schemes or REGISTRY)
     for s in names:
@@ -374,7 +376,7 @@ def cost_report(target, q0=None, p0=None, dt=None, steps=None, schemes=None, mod
 
     def kernels(scheme, mode):
         if (scheme, mode) not in kern:
-            kern[scheme, mode] = symgen.compile(case.ham, scheme=scheme, mode=mode)
+            kern[scheme, mode] = compile_kernel(case.ham, scheme=scheme, mode=mode)
         return kern[scheme, mode]
 
     ref = _reference(case, kernels)
@@ -502,14 +504,14 @@ def add_cost_parser(subparsers):
 def cmd_cost(args):
     """`symgen cost`: print the report; 3 if a count differs from its formula."""
     import sympy as sp
-    from .errors import InputError
-    from .hamiltonian import Hamiltonian
+    from symgen.errors import InputError
+    from symgen.model.hamiltonian import Hamiltonian
     if args.out and Path(args.out).suffix.lower() not in (".csv", ".json"):
         raise InputError(f"--out must end in .csv or .json, got {args.out}")
     if args.hamiltonian:
         if not (args.q and args.p and args.q0 and args.p0):
             raise InputError("--hamiltonian needs --q, --p, --q0 and --p0")
-        from .scenefile import parse_expression
+        from symgen.tracing.scenefile import parse_expression
         names = list(args.q) + list(args.p) + [k for k, _ in args.param]
         syms = {n: sp.Symbol(n) for n in names}
         target = Hamiltonian(parse_expression(args.hamiltonian, syms), [syms[n] for n in args.q],
@@ -533,7 +535,7 @@ def main(argv=None):
     """python -m symgen.report ... (the same as `symgen cost ...`)."""
     import argparse
     import sys
-    from .errors import SymgenError
+    from symgen.errors import SymgenError
     ap = argparse.ArgumentParser(prog="python -m symgen.report")
     sub = ap.add_subparsers(dest="command")
     p = add_cost_parser(sub)

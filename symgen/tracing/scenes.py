@@ -10,13 +10,14 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from . import models
-from .errors import InputError
-from .hamiltonian import Hamiltonian, reduce_cyclic
-from .render.camera import Camera
-from .render.shading import checker
-from .render.sky import sky_from_spec
-from .schemes import get as get_scheme
+from symgen.model import builtin as models
+from symgen.errors import InputError
+from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
+from symgen.tracing.camera import Camera
+from symgen.tracing.shading import checker
+from symgen.tracing.sky import sky_from_spec
+from symgen.integrators.registry import get as get_scheme
+from symgen.outcomes import FAILED
 
 
 @dataclass
@@ -72,7 +73,7 @@ class Scene:
         names = [o.name for o in self.objects]
         if len(set(names)) != len(names):
             raise InputError(f"object names must be unique, got {names}")
-        reserved = {"max_steps", "newton_failed", "non_finite", "cancelled"}
+        reserved = set(FAILED)
         if reserved & set(names):
             raise InputError(f"object names {sorted(reserved & set(names))} are reserved for outcomes")
         if self.sky_lookup not in ("position", "direction"):
@@ -168,7 +169,7 @@ def _null_start_quadratic(full, time_index, orientation):
     """Initial state on H = 0 for H = 1/2 g^{mu nu}(q) p_mu p_nu: the ray moves
     along the given spatial direction, with dt/dlambda of the given sign
     (-1: traced into the past, as a camera sees), normalised to |p_t| = 1."""
-    from .kernel import Kernel
+    from symgen.runtime.kernel import Kernel
     kern = {}
 
     def start(scene, origins, directions):
@@ -257,7 +258,7 @@ def _optical_start(ham):
     """H = 1/2 m(q)|p|^2: dx/dl = m p, so p points along the direction, with
     the length that makes the initial speed |dx/dl| one (H is homogeneous in
     p, so the length only rescales time; unit speed makes dt a length)."""
-    from .kernel import Kernel
+    from symgen.runtime.kernel import Kernel
     kern = {}
 
     def start(scene, origins, directions):

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from .schemes import get as get_scheme
-from .errors import InputError
-from .kernel import Kernel
+from symgen.integrators.registry import get as get_scheme
+from symgen.errors import InputError
+from symgen.runtime.kernel import Kernel
 
 _kernels = {}
 

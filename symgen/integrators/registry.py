@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from .errors import InputError
+from symgen.errors import InputError
 
 
 @dataclass(frozen=True)

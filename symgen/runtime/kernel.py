@@ -1,17 +1,20 @@
 """The compiled-kernel object: integrate batches of trajectories held in numpy arrays."""
 from __future__ import annotations
 
-import numbers
-import os
-import threading
-import warnings
-from dataclasses import dataclass, field
 
 import cffi
 import numpy as np
 
-from . import build, cprint, schemes
-from .errors import InputError
+from symgen.build import cache as build
+from symgen.integrators import registry as schemes
+from symgen.codegen.generate import generate
+from symgen.errors import InputError
+from symgen.outcomes import status_names
+from symgen.runtime import threads as threads_mod
+from symgen.runtime.checks import (_as_int, _as_positive_float, _newton_options, _state_pair,
+                                   as_states)
+from symgen.runtime.result import Result
+from symgen.runtime.threads import _run_cancellable
 
 CDEF = """
 int sg_dim(void);
@@ -36,113 +39,10 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done);
 """
-# Outcome codes of templates/sg_common.h (0 ok, 1 newton_failed, 2 non_finite,
-# 3 max_steps, 4 event), shifted by one: -1 means not traced (cancelled)
-_STATUS_NAMES = np.array(["cancelled", "ok", "newton_failed", "non_finite", "max_steps", "event"])
-
-
-def status_names(codes):
-    """Outcome names for an int array of codes (vectorised: renders have millions)."""
-    return _STATUS_NAMES[np.asarray(codes) + 1]
-
 _ffi = cffi.FFI()
 _ffi.cdef(CDEF + CDEF_TRACE)
 MODES = ("symbolic", "autodiff")
 SOLVERS = {"newton": 0, "fixed_point": 1}
-
-
-@dataclass
-class Result:
-    """What integrate() returns. Arrays are per trajectory; for a single (d,)
-    initial state the per-trajectory values are scalars."""
-    q: np.ndarray
-    p: np.ndarray
-    evaluations: np.ndarray        # gradient + Hessian evaluations (see symgen.schemes)
-    gradient_evaluations: np.ndarray
-    hessian_evaluations: np.ndarray
-    newton_iterations: np.ndarray  # total over all implicit solves
-    steps: np.ndarray              # steps completed (less than asked when status != ok)
-    status: np.ndarray             # "ok", "newton_failed", "non_finite"
-    t: np.ndarray | None = None    # with save_every: times of the saved states
-    q_traj: np.ndarray | None = None   # (N, len(t), d), or (len(t), d) for one trajectory
-    p_traj: np.ndarray | None = None
-    info: dict = field(default_factory=dict)
-
-    @property
-    def ok(self):
-        return np.asarray(self.status) == "ok"
-
-
-C_INT_MAX, C_LONG_MAX = 2**31 - 1, 2**63 - 1
-
-
-def _as_int(value, name, minimum, maximum=C_LONG_MAX):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InputError(f"{name} must be an integer, got {value!r}")
-    if value < minimum:
-        raise InputError(f"{name} must be >= {minimum}, got {value}")
-    if value > maximum:
-        raise InputError(f"{name} must be <= {maximum}, got {value}")
-    return int(value)
-
-
-def _real(v):
-    if v is None or isinstance(v, (str, bytes, complex)):
-        raise TypeError(f"not a real number: {v!r}")
-    return float(v)
-
-
-def _as_positive_float(value, name):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}")
-    if not np.isfinite(v) or v <= 0:
-        raise InputError(f"{name} must be finite and > 0, got {value!r}")
-    return v
-
-
-def as_states(x, name, dim):
-    """(N, d) C-contiguous float64 copy of x given as (d,) or (N, d); (array, single?)."""
-    try:
-        raw = np.asarray(x)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be an array of real numbers, got {type(x).__name__}")
-    if raw.dtype.kind == "c":
-        raise InputError(f"{name} must be real, got a complex array")
-    if raw.dtype.kind == "O":   # e.g. sympy Floats: converted one by one; None, text, complex refused
-        try:
-            raw = np.array([_real(v) for v in raw.ravel()], dtype=np.float64).reshape(raw.shape)
-        except (TypeError, ValueError):
-            raise InputError(f"{name} must be an array of real numbers; it holds {type(x).__name__} "
-                             "with non-numbers (None, text, ...)")
-    elif raw.dtype.kind not in "biuf":
-        raise InputError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
-    a = np.array(raw, dtype=np.float64, order="C", copy=True)
-    single = a.ndim == 1
-    if single:
-        a = a[None, :]
-    if a.ndim != 2 or a.shape[1] != dim:
-        raise InputError(f"{name} must have shape ({dim},) or (N, {dim}), got {np.shape(x)}")
-    if not np.all(np.isfinite(a)):
-        bad = int(np.argwhere(~np.isfinite(a))[0][0])
-        raise InputError(f"{name} contains NaN or inf (first in trajectory {bad})")
-    return a, single
-
-
-def _state_pair(q0, p0, dim):
-    q, single = as_states(q0, "q0", dim)
-    p, _ = as_states(p0, "p0", dim)
-    if q.shape != p.shape:
-        raise InputError(f"q0 and p0 have different shapes {np.shape(q0)} and {np.shape(p0)}")
-    return q, p, single
-
-
-def _newton_options(newton_tol, newton_maxiter, newton_fixed):
-    """(tol, maxiter, fixed) as the C kernels take them; fixed = 0: to convergence."""
-    return (_as_positive_float(newton_tol, "newton_tol"),
-            _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX),
-            0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX))
 
 
 def _buf(a):
@@ -169,9 +69,8 @@ class Kernel:
         key = build.source_key(ham, self.scheme.parts, mode, self.events) + ("" if self.hessian else "-nohess")
         cached = build.load_source(key)
         if cached is None:
-            source, flops = generate(ham, self.scheme.parts, mode, hessian=self.hessian)
-            if self.events:
-                source += "\n" + cprint.events_function(ham, self.events)
+            gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.events)
+            source, flops = gen.source, gen.flops
             build.store_source(key, source, flops)
         else:
             source, flops = cached
@@ -196,17 +95,7 @@ class Kernel:
         return SOLVERS[solver]
 
     def _threads(self, threads):
-        global _openmp_started
-        n = 0 if threads is None else _as_int(threads, "threads", 1, C_INT_MAX)
-        if _forked_after_openmp and n != 1:
-            warnings.warn("this process was forked after OpenMP had run in its parent, where "
-                          "OpenMP cannot start threads: symgen's kernels run single-threaded here "
-                          "(use the 'spawn' or 'forkserver' start method for parallel children)",
-                          RuntimeWarning, stacklevel=3)
-            return 1
-        if n != 1:
-            _openmp_started = True
-        return n
+        return threads_mod.thread_count(threads)
 
     # --- public ------------------------------------------------------------------
     def integrate(self, q0, p0, dt, steps, params=None, save_every=None, newton_tol=1e-14,
@@ -323,62 +212,6 @@ class Kernel:
         return f"<symgen.Kernel scheme={self.scheme.name} mode={self.mode} dim={self.dim}>"
 
 
-_workers = threading.local()
-
-
-_openmp_started = False   # a kernel ran with more than one thread in this process
-_forked_after_openmp = False
-
-
-def _after_fork_in_child():
-    """A forked child has none of its parent's threads: forget the helper
-    threads, and if OpenMP ran in the parent, run single-threaded (libgomp
-    cannot start a team in such a child: a parallel kernel there hung)."""
-    global _workers, _forked_after_openmp
-    _workers = threading.local()
-    _forked_after_openmp = _openmp_started
-
-
-os.register_at_fork(after_in_child=_after_fork_in_child)
-
-
-def _worker():
-    """This thread's helper thread for C calls, kept for the next call. OpenMP
-    keeps a team of threads per calling thread: with a new helper thread per
-    call each call got a new team, and 2-thread traces of the 2000 rays of
-    benchmarks/peers.py were 1.16-1.3x faster than 1 thread in median (1.84x
-    at best); with the helper kept, 1.84-1.87x in median."""
-    ex = getattr(_workers, "executor", None)
-    if ex is None:
-        from concurrent.futures import ThreadPoolExecutor
-        ex = _workers.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="symgen-kernel")
-    return ex
-
-
-def _run_cancellable(call, cancel, poll):
-    """Run a long C call in a helper thread (cffi releases the GIL) so that this
-    thread can report progress and turn Ctrl-C into the kernel's cancel flag."""
-    from concurrent.futures import TimeoutError as FutureTimeout
-    fut = _worker().submit(call)
-    try:
-        while True:
-            try:
-                fut.result(timeout=0.1)
-                break
-            except FutureTimeout:
-                if poll:
-                    poll()
-    except KeyboardInterrupt:
-        cancel[0] = 1
-        try:
-            fut.result()
-        except BaseException:   # pragma: no cover - the interrupt is what the caller sees
-            pass
-        raise
-    if poll:
-        poll()
-
-
 def _check_separable(ham, name):
     """The explicit splitting schemes drift with dT/dp of part 1 and kick with
     dV/dq of part 2: both must be what Hamiltonian.parts() returns."""
@@ -390,21 +223,13 @@ def _check_separable(ham, name):
             f"which work for any H")
 
 
-def generate(ham, parts, mode, hessian=True):
-    """The generated header for a Hamiltonian: (C source, flops per part)."""
-    if mode == "symbolic":
-        return cprint.symbolic_header(ham, parts, hessian=hessian)
-    from . import autodiff
-    return autodiff.autodiff_header(ham, parts, hessian=hessian)
-
-
 def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_params=False):
     """Generate, compile (or fetch from the cache) and load a kernel. events: sympy
     expressions of the objects a ray can meet (see Kernel.trace). hessian=False
     skips the Hessian code (fixed-point iteration and explicit schemes only).
     fold_params=True prints the parameters' values into the code as constants
     (then they cannot be changed without recompiling)."""
-    from .hamiltonian import Hamiltonian
+    from symgen.model.hamiltonian import Hamiltonian
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
     if fold_params:

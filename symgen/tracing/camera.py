@@ -30,7 +30,7 @@ from typing import Iterable
 
 import numpy as np
 
-from ..errors import InputError
+from symgen.errors import InputError
 
 __all__ = ["Camera", "average_samples", "MAX_IMAGE_SIZE"]
 

@@ -1,0 +1,4 @@
+"""``python -m symgen``: the same as the ``symgen`` command."""
+from symgen.cli import main
+
+raise SystemExit(main())

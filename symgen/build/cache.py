@@ -1,0 +1,147 @@
+"""Compiling generated C into a shared library, and the on-disk cache of
+generated sources and libraries, keyed by a hash of everything that affects them."""
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import logging
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import sympy as sp
+
+from symgen._version import __version__ as VERSION
+from symgen.build.directory import _tmp_path, _write_atomic, cache_root
+from symgen.build.probe import base_flags, compiler, simd_width, template_sources, templates_dir
+from symgen.errors import BuildError
+
+log = logging.getLogger("symgen")
+LIBNAME = "libsgkernel.so"
+
+
+def cache_key(source: str, defines: tuple) -> str:
+    cc, ver = compiler()
+    h = hashlib.sha256()
+    for part in (VERSION, cc, ver, " ".join(base_flags()), str(simd_width()), " ".join(defines), source):
+        h.update(part.encode())
+        h.update(b"\0")
+    for name, text in template_sources().items():
+        h.update(name.encode() + b"\0" + text.encode() + b"\0")
+    return h.hexdigest()[:24]
+
+
+def source_key(ham, parts, mode, events) -> str:
+    """Hash of everything the generated source depends on: the expressions (and
+    split), the variables, the parameter names, the parts, the mode, the events
+    and the code generator's own files."""
+    h = hashlib.sha256()
+    items = [VERSION, mode, repr(tuple(parts)), sp.srepr(ham.expr), repr([str(s) for s in ham.q]),
+             repr([str(s) for s in ham.p]), repr([str(s) for s in ham.params]),
+             sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
+             repr([sp.srepr(sp.sympify(e)) for e in events])]
+    here = Path(__file__).resolve().parent
+    items += [(here / f).read_text() for f in ("cprint.py", "derivatives.py", "autodiff.py",
+                                               "hamiltonian.py") if (here / f).exists()]
+    for it in items:
+        h.update(it.encode() + b"\0")
+    return h.hexdigest()[:24]
+
+
+def load_source(key):
+    """(source, flops) stored by store_source, or None."""
+    f = cache_root() / "sources" / f"{key}.json"
+    try:
+        data = json.loads(f.read_text())
+        if hashlib.sha256(data["source"].encode()).hexdigest() != data["sha256"]:
+            return None   # corrupted: regenerate (and overwrite)
+        return data["source"], {int(k): v for k, v in data["flops"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def store_source(key, source, flops):
+    d = cache_root() / "sources"
+    d.mkdir(parents=True, exist_ok=True)
+    _write_atomic(d / f"{key}.json", json.dumps({"source": source, "flops": flops,
+                                                 "sha256": hashlib.sha256(source.encode()).hexdigest()}))
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    with open(path, "a+") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _valid(entry: Path) -> bool:
+    lib, digest = entry / LIBNAME, entry / "sha256"
+    return lib.exists() and digest.exists() and digest.read_text().strip() == _digest(lib)
+
+
+def build(generated: str, defines: tuple) -> tuple:
+    """Compile the generated header with the kernel template. Returns (library
+    path, info dict with 'cached' and 'seconds'). Concurrent builds of the same
+    key wait for one another; a truncated or corrupted entry is rebuilt."""
+    root = cache_root()
+    key = cache_key(generated, defines)
+    entry = root / key
+    t0 = time.perf_counter()
+    if _valid(entry):
+        return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
+    with _locked(root / f"{key}.lock"):
+        if _valid(entry):   # another process built it while we waited
+            return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
+        entry.mkdir(parents=True, exist_ok=True)
+        (entry / "sg_generated.h").write_text(generated)
+        main = entry / "kernel.c"
+        main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
+        cc, _ = compiler()
+        tmp = _tmp_path(entry / LIBNAME)
+        cmd = [cc, *base_flags(), "-shared", *[f"-D{d}" for d in defines], f"-DSG_W={simd_width()}",
+               f"-I{entry}", f"-I{templates_dir()}", str(main), "-o", str(tmp), "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        logfile = entry / "build.log"
+        logfile.write_text(" ".join(cmd) + "\n\n" + r.stdout + r.stderr)
+        if r.returncode != 0:
+            tmp.unlink(missing_ok=True)
+            lines = (r.stderr or r.stdout).splitlines()   # from the first error: later ones follow from it
+            first = next((i for i, line in enumerate(lines) if "error" in line.lower()), 0)
+            more = len(lines) - first - 20
+            tail = "\n".join(lines[first:first + 20]) + (f"\n... ({more} more lines in the log)" if more > 0 else "")
+            raise BuildError(f"the C compiler failed on the generated kernel; full log: {logfile}\n{tail}")
+        os.replace(tmp, entry / LIBNAME)
+        _write_atomic(entry / "sha256", _digest(entry / LIBNAME))
+    seconds = time.perf_counter() - t0
+    log.info("symgen: jit-compiled %s in %.2f s", key, seconds)
+    return entry / LIBNAME, {"cached": False, "seconds": seconds, "key": key}
+
+
+def cache_info() -> dict:
+    root = cache_root()
+    entries = [p for p in root.iterdir() if p.is_dir() and p.name != "sources"]
+    size = sum(f.stat().st_size for p in entries for f in p.iterdir() if f.is_file())
+    return {"path": str(root), "entries": len(entries), "bytes": size}
+
+
+def cache_clear() -> int:
+    root = cache_root()
+    n = 0
+    for p in root.iterdir():
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+            n += p.name != "sources"
+        elif p.suffix == ".lock":
+            p.unlink(missing_ok=True)
+    return n
