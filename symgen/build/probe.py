@@ -1,0 +1,140 @@
+"""The C toolchain: the compiler, its flags (optimisation, -march, OpenMP) and the
+target's SIMD width, probed once and remembered in the cache directory so that
+loading a cached kernel runs no compiler at all."""
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from importlib import resources
+from pathlib import Path
+
+from symgen.build.directory import _write_atomic, cache_root
+from symgen.errors import CompilerNotFoundError
+
+
+def templates_dir() -> Path:
+    """templates/ of a source checkout, else the copy installed as package data."""
+    here = Path(__file__).resolve().parent.parent / "templates"
+    if (here / "sg_kernel.c").exists():
+        return here
+    return Path(str(resources.files("symgen.templates")))
+
+
+def template_sources() -> dict:
+    d = templates_dir()
+    return {p.name: p.read_text() for p in sorted(d.glob("*.[ch]"))}
+
+
+def _compiler_names():
+    return [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+
+
+def _probe_compiler():
+    names = _compiler_names()
+    for name in names:
+        path = shutil.which(name)
+        if path:
+            try:
+                out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+            except (OSError, subprocess.TimeoutExpired):
+                continue
+            if out.returncode == 0:
+                return path, out.stdout.splitlines()[0] if out.stdout else name
+    raise CompilerNotFoundError(
+        f"no C compiler found (tried {', '.join(names)}); symgen compiles its kernels with one. "
+        "Install gcc (Debian/Ubuntu: apt-get install gcc; Fedora: dnf install gcc; "
+        "macOS: xcode-select --install) or point $CC at a compiler")
+
+
+def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
+    with tempfile.TemporaryDirectory() as d:
+        c = Path(d) / "probe.c"
+        c.write_text(src)
+        r = subprocess.run([cc, *flags, str(c), "-o", str(Path(d) / "probe")],
+                           capture_output=True, text=True, timeout=60)
+        return r.returncode == 0
+
+
+def _probe_flags(cc):
+    march = os.environ.get("SYMGEN_MARCH", "native")
+    flags = ["-O3", "-std=gnu11", "-fPIC", "-fno-math-errno"]
+    if march and _try_compile(cc, [f"-march={march}"]):
+        flags.append(f"-march={march}")
+        if _try_compile(cc, [f"-march={march}", "-mprefer-vector-width=512"]):
+            flags.append("-mprefer-vector-width=512")   # gcc keeps AVX-512 at 256 bits otherwise
+    flags.append("-fopenmp-simd")
+    omp_src = "#include <omp.h>\nint main(void){return omp_get_max_threads() > 0 ? 0 : 1;}\n"
+    if _try_compile(cc, ["-fopenmp", "-shared", "-fPIC"], omp_src) or _try_compile(cc, ["-fopenmp"], omp_src):
+        flags.append("-fopenmp")
+    return flags
+
+
+def _probe_simd(cc, flags):
+    env = os.environ.get("SYMGEN_SIMD_WIDTH")
+    if env:
+        if env not in ("1", "2", "4", "8", "16"):
+            raise ValueError(f"SYMGEN_SIMD_WIDTH must be 1, 2, 4, 8 or 16, got {env!r}")
+        return int(env)
+    march = [f for f in flags if f.startswith("-march")]
+    macros = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"],
+                            capture_output=True, text=True).stdout
+    return 8 if "__AVX512F__" in macros else 4 if "__AVX__" in macros else 2
+
+
+@functools.lru_cache(maxsize=None)
+def toolchain() -> dict:
+    """Compiler, flags and SIMD width, probed once and remembered on disk (keyed by
+    the compiler binary and the environment that steers the probes), so that
+    loading a cached kernel runs no compiler at all."""
+    ident = [os.environ.get(v, "") for v in ("CC", "SYMGEN_MARCH", "SYMGEN_SIMD_WIDTH")]
+    for name in _compiler_names():
+        path = shutil.which(name)
+        if path:
+            st = os.stat(path)
+            ident += [os.path.realpath(path), str(st.st_mtime_ns), str(st.st_size)]
+            break
+    key = hashlib.sha256("\0".join(ident).encode()).hexdigest()[:16]
+    f = cache_root() / f"toolchain-{key}.json"
+    try:
+        tc = json.loads(f.read_text())
+        if not (os.access(tc["cc"], os.X_OK) and isinstance(tc["flags"], list)
+                and int(tc["simd"]) in (1, 2, 4, 8, 16) and isinstance(tc["version"], str)):
+            raise ValueError("stale or corrupted toolchain record: probe again")
+    except (OSError, ValueError, KeyError, TypeError):
+        cc, ver = _probe_compiler()
+        flags = _probe_flags(cc)
+        tc = {"cc": cc, "version": ver, "flags": flags, "simd": _probe_simd(cc, flags)}
+        _write_atomic(f, json.dumps(tc))
+    if "-fopenmp" not in tc["flags"]:
+        warnings.warn(f"the C compiler {tc['cc']} has no OpenMP support: kernels run "
+                      "single-threaded (install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
+    return tc
+
+
+@functools.lru_cache(maxsize=None)
+def compiler() -> tuple:
+    """(path, version line) of the C compiler: $CC, else cc, gcc, clang."""
+    tc = toolchain()
+    return tc["cc"], tc["version"]
+
+
+@functools.lru_cache(maxsize=None)
+def base_flags() -> tuple:
+    """Optimisation flags, -march=$SYMGEN_MARCH (default native), OpenMP when it works."""
+    return tuple(toolchain()["flags"])
+
+
+@functools.lru_cache(maxsize=None)
+def simd_width() -> int:
+    """Doubles per SIMD register of the target: $SYMGEN_SIMD_WIDTH, else detected
+    from the compiler's predefined macros under -march (8 with AVX-512)."""
+    return int(toolchain()["simd"])
+
+
+
