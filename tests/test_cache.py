@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+import symgen
 from symgen.build import cache as build
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -249,3 +250,21 @@ def test_threads_storing_the_same_cache_record_at_once(tmp_path, monkeypatch):
         t.join()
     assert errors == []
     assert build.load_source("k" * 16) == ("int x;", {0: 1})
+
+
+def test_source_key_covers_the_whole_code_generator():
+    """A change in any module of model/ or codegen/ (reciprocals included) or in the
+    outcome list must change the key of the generated source."""
+    names = {name for name, _ in build.generator_sources()}
+    assert {"codegen/reciprocals.py", "codegen/cprint.py", "codegen/autodiff.py", "codegen/derivatives.py",
+            "codegen/generate.py", "model/hamiltonian.py", "outcomes.py"} <= names
+    assert all(text for _, text in build.generator_sources())
+
+
+def test_source_key_changes_when_a_generator_file_changes(monkeypatch):
+    ham = symgen.models.harmonic()
+    before = build.source_key(ham, (0,), "symbolic", ())
+    real = build.generator_sources()
+    edited = [(n, t + "\n# edited\n" if n == "codegen/reciprocals.py" else t) for n, t in real]
+    monkeypatch.setattr(build, "generator_sources", lambda: edited)
+    assert build.source_key(ham, (0,), "symbolic", ()) != before

@@ -85,3 +85,15 @@ def test_no_module_imports_a_higher_layer():
 def test_every_module_is_in_a_layer():
     for path in PACKAGE.rglob("*.py"):
         layer_of(module_name(path))
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists the packages a non-editable install copies."""
+    try:
+        import tomllib
+    except ImportError:   # Python 3.10
+        import tomli as tomllib
+    conf = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
+    listed = set(conf["tool"]["setuptools"]["packages"])
+    found = {module_name(p) for p in PACKAGE.rglob("__init__.py")}
+    assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"

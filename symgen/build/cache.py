@@ -44,12 +44,18 @@ def source_key(ham, parts, mode, events) -> str:
              repr([str(s) for s in ham.p]), repr([str(s) for s in ham.params]),
              sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
              repr([sp.srepr(sp.sympify(e)) for e in events])]
-    here = Path(__file__).resolve().parent
-    items += [(here / f).read_text() for f in ("cprint.py", "derivatives.py", "autodiff.py",
-                                               "hamiltonian.py") if (here / f).exists()]
+    items += [text for _, text in generator_sources()]
     for it in items:
         h.update(it.encode() + b"\0")
     return h.hexdigest()[:24]
+
+
+def generator_sources() -> list[tuple[str, str]]:
+    """(name, text) of every file the generated source depends on: the model and
+    codegen subpackages and the outcome list, so that any change there regenerates."""
+    pkg = Path(__file__).resolve().parent.parent
+    files = sorted([*(pkg / "model").glob("*.py"), *(pkg / "codegen").glob("*.py"), pkg / "outcomes.py"])
+    return [(str(f.relative_to(pkg)), f.read_text()) for f in files]
 
 
 def load_source(key):

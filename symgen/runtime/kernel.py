@@ -52,7 +52,7 @@ def _buf(a):
 class Kernel:
     """A Hamiltonian compiled with one scheme in one mode."""
 
-    def __init__(self, ham, scheme="gl4", mode="symbolic", events=None, hessian=True):
+    def __init__(self, ham, scheme="gl4", mode="symbolic", events=None, hessian=True, generated=None):
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
         if self.scheme.requires_separable:
@@ -67,7 +67,7 @@ class Kernel:
         # hessian=False: only fixed-point iteration and explicit schemes can run
         self.hessian = bool(hessian)
         key = build.source_key(ham, self.scheme.parts, mode, self.events) + ("" if self.hessian else "-nohess")
-        cached = build.load_source(key)
+        cached = (generated.source, generated.flops) if generated is not None else build.load_source(key)
         if cached is None:
             gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.events)
             source, flops = gen.source, gen.flops
@@ -228,8 +228,20 @@ def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_
     expressions of the objects a ray can meet (see Kernel.trace). hessian=False
     skips the Hessian code (fixed-point iteration and explicit schemes only).
     fold_params=True prints the parameters' values into the code as constants
-    (then they cannot be changed without recompiling)."""
+    (then they cannot be changed without recompiling).
+
+    ``ham`` may also be the artifact of ``symgen.generate``: the kernel is then
+    built from exactly that source (its mode, Hessians and objects)."""
+    from symgen.codegen.generate import Generated
     from symgen.model.hamiltonian import Hamiltonian
+    if isinstance(ham, Generated):
+        gen = ham
+        missing = set(schemes.get(scheme).parts) - set(gen.parts)
+        if missing:
+            raise InputError(f"scheme {scheme!r} needs parts {sorted(missing)} of H that this generated "
+                             f"source lacks (it has {list(gen.parts)}): generate(ham, {scheme!r})")
+        return Kernel(gen.hamiltonian, scheme=scheme, mode=gen.mode, events=gen.events,
+                      hessian=gen.hessian, generated=gen)
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
     if fold_params:
