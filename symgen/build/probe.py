@@ -20,7 +20,7 @@ from symgen.errors import CompilerNotFoundError
 
 def templates_dir() -> Path:
     """templates/ of a source checkout, else the copy installed as package data."""
-    here = Path(__file__).resolve().parent.parent / "templates"
+    here = Path(__file__).resolve().parent.parent.parent / "templates"   # symgen/build/ -> checkout
     if (here / "sg_kernel.c").exists():
         return here
     return Path(str(resources.files("symgen.templates")))
