@@ -18,14 +18,14 @@ import sympy as sp
 
 import symgen
 from symgen import models, scenes
-from symgen.tools import bench
+from symgen.tools import bench, timing
 from symgen.tools import exact
 from symgen.tracing import trace as tracing
 from symgen.model.hamiltonian import reduce_cyclic
 
 
 def median_time(fn, repeats):
-    return bench.median_time(fn, repeats)[0]
+    return timing.median_time(fn, repeats)[0]
 
 
 def ray_set(scene, n, seed=0):

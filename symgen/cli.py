@@ -95,6 +95,15 @@ def cmd_cache(args):
 
 
 def main(argv=None):
+    """The symgen command; returns its exit code (130 after Ctrl-C, at any moment)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("\nsymgen: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv):
     ap = argparse.ArgumentParser(prog="symgen", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -143,9 +152,6 @@ def main(argv=None):
     except SymgenError as e:
         print(f"symgen: error: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("\nsymgen: interrupted", file=sys.stderr)
-        return 130
     return code or 0
 
 

@@ -12,7 +12,7 @@ import sympy as sp
 
 import symgen
 from symgen import models
-from symgen.tools import bench
+from symgen.tools import bench, exact
 from symgen.tools.cost import PAPER_COST, cost_report
 from symgen.integrators.registry import REGISTRY
 
@@ -149,16 +149,16 @@ def test_cost_cli(tmp_path, capsys):
 def test_nonseparable_exact_solution_against_gl6():
     """The benchmark's reference for H = (q^2+1)(p^2+1)/2 is exact (a pendulum in
     disguise); gl6 at a small step agrees to round-off, and H is conserved."""
-    T = bench.nonseparable_product_period(0.0, 2.0)
+    T = exact.nonseparable_product_period(0.0, 2.0)
     ts = np.linspace(0, 1.37 * T, 9)
-    qe, pe = bench.nonseparable_product_state(0.0, 2.0, ts)
+    qe, pe = exact.nonseparable_product_state(0.0, 2.0, ts)
     k = symgen.compile(models.nonseparable_product(), "gl6")
     n = 8000
     r = k.integrate([0.0], [2.0], dt=ts[-1] / n, steps=n, save_every=n // 8)
     assert np.max(np.abs(r.q_traj[:, 0] - qe)) < 1e-12 and np.max(np.abs(r.p_traj[:, 0] - pe)) < 1e-12
     np.testing.assert_allclose((qe**2 + 1) * (pe**2 + 1) / 2, 2.5, rtol=1e-13)
     # one period brings it back
-    q1, p1 = bench.nonseparable_product_state(0.0, 2.0, T)
+    q1, p1 = exact.nonseparable_product_state(0.0, 2.0, T)
     assert abs(q1) < 1e-12 and abs(p1 - 2.0) < 1e-12
 
 

@@ -97,3 +97,37 @@ def test_every_subpackage_is_installed():
     listed = set(conf["tool"]["setuptools"]["packages"])
     found = {module_name(p) for p in PACKAGE.rglob("__init__.py")}
     assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"
+
+
+def test_no_import_cycles():
+    """Not even through imports inside functions: every module's symgen imports,
+    resolved to modules, form an acyclic graph."""
+    graph = {}
+    for path in PACKAGE.rglob("*.py"):
+        me = module_name(path)
+        if me == "symgen":
+            continue
+        deps = set()
+        for target, _ in imports(path):
+            if target != "(relative)":
+                t = known(target)
+                if t != me and t != "symgen" and not me.startswith(t + "."):
+                    deps.add(t)
+        graph[me] = deps
+    # a package's __init__ is a module too: importing symgen.x.y runs symgen.x first
+    state, stack = {}, []
+
+    def visit(m):
+        state[m] = "open"
+        stack.append(m)
+        for d in sorted(graph.get(m, ())):
+            if state.get(d) == "open":
+                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d):] + [d]))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)

@@ -238,7 +238,7 @@ def worker_info():
 # --- one tile -----------------------------------------------------------------------
 def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver):
     """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
-    from symgen.render.render import render_rows
+    from symgen.render.tiles import render_rows
     return render_rows(scene, r0, r1, scheme=scheme, mode=mode, supersample=supersample,
                        threads=threads, dt=dt, max_steps=max_steps, solver=solver)
 
@@ -255,7 +255,7 @@ def _tile_task(blob, token, r0, r1, opts):
 
 
 def _frame_task(blob, token, kwargs):
-    from symgen.render.render import render
+    from symgen.render.tiles import render_local as render
     scene = _worker_scene(token, blob)
     return render(scene, **kwargs)
 
@@ -356,7 +356,7 @@ def render_many(scenes, client=None, progress=None, **render_kwargs):
     render_kwargs (threads defaults to 1 per task there); without one, frame after
     frame here. Items may be Scenes or SceneRecipes. progress(done_frames,
     total_frames) is called as frames arrive."""
-    from symgen.render.render import render
+    from symgen.render.tiles import render_local as render
     scenes = list(scenes)
     if "client" in render_kwargs:
         raise InputError("render_many takes client= itself, not inside render_kwargs")
@@ -453,7 +453,7 @@ def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_work
     distributed = _require_distributed()
     from symgen.tracing import scenes
     from symgen.tracing.camera import Camera
-    from symgen.render.render import render
+    from symgen.render.tiles import render_local as render
     tile_rows = [t for t in tile_rows if t <= size]
     cam = Camera(position=(-30, 0, 0), look_at=look_at, up=(0, 0, 1), fov_deg=fov_deg,
                  width=size, height=size)

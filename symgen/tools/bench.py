@@ -59,6 +59,8 @@ from symgen.model import builtin as models
 from symgen.integrators.registry import REGISTRY
 from symgen.runtime.kernel import compile as compile_kernel
 from symgen.tracing.trace import trace
+from symgen.tools.exact import nonseparable_product_period, nonseparable_product_state
+
 
 DEFAULT_OUT = "docs/bench"
 TARGETS = (1e-2, 1e-4, 1e-6, 1e-8, 1e-10)
@@ -73,25 +75,6 @@ FULL = dict(schemes=tuple(REGISTRY), ray_schemes=tuple(REGISTRY),
 # --------------------------------------------------------------------------
 # exact solution of the non-separable test problem
 # --------------------------------------------------------------------------
-
-def nonseparable_product_state(q0, p0, t):
-    """Exact flow of H = (q^2 + 1)(p^2 + 1)/2 (symgen.models.nonseparable_product).
-
-    With q = tan(theta/2) and c = 1/sqrt((q^2 + 1)(p^2 + 1)) = 1/sqrt(2H), a
-    constant, theta and P = 2 c p satisfy d theta/d tau = P, dP/d tau = -sin theta
-    in the time tau = t/c: a pendulum with energy 1 - 2c^2 < 1, always librating
-    (theta stays in (-pi, pi), q finite). So q(t) = tan(theta(t/c)/2), p(t) =
-    P(t/c)/(2c), with theta, P from symgen.exact.pendulum_state."""
-    c = 1.0 / math.sqrt((q0 * q0 + 1.0) * (p0 * p0 + 1.0))
-    th, P = exact.pendulum_state(2.0 * math.atan(q0), 2.0 * c * p0, np.asarray(t, dtype=float) / c)
-    return np.tan(np.asarray(th) / 2.0), np.asarray(P) / (2.0 * c)
-
-
-def nonseparable_product_period(q0, p0):
-    """Period in t: c times the pendulum period 4 K(k), k^2 = (1 + E_pendulum)/2 = 1 - c^2."""
-    c2 = 1.0 / ((q0 * q0 + 1.0) * (p0 * p0 + 1.0))
-    return math.sqrt(c2) * exact.pendulum_period(math.sqrt(1.0 - c2))
-
 
 # --------------------------------------------------------------------------
 # problems
@@ -179,7 +162,7 @@ def _nonseparable():
     qr, pr = nonseparable_product_state(q0, p0, T)
     return OdeProblem("nonseparable", "H = (q^2+1)(p^2+1)/2 from (0, 2), one period", H, np.array([q0]),
                       np.array([p0]), T, np.array([float(qr)]), np.array([float(pr)]), 16,
-                      "exact: mapped to a pendulum (symgen.bench.nonseparable_product_state)",
+                      "exact: mapped to a pendulum (symgen.tools.exact.nonseparable_product_state)",
                       model="nonseparable_product")
 
 
@@ -290,27 +273,9 @@ PROBLEMS = {
 # measuring
 # --------------------------------------------------------------------------
 
-def median_time(fn, repeats):
-    """(median, minimum) wall time of fn() over `repeats` calls (time.perf_counter)."""
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), min(ts)
-
-
 def batch_size(t_single, target=2e-3, cap=256):
     """How many identical copies make one timed call last about `target` seconds."""
     return int(min(cap, max(1, math.ceil(target / max(t_single, 1e-9)))))
-
-
-def timed(fn, t_guess, repeats, min_total=0.02, cap=25):
-    """Median and minimum of at least `repeats` calls, more for short calls
-    (about min_total seconds in all, at most cap): (median, min, repeats)."""
-    reps = int(max(repeats, min(cap, math.ceil(min_total / max(t_guess, 1e-9)))))
-    med, mn = median_time(fn, reps)
-    return med, mn, reps
 
 
 def autodiff_available(ham=None):

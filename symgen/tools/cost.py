@@ -142,7 +142,7 @@ def _json_default(o):
 def _model_case(name):
     from symgen.tools import exact
     from symgen.model import builtin as models
-    from symgen.tools.bench import nonseparable_product_period, nonseparable_product_state
+    from symgen.tools.exact import nonseparable_product_period, nonseparable_product_state
     if name == "harmonic":
         H = models.harmonic()
         q0, p0 = np.array([[1.0]]), np.array([[0.5]])
@@ -164,7 +164,7 @@ def _model_case(name):
         T = nonseparable_product_period(0.0, 2.0)
         return Case(name, models.nonseparable_product(), np.array([[0.0]]), np.array([[2.0]]), T / 500, 500,
                     exact=lambda t: tuple(np.array([[float(a)]]) for a in nonseparable_product_state(0.0, 2.0, t)),
-                    reference="exact (mapped to a pendulum, symgen.bench.nonseparable_product_state)",
+                    reference="exact (mapped to a pendulum, symgen.tools.exact.nonseparable_product_state)",
                     info={"T": T})
     if name in ("henon_heiles", "optical"):
         H = models.BUILTIN[name]()
@@ -290,7 +290,7 @@ def _fixed_counts(case, s, mode, kernel, fixed, threads, row, flags):
 
 
 def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, ref):
-    from symgen.tools.bench import timed
+    from symgen.tools.timing import timed
     s = REGISTRY[scheme]
     n_traj = case.q0.shape[0]
     row = dict(scheme=scheme, mode=mode, formula=s.cost_formula, paper_formula=PAPER_FORMULA.get(scheme, ""),

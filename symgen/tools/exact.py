@@ -500,3 +500,22 @@ def fisheye_distance_to_circle(points, centre, radius, normal):
     h = v @ n                                   # out-of-plane offset
     in_plane = np.linalg.norm(v - h[..., None] * n, axis=-1)
     return np.hypot(h, in_plane - rho)
+
+
+def nonseparable_product_state(q0, p0, t):
+    """Exact flow of H = (q^2 + 1)(p^2 + 1)/2 (symgen.models.nonseparable_product).
+
+    With q = tan(theta/2) and c = 1/sqrt((q^2 + 1)(p^2 + 1)) = 1/sqrt(2H), a
+    constant, theta and P = 2 c p satisfy d theta/d tau = P, dP/d tau = -sin theta
+    in the time tau = t/c: a pendulum with energy 1 - 2c^2 < 1, always librating
+    (theta stays in (-pi, pi), q finite). So q(t) = tan(theta(t/c)/2), p(t) =
+    P(t/c)/(2c), with theta, P from pendulum_state."""
+    c = 1.0 / math.sqrt((q0 * q0 + 1.0) * (p0 * p0 + 1.0))
+    th, P = pendulum_state(2.0 * math.atan(q0), 2.0 * c * p0, np.asarray(t, dtype=float) / c)
+    return np.tan(np.asarray(th) / 2.0), np.asarray(P) / (2.0 * c)
+
+
+def nonseparable_product_period(q0, p0):
+    """Period in t: c times the pendulum period 4 K(k), k^2 = (1 + E_pendulum)/2 = 1 - c^2."""
+    c2 = 1.0 / ((q0 * q0 + 1.0) * (p0 * p0 + 1.0))
+    return math.sqrt(c2) * pendulum_period(math.sqrt(1.0 - c2))
