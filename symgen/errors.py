@@ -27,3 +27,8 @@ class BuildError(SymgenError, RuntimeError):
 
 class InputError(SymgenError, ValueError):
     """Bad arguments to a kernel call: shapes, dtypes, non-finite values, dt, steps..."""
+
+
+class CacheError(SymgenError, RuntimeError):
+    """The kernel cache directory (or its key) is not safe to use; the message names it
+    and the override $SYMGEN_CACHE_DIR."""

@@ -111,11 +111,11 @@ def _empty(lib):
 
 
 def _bad_digest(lib):
-    (lib.parent / "sha256").write_text("0" * 64)
+    (lib.parent / build.MAC_NAME).write_text("0" * 64)
 
 
 def _no_digest(lib):
-    (lib.parent / "sha256").unlink()
+    (lib.parent / build.MAC_NAME).unlink()
 
 
 def _deleted(lib):
@@ -187,9 +187,11 @@ def test_unusable_cache_location_falls_back_with_a_warning(tmp_path):
     res = _child(blocker / "cache", TMPDIR=str(tmpdir))
     warned = [w for w in res["warnings"] if w.startswith("RuntimeWarning") and "not writable" in w]
     assert warned and str(blocker / "cache") in warned[0]
-    fallback = tmpdir / f"symgen-cache-{os.getuid()}"
-    assert str(fallback) in warned[0]
-    assert res["status"] == "ok" and Path(res["library"]).is_relative_to(fallback)
+    assert res["status"] == "ok" and Path(res["library"]).is_relative_to(tmpdir)
+    fallback = Path(res["library"]).relative_to(tmpdir).parts[0]
+    assert fallback.startswith("symgen-cache-") and fallback != f"symgen-cache-{os.getuid()}"   # unpredictable
+    assert str(tmpdir / fallback) in warned[0] and "private" in warned[0]
+    assert not (tmpdir / fallback).exists()   # removed when the process exits
     assert blocker.read_text() == "not a directory"
 
 
@@ -198,9 +200,10 @@ def test_cache_root_fallback_in_process(tmp_path, monkeypatch):
     blocker.write_text("")
     monkeypatch.setenv("SYMGEN_CACHE_DIR", str(blocker / "cache"))
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    with pytest.warns(RuntimeWarning, match=r"symgen cache .*cache is not writable .*; using "):
+    with pytest.warns(RuntimeWarning, match=r"symgen cache .*cache is not writable .*; using the private"):
         root = build.cache_root()
-    assert root == tmp_path / f"symgen-cache-{os.getuid()}" and root.is_dir()
+    assert root.parent == tmp_path and root.name.startswith("symgen-cache-") and root.is_dir()
+    assert os.stat(root).st_mode & 0o777 == 0o700
 
 
 def _cli(cache, *args):

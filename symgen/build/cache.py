@@ -1,5 +1,8 @@
 """Compiling generated C into a shared library, and the on-disk cache of
-generated sources and libraries, keyed by a hash of everything that affects them."""
+generated sources and libraries, keyed by a hash of everything that affects them.
+Each stored library and source carries an HMAC under the cache's secret key
+(symgen.build.directory), checked before the library is loaded or the source
+compiled: a planted or altered entry is rebuilt, never used."""
 from __future__ import annotations
 
 import contextlib
@@ -16,7 +19,8 @@ from pathlib import Path
 import sympy as sp
 
 from symgen._version import __version__ as VERSION
-from symgen.build.directory import _tmp_path, _write_atomic, cache_root
+from symgen.build.directory import (_tmp_path, _write_atomic, cache_root, make_private_dir, read_trusted,
+                                    sign, verify)
 from symgen.build.probe import base_flags, compiler, simd_width, template_sources, templates_dir
 from symgen.errors import BuildError
 
@@ -43,7 +47,7 @@ def source_key(ham, parts, mode, events) -> str:
     items = [VERSION, mode, repr(tuple(parts)), sp.srepr(ham.expr), repr([str(s) for s in ham.q]),
              repr([str(s) for s in ham.p]), repr([str(s) for s in ham.params]),
              sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
-             repr([sp.srepr(sp.sympify(e)) for e in events])]
+             repr([sp.srepr(e) for e in events])]
     items += [text for _, text in generator_sources()]
     for it in items:
         h.update(it.encode() + b"\0")
@@ -58,27 +62,37 @@ def generator_sources() -> list[tuple[str, str]]:
     return [(str(f.relative_to(pkg)), f.read_text()) for f in files]
 
 
+def _source_payload(key, source, flops) -> bytes:
+    return json.dumps({"key": key, "source": source, "flops": flops}, sort_keys=True).encode()
+
+
 def load_source(key):
-    """(source, flops) stored by store_source, or None."""
-    f = cache_root() / "sources" / f"{key}.json"
+    """(source, flops) stored by store_source, or None (also when the record was not
+    written by this user's symgen: its HMAC does not verify)."""
+    root = cache_root()
+    raw = read_trusted(root / "sources" / f"{key}.json")
+    if raw is None:
+        return None
     try:
-        data = json.loads(f.read_text())
-        if hashlib.sha256(data["source"].encode()).hexdigest() != data["sha256"]:
-            return None   # corrupted: regenerate (and overwrite)
-        return data["source"], {int(k): v for k, v in data["flops"].items()}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        data = json.loads(raw)
+        source, flops = data["source"], {int(k): v for k, v in data["flops"].items()}
+        if not isinstance(source, str):
+            return None
+        if not verify(root, "source", key, _source_payload(key, source, data["flops"]), data.get("hmac")):
+            return None   # corrupted or planted: regenerate (and overwrite)
+        return source, flops
+    except (ValueError, KeyError, TypeError, AttributeError):
         return None
 
 
 def store_source(key, source, flops):
-    d = cache_root() / "sources"
-    d.mkdir(parents=True, exist_ok=True)
+    root = cache_root()
+    d = root / "sources"
+    make_private_dir(d)
+    flops = {str(k): v for k, v in flops.items()}
     _write_atomic(d / f"{key}.json", json.dumps({"source": source, "flops": flops,
-                                                 "sha256": hashlib.sha256(source.encode()).hexdigest()}))
-
-
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+                                                 "hmac": sign(root, "source", key,
+                                                              _source_payload(key, source, flops))}))
 
 
 @contextlib.contextmanager
@@ -91,9 +105,17 @@ def _locked(path: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
+MAC_NAME = "hmac"
+
+
 def _valid(entry: Path) -> bool:
-    lib, digest = entry / LIBNAME, entry / "sha256"
-    return lib.exists() and digest.exists() and digest.read_text().strip() == _digest(lib)
+    """The entry's library is a regular file of ours that only we can write, and its
+    HMAC (beside it) verifies: then, and only then, it may be loaded."""
+    root = entry.parent
+    lib = read_trusted(entry / LIBNAME)
+    mac = read_trusted(entry / MAC_NAME, 200)
+    return lib is not None and mac is not None and verify(root, "library", entry.name, lib,
+                                                          mac.decode("ascii", "replace").strip())
 
 
 def build(generated: str, defines: tuple) -> tuple:
@@ -109,7 +131,7 @@ def build(generated: str, defines: tuple) -> tuple:
     with _locked(root / f"{key}.lock"):
         if _valid(entry):   # another process built it while we waited
             return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
-        entry.mkdir(parents=True, exist_ok=True)
+        make_private_dir(entry)
         (entry / "sg_generated.h").write_text(generated)
         main = entry / "kernel.c"
         main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
@@ -127,8 +149,9 @@ def build(generated: str, defines: tuple) -> tuple:
             more = len(lines) - first - 20
             tail = "\n".join(lines[first:first + 20]) + (f"\n... ({more} more lines in the log)" if more > 0 else "")
             raise BuildError(f"the C compiler failed on the generated kernel; full log: {logfile}\n{tail}")
+        data = tmp.read_bytes()   # signed as compiled, before it is under its final name
         os.replace(tmp, entry / LIBNAME)
-        _write_atomic(entry / "sha256", _digest(entry / LIBNAME))
+        _write_atomic(entry / MAC_NAME, sign(root, "library", key, data))
     seconds = time.perf_counter() - t0
     log.info("symgen: jit-compiled %s in %.2f s", key, seconds)
     return entry / LIBNAME, {"cached": False, "seconds": seconds, "key": key}

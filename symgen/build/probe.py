@@ -14,7 +14,7 @@ import warnings
 from importlib import resources
 from pathlib import Path
 
-from symgen.build.directory import _write_atomic, cache_root
+from symgen.build.directory import _write_atomic, cache_root, read_trusted, sign, verify
 from symgen.errors import CompilerNotFoundError
 
 
@@ -87,6 +87,28 @@ def _probe_simd(cc, flags):
     return 8 if "__AVX512F__" in macros else 4 if "__AVX__" in macros else 2
 
 
+def _record_payload(tc: dict) -> bytes:
+    return json.dumps({k: tc[k] for k in ("cc", "version", "flags", "simd")}, sort_keys=True).encode()
+
+
+def _load_record(root: Path, f: Path):
+    """The stored toolchain if the record is ours, authentic (its HMAC verifies: a
+    planted record could name any program as the compiler) and still valid."""
+    raw = read_trusted(f, 1 << 20)
+    if raw is None:
+        return None
+    try:
+        tc = json.loads(raw)
+        if not verify(root, "toolchain", f.name, _record_payload(tc), tc.get("hmac")):
+            return None
+        if not (os.access(tc["cc"], os.X_OK) and isinstance(tc["flags"], list)
+                and int(tc["simd"]) in (1, 2, 4, 8, 16) and isinstance(tc["version"], str)):
+            return None   # stale: probe again
+        return {k: tc[k] for k in ("cc", "version", "flags", "simd")}
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
 @functools.lru_cache(maxsize=None)
 def toolchain() -> dict:
     """Compiler, flags and SIMD width, probed once and remembered on disk (keyed by
@@ -100,17 +122,14 @@ def toolchain() -> dict:
             ident += [os.path.realpath(path), str(st.st_mtime_ns), str(st.st_size)]
             break
     key = hashlib.sha256("\0".join(ident).encode()).hexdigest()[:16]
-    f = cache_root() / f"toolchain-{key}.json"
-    try:
-        tc = json.loads(f.read_text())
-        if not (os.access(tc["cc"], os.X_OK) and isinstance(tc["flags"], list)
-                and int(tc["simd"]) in (1, 2, 4, 8, 16) and isinstance(tc["version"], str)):
-            raise ValueError("stale or corrupted toolchain record: probe again")
-    except (OSError, ValueError, KeyError, TypeError):
+    root = cache_root()
+    f = root / f"toolchain-{key}.json"
+    tc = _load_record(root, f)
+    if tc is None:
         cc, ver = _probe_compiler()
         flags = _probe_flags(cc)
         tc = {"cc": cc, "version": ver, "flags": flags, "simd": _probe_simd(cc, flags)}
-        _write_atomic(f, json.dumps(tc))
+        _write_atomic(f, json.dumps({**tc, "hmac": sign(root, "toolchain", f.name, _record_payload(tc))}))
     if "-fopenmp" not in tc["flags"]:
         warnings.warn(f"the C compiler {tc['cc']} has no OpenMP support: kernels run "
                       "single-threaded (install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
