@@ -1,0 +1,70 @@
+"""The README's examples run and do what their comments say; the README stays an
+introduction; the documentation speaks to users (no development history)."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text()
+BLOCKS = re.findall(r"```python\n(.*?)```", README, re.S)
+
+
+def _run(block, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an example that writes files writes them here
+    ns = {}
+    exec(compile(block, "README.md", "exec"), ns)
+    return ns
+
+
+def test_readme_has_the_two_examples():
+    assert len(BLOCKS) == 2
+    assert len(README.splitlines()) <= 200
+
+
+def test_readme_integration_example(tmp_path, monkeypatch):
+    ns = _run(BLOCKS[0], tmp_path, monkeypatch)
+    res, k = ns["res"], ns["k"]
+    assert list(res.status) == ["ok", "ok"]
+    # gl4 with Newton to convergence: 4n + 2 evaluations per step, n >= 2 iterations
+    assert np.all(res.evaluations >= 1000 * 10)
+    assert float(np.max(np.abs(ns["drift"]))) < 1e-12
+    assert not np.allclose(ns["res2"].q, res.q)  # the parameter changed the motion
+
+
+def test_readme_render_example(tmp_path, monkeypatch):
+    ns = _run(BLOCKS[1], tmp_path, monkeypatch)
+    img = ns["img"]
+    counts = img.counts()
+    assert img.rgb.shape == (48, 48, 3)
+    assert set(counts) == {"captured", "sky"}  # no failed pixel
+    assert sum(counts.values()) == 48 * 48
+
+
+def test_readme_links_exist():
+    for target in re.findall(r"\]\(([^)#]+)\)", README):
+        if target.startswith("http"):
+            continue
+        assert (ROOT / target).exists(), target
+
+
+HISTORY = [
+    r"this machine",
+    r"How this changed",
+    r"[Ee]arlier (sessions|machine|version)",
+    r"the brief",
+    r"issue's targets",
+    r"this session",
+    r"\bwe measured\b",
+    r"the git history of this file",
+]
+
+
+@pytest.mark.parametrize("path", [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))],
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_documentation_has_no_development_history(path):
+    text = path.read_text()
+    for pattern in HISTORY:
+        assert not re.search(pattern, text), f"{path.name}: {pattern!r}"
