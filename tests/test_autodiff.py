@@ -1,7 +1,6 @@
 """Autodiff mode (dual numbers, templates/sg_dual.h) against symbolic mode and
 against sympy's own derivatives. Kernels are compiled once per session (the
 conftest cache), and the ones a group of tests needs are built two at a time."""
-import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -25,22 +24,9 @@ DERIV_SCHEME = "rk4"    # derivatives do not depend on the scheme; rk4 compiles 
 
 def _in_two_threads(fn, items):
     """map fn over items with two threads: the compiler runs in a subprocess, so
-    code generation of one kernel overlaps compilation of another.
-    build.cache_root() probes the cache directory with a file named after the
-    process id only, so concurrent calls race; it is serialised here."""
-    lock = threading.Lock()
-    original = build.cache_root
-
-    def cache_root():
-        with lock:
-            return original()
-
-    build.cache_root = cache_root
-    try:
-        with ThreadPoolExecutor(max_workers=2) as ex:
-            return list(ex.map(fn, items))
-    finally:
-        build.cache_root = original
+    code generation of one kernel overlaps compilation of another."""
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        return list(ex.map(fn, items))
 
 
 def _prebuild(get_kernel, keys):

@@ -2,7 +2,6 @@
 single-threaded worker processes: tiles and frames give the local render bit for
 bit, kernels travel as source and are built once per worker, a worker killed
 mid-render loses no tile, and the core never imports dask."""
-import inspect
 import os
 import signal
 import subprocess
@@ -13,12 +12,13 @@ import threading
 import numpy as np
 import pytest
 
-distributed = pytest.importorskip("distributed")
-import dask  # noqa: E402
+# dask is part of the test extra: without it these tests fail (an ImportError), they do not skip
+import dask
+import distributed
 
-import symgen  # noqa: E402
-from symgen.render import distributed as sgd  # noqa: E402
-from symgen.errors import InputError  # noqa: E402
+import symgen
+from symgen.render import distributed as sgd
+from symgen.errors import InputError
 
 FIELDS = ("rgb", "status", "exit", "energy_error", "evaluations")
 
@@ -125,8 +125,6 @@ def test_cli_scheduler(client, tmp_path):
     with sgd.client_for(None) as none:
         assert none is None
     from symgen import cli
-    if "--scheduler" not in inspect.getsource(cli):
-        pytest.skip("symgen/cli.py has no --scheduler option yet")
     out = tmp_path / "bh.png"
     assert cli.main(["render", "schwarzschild", "--size", "16x16", "-q", "-o", str(out),
                      "--scheduler", client.scheduler.address]) == 0

@@ -268,9 +268,6 @@ def test_same_ray_in_symbolic_and_autodiff_mode():
     the same outcome and step counts, end points within 1e-12 of the sky radius
     (measured 6.6e-12 absolute on R = 1000, 6.6e-15 relative: round-off of two
     different derivative codes, amplified along the ray)."""
-    ok, why = bench.autodiff_available()
-    if not ok:
-        pytest.skip(f"autodiff mode is not available yet: {why}")
     sc = scenes.schwarzschild(rg=RG)
     origins, d, _ = bench.impact_rays(sc, BC * np.array([1.05, 2.0, 5.0]), np.array([0.0, 0.7, 2.0]))
     a = symgen.trace(sc, origins, d, scheme="gl4", mode="symbolic")

@@ -48,7 +48,10 @@ def test_readme_example(readme_ham):
 def test_single_state_gives_scalars(readme_ham):
     k = symgen.compile(readme_ham[0], scheme="gl4")
     r = k.integrate([0.1, 0.2], [0.0, 0.1], dt=0.01, steps=10)
-    assert r.q.shape == (2,) and r.status == "ok" and int(r.evaluations) == int(r.evaluations)
+    assert r.q.shape == (2,) and r.p.shape == (2,) and r.status == "ok"
+    # gl4 with Newton to convergence: 4n + 2 evaluations a step, n >= 1 iterations a solve
+    assert r.evaluations.shape == () and int(r.evaluations) >= 10 * 6
+    assert int(r.evaluations) == 4 * int(r.newton_iterations) + 2 * 10
     assert isinstance(k.energy([0.1, 0.2], [0.0, 0.1]), float)
 
 

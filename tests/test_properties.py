@@ -6,7 +6,6 @@ points, give the same value, gradient and Hessian in the generated C
 Domains are kept valid by construction (log and fractional powers of 1 + u^2,
 asin of 0.9 tanh(u), ...); points near a kink of Abs, sign, Min, Max or
 Piecewise, and examples whose values overflow, are rejected."""
-import functools
 
 import numpy as np
 import pytest
@@ -94,26 +93,10 @@ def _kernel(expr, mode):
     return _kernels[key]
 
 
-@functools.lru_cache(maxsize=None)
-def _autodiff_problem():
-    """None if autodiff mode works, else why not."""
-    try:
-        import symgen.codegen.autodiff  # noqa: F401
-        k = _kernel(p0**2 / 2 + sp.cos(q0) + q1 * p1, "autodiff")
-        dq, dp = k.derivatives([[0.3, 0.1]], [[0.5, -0.2]], hessian=False)
-        if not np.allclose(np.r_[dq[0], dp[0]], [-np.sin(0.3), -0.2, 0.5, 0.1]):
-            return "autodiff mode gives wrong derivatives on a trivial H"
-    except Exception as e:   # noqa: BLE001 - any failure means: not ready
-        return f"symgen.codegen.autodiff is not usable: {type(e).__name__}: {e}"
-    return None
-
-
 MODES = ["symbolic", "autodiff"]
 
 
 def _check(expr, mode, seed):
-    if mode == "autodiff" and _autodiff_problem():
-        pytest.skip(_autodiff_problem())
     note(f"H = {expr}")
     rng = np.random.default_rng(seed)
     n = 3
