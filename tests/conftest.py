@@ -1,11 +1,17 @@
 """Shared fixtures: one kernel per (Hamiltonian, scheme, mode) per test session,
-built in a private cache directory so that the suite also tests cold builds."""
+built in a private cache directory so that the suite also tests cold builds. The
+directory is removed at the end of the session (unless $SYMGEN_CACHE_DIR chose it)."""
+
 import os
+import shutil
 import tempfile
 
 import pytest
 
-os.environ.setdefault("SYMGEN_CACHE_DIR", tempfile.mkdtemp(prefix="symgen-test-cache-"))
+_OWN_CACHE = None
+if not os.environ.get("SYMGEN_CACHE_DIR"):
+    _OWN_CACHE = tempfile.mkdtemp(prefix="symgen-test-cache-")
+    os.environ["SYMGEN_CACHE_DIR"] = _OWN_CACHE
 
 import symgen  # noqa: E402
 from symgen import models  # noqa: E402
@@ -36,3 +42,11 @@ def get_kernel():
 @pytest.fixture(scope="session")
 def get_ham():
     return ham
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _remove_own_cache():
+    """The session's kernel cache (about 11 MB) does not outlive the session."""
+    yield
+    if _OWN_CACHE:
+        shutil.rmtree(_OWN_CACHE, ignore_errors=True)
