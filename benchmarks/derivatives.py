@@ -22,6 +22,7 @@ loop. Without --quick a last table gives the seconds to generate each header
 counts of the generated code (Kernel.flops, see symgen/codegen/autodiff.py for the
 counting rule of the dual code and symgen/codegen/cprint.py for the symbolic one).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,11 +40,11 @@ import sympy as sp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import symgen  # noqa: E402
-from symgen import build, models  # noqa: E402
-from symgen.integrators.registry import get as get_scheme  # noqa: E402
-from symgen.runtime import kernel as kernel_mod  # noqa: E402
-from symgen.codegen.generate import generate  # noqa: E402
+import symgen
+from symgen import build, models
+from symgen.codegen.generate import generate
+from symgen.integrators.registry import get as get_scheme
+from symgen.runtime import kernel as kernel_mod
 
 
 def fpu_chain(n=8, beta=1.0):
@@ -53,7 +54,7 @@ def fpu_chain(n=8, beta=1.0):
     p = sp.symbols(f"p0:{n}")
     b = sp.Symbol("beta")
     ext = (0,) + q + (0,)
-    V = sum((ext[i + 1] - ext[i])**2 / 2 + b * (ext[i + 1] - ext[i])**4 / 4 for i in range(n + 1))
+    V = sum((ext[i + 1] - ext[i]) ** 2 / 2 + b * (ext[i + 1] - ext[i]) ** 4 / 4 for i in range(n + 1))
     return symgen.Hamiltonian(sum(pi**2 for pi in p) / 2 + V, q, p, params={b: beta}, name="fpu8")
 
 
@@ -69,7 +70,7 @@ def cases():
 def points(ham, n, rng):
     q = rng.uniform(-1, 1, (n, ham.dim))
     p = rng.uniform(-1, 1, (n, ham.dim))
-    if ham.name == "schwarzschild":          # r in [3, 30]
+    if ham.name == "schwarzschild":  # r in [3, 30]
         u = rng.normal(size=(n, 3))
         q[:, :3] = u / np.linalg.norm(u, axis=1)[:, None] * rng.uniform(3, 30, (n, 1))
     return q, p
@@ -122,8 +123,9 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=None)
     ap.add_argument("--scheme", default="gl4", help="scheme compiled into the kernels (default gl4)")
-    ap.add_argument("--build-scheme", default="s2",
-                    help="scheme for the generation/compile time table (default s2: H, HA, HB)")
+    ap.add_argument(
+        "--build-scheme", default="s2", help="scheme for the generation/compile time table (default s2: H, HA, HB)"
+    )
     args = ap.parse_args(argv)
     n = args.points or (20000 if args.quick else 100000)
     repeats = args.repeats or (3 if args.quick else 11)
@@ -133,22 +135,25 @@ def main(argv=None):
     print("# derivative evaluation cost, symbolic vs autodiff mode")
     print(f"# CPU: {cpu_model()}, {os.cpu_count()} cores (one thread used)")
     print(f"# compiler: {ccver}; flags: {' '.join(build.base_flags())}")
-    print(f"# {n} points per call, median of {repeats} calls, wall time per point, "
-          f"nothing subtracted; scheme {args.scheme}")
+    print(
+        f"# {n} points per call, median of {repeats} calls, wall time per point, "
+        f"nothing subtracted; scheme {args.scheme}"
+    )
     print()
-    header = ("| Hamiltonian | d | mode | gradient ns | grad+Hessian ns | gradient ns, C loop "
-              "| grad+Hessian ns, C loop | flops gradient | flops grad+Hessian |")
+    header = (
+        "| Hamiltonian | d | mode | gradient ns | grad+Hessian ns | gradient ns, C loop "
+        "| grad+Hessian ns, C loop | flops gradient | flops grad+Hessian |"
+    )
     print(header)
     print("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     ratios = []
     for label, ham in cases():
         q, p = points(ham, n, rng)
-        kernels = {mode: symgen.compile(ham, scheme=args.scheme, mode=mode)
-                   for mode in ("symbolic", "autodiff")}
+        kernels = {mode: symgen.compile(ham, scheme=args.scheme, mode=mode) for mode in ("symbolic", "autodiff")}
         calls = {mode: _calls(k, q, p) for mode, k in kernels.items()}
         for fns in calls.values():
             for fn in fns.values():
-                fn()                                  # warm up: page in library and buffers
+                fn()  # warm up: page in library and buffers
         # interleave the modes so that a change of machine load hits both alike
         times = {mode: {key: [] for key in fns} for mode, fns in calls.items()}
         for _ in range(repeats):
@@ -160,13 +165,17 @@ def main(argv=None):
             fl = k.flops[0]
             t = {key: statistics.median(v) / n * 1e9 for key, v in times[mode].items()}
             res[mode] = (t["grad"], t["hess"], fl["grad"], fl["grad"] + fl["hess"], t["grad_c"], t["hess_c"])
-            print(f"| {label} | {ham.dim} | {mode} | {t['grad']:.1f} | {t['hess']:.1f} "
-                  f"| {t['grad_c']:.1f} | {t['hess_c']:.1f} | {fl['grad']} | {fl['grad'] + fl['hess']} |")
+            print(
+                f"| {label} | {ham.dim} | {mode} | {t['grad']:.1f} | {t['hess']:.1f} "
+                f"| {t['grad_c']:.1f} | {t['hess_c']:.1f} | {fl['grad']} | {fl['grad'] + fl['hess']} |"
+            )
         s, a = res["symbolic"], res["autodiff"]
         ratios.append((label, a[0] / s[0], a[1] / s[1], a[4] / s[4], a[5] / s[5], a[2] / s[2], a[3] / s[3]))
     print()
-    print("| Hamiltonian | time gradient | time grad+Hessian | time gradient, C loop "
-          "| time grad+Hessian, C loop | flops gradient | flops grad+Hessian |")
+    print(
+        "| Hamiltonian | time gradient | time grad+Hessian | time gradient, C loop "
+        "| time grad+Hessian, C loop | flops gradient | flops grad+Hessian |"
+    )
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for label, *r in ratios:
         print(f"| {label} | " + " | ".join(f"{x:.2f}" for x in r) + " |")
@@ -180,8 +189,7 @@ def main(argv=None):
 def build_times(scheme_name):
     """Seconds to generate the header (sympy) and to compile it (cold cache)."""
     sch = get_scheme(scheme_name)
-    print(f"# time to a kernel for scheme {scheme_name} (parts {list(sch.parts)}), "
-          "one run each, empty cache")
+    print(f"# time to a kernel for scheme {scheme_name} (parts {list(sch.parts)}), one run each, empty cache")
     print("| Hamiltonian | mode | generate s | compile s |")
     print("| --- | --- | ---: | ---: |")
     old = os.environ.get("SYMGEN_CACHE_DIR")

@@ -75,6 +75,7 @@ minute once the kernels are cached): 100 rays, fixed settings (no bisection;
 the accuracy is still checked), 1 round, a 40x40 render; peers whose package
 is missing (heyoka, scipy) are skipped with a message.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -100,8 +101,7 @@ sys.path.insert(0, str(HERE.parent))
 
 import symgen  # noqa: E402
 from symgen import scenes  # noqa: E402
-from symgen.tools import bench
-from symgen.tools import exact
+from symgen.tools import bench, exact
 from symgen.tracing import trace as tracing
 
 RG = 1.0
@@ -113,8 +113,16 @@ SEED = 1
 # settings used by --quick and --no-tune (the results of a tuning run of this
 # script on the development machine, rounded down to a safe side; a run
 # without --no-tune re-tunes and prints its own)
-PRESET = {"symgen-gl4": 0.03, "symgen-gl6": 0.32, "symgen-gl8": 0.8, "symgen-fastest": ("gl8", 1e-9, 0.75),
-          "heyoka": 5e-13, "scipy": 1.5e-8, "numpy": 0.026, "c-rk4": 0.008}
+PRESET = {
+    "symgen-gl4": 0.03,
+    "symgen-gl6": 0.32,
+    "symgen-gl8": 0.8,
+    "symgen-fastest": ("gl8", 1e-9, 0.75),
+    "heyoka": 5e-13,
+    "scipy": 1.5e-8,
+    "numpy": 0.026,
+    "c-rk4": 0.008,
+}
 
 
 def default_label(scene):
@@ -156,6 +164,7 @@ def exact_sweeps(L):
     chunks = np.array_split(L, min(len(L), os.cpu_count() or 1))
     if len(chunks) > 1:
         import multiprocessing as mp
+
         with mp.get_context("fork").Pool(len(chunks)) as pool:
             out = np.concatenate(pool.map(_sweep_chunk, chunks))
     else:
@@ -219,8 +228,7 @@ class SymgenPeer:
 
     def trace(self, rays, threads=None, idx=None):
         o, d = (rays.origins, rays.directions) if idx is None else (rays.origins[idx], rays.directions[idx])
-        r = symgen.trace(self.scene, o, d, scheme=self.scheme, dt=self.dt, threads=threads,
-                         newton_tol=self.newton_tol)
+        r = symgen.trace(self.scene, o, d, scheme=self.scheme, dt=self.dt, threads=threads, newton_tol=self.newton_tol)
         self.last = r
         return np.where((r.status == "sky")[:, None], r.position, np.nan)
 
@@ -241,9 +249,16 @@ class SymgenKernelPeer:
 
     def trace(self, rays, threads=None, idx=None):
         q, p = (rays.q0, rays.p0) if idx is None else (rays.q0[idx], rays.p0[idx])
-        r = self.kernel.trace(q, p, dt=self.dt, max_steps=self.scene.max_steps,
-                              params=self.params, threads=threads, newton_tol=self.newton_tol,
-                              solver="fixed_point")
+        r = self.kernel.trace(
+            q,
+            p,
+            dt=self.dt,
+            max_steps=self.scene.max_steps,
+            params=self.params,
+            threads=threads,
+            newton_tol=self.newton_tol,
+            solver="fixed_point",
+        )
         self.last = r
         sky = (r.status == "event") & (r.info["event"] == 0)
         return np.where(sky[:, None], r.q[:, :3], np.nan)
@@ -251,6 +266,7 @@ class SymgenKernelPeer:
 
 class CRK4Peer:
     """benchmarks/peer_rk4.c, compiled here with the system cc."""
+
     CDEF = """
     int peer_rk4_openmp(void);
     int peer_rk4_flops_rhs(void);
@@ -262,6 +278,7 @@ class CRK4Peer:
 
     def __init__(self, eps=None):
         import cffi
+
         src = (HERE / "peer_rk4.c").read_text()
         cc = os.environ.get("CC", "cc")
         flags = ["-O3", "-march=native", "-fopenmp", "-shared", "-fPIC"]
@@ -291,9 +308,19 @@ class CRK4Peer:
         nrhs = np.zeros(n, dtype=np.int64)
         status = np.zeros(n, dtype=np.int32)
         f = self.ffi.from_buffer
-        self.lib.peer_rk4_trace(n, f("double[]", y0), RG, R_SKY, self.eps, max_steps, threads or 2,
-                                f("double[]", out), f("long[]", steps), f("long[]", nrhs),
-                                f("int[]", status))
+        self.lib.peer_rk4_trace(
+            n,
+            f("double[]", y0),
+            RG,
+            R_SKY,
+            self.eps,
+            max_steps,
+            threads or 2,
+            f("double[]", out),
+            f("long[]", steps),
+            f("long[]", nrhs),
+            f("int[]", status),
+        )
         self.last = {"steps": steps, "rhs": nrhs, "status": status}
         return np.where((status == 1)[:, None], out[:, :3], np.nan)
 
@@ -325,7 +352,7 @@ class NumpyRK4Peer:
     def _locate(self, Y0, h, target):
         """Fraction th of the step with r(th) = target (Illinois regula falsi, all
         the crossing rays at once); returns the states there."""
-        r = lambda Y: np.sqrt(Y[0]**2 + Y[1]**2 + Y[2]**2)
+        r = lambda Y: np.sqrt(Y[0] ** 2 + Y[1] ** 2 + Y[2] ** 2)
         lo, hi = np.zeros(Y0.shape[1]), np.ones(Y0.shape[1])
         glo = r(Y0) - target
         best = self._step(Y0, h)
@@ -353,7 +380,7 @@ class NumpyRK4Peer:
 
     def trace(self, rays, threads=None, idx=None, max_steps=100_000):
         q, p = (rays.q0, rays.p0) if idx is None else (rays.q0[idx], rays.p0[idx])
-        Y = np.hstack([q, p]).T.copy()            # (6, n)
+        Y = np.hstack([q, p]).T.copy()  # (6, n)
         n = Y.shape[1]
         alive = np.arange(n)
         out = np.full((n, 6), np.nan)
@@ -363,7 +390,7 @@ class NumpyRK4Peer:
             if alive.size == 0:
                 break
             Y1 = self._step(Y, h)
-            r1 = np.sqrt(Y1[0]**2 + Y1[1]**2 + Y1[2]**2)
+            r1 = np.sqrt(Y1[0] ** 2 + Y1[1] ** 2 + Y1[2] ** 2)
             sky, hole = r1 >= R_SKY, r1 <= RG
             ended = sky | hole
             if np.any(ended):
@@ -371,7 +398,7 @@ class NumpyRK4Peer:
                     if np.any(sel):
                         out[alive[sel]] = self._locate(Y[:, sel], h, target).T
                         if target == RG:
-                            out[alive[sel], :3] = np.nan   # not on the sky
+                            out[alive[sel], :3] = np.nan  # not on the sky
                 steps[alive[ended]] = k + 1
                 Y, alive = Y1[:, ~ended], alive[~ended]
             else:
@@ -386,6 +413,7 @@ class ScipyPeer:
 
     def __init__(self, scene, rtol=None):
         from scipy.integrate import solve_ivp
+
         self.solve_ivp = solve_ivp
         args, rhs, _ = hamilton_equations(scene)
         f = sp.lambdify(args, rhs, modules="math", cse=True)
@@ -393,10 +421,12 @@ class ScipyPeer:
 
         def sky(s, y):
             return y[0] * y[0] + y[1] * y[1] + y[2] * y[2] - R_SKY * R_SKY
+
         sky.terminal, sky.direction = True, 1
 
         def hole(s, y):
             return y[0] * y[0] + y[1] * y[1] + y[2] * y[2] - RG * RG
+
         hole.terminal, hole.direction = True, -1
         self.events = [sky, hole]
         self.rtol = rtol
@@ -408,8 +438,9 @@ class ScipyPeer:
         nfev = np.zeros(len(ids), dtype=np.int64)
         for j, i in enumerate(ids):
             y0 = np.concatenate([rays.q0[i], rays.p0[i]])
-            sol = self.solve_ivp(self.fun, (0.0, 1e4), y0, method="DOP853", rtol=self.rtol,
-                                 atol=self.rtol, events=self.events)
+            sol = self.solve_ivp(
+                self.fun, (0.0, 1e4), y0, method="DOP853", rtol=self.rtol, atol=self.rtol, events=self.events
+            )
             nfev[j] = sol.nfev
             if sol.status == 1 and len(sol.y_events[0]):
                 out[j] = sol.y_events[0][0][:3]
@@ -422,6 +453,7 @@ class HeyokaPeer:
 
     def __init__(self, scene, tol=None, batch=None, compact_mode=True):
         import heyoka as hy
+
         self.hy = hy
         ham = scene.traced
         K = ham.expr.subs(dict(ham.params))
@@ -446,8 +478,9 @@ class HeyokaPeer:
         hy = self.hy
         evs = [hy.t_event_batch(self.r2 - R_SKY * R_SKY), hy.t_event_batch(self.r2 - RG * RG)]
         t0 = time.perf_counter()
-        self.ta = hy.taylor_adaptive_batch(self.sys, state=np.zeros((6, self.batch)), t_events=evs,
-                                           tol=tol, compact_mode=self.compact_mode)
+        self.ta = hy.taylor_adaptive_batch(
+            self.sys, state=np.zeros((6, self.batch)), t_events=evs, tol=tol, compact_mode=self.compact_mode
+        )
         self.jit_seconds[tol] = time.perf_counter() - t0
         self.tol = tol
         self.order = self.ta.order
@@ -481,7 +514,7 @@ class HeyokaPeer:
                 if lane[l] < 0:
                     continue
                 code = int(res[0])
-                if -1000 < code < 0:            # terminal event -(k + 1)
+                if -1000 < code < 0:  # terminal event -(k + 1)
                     status[lane[l]] = -code
                     out[lane[l]] = st[:, l]
                     lane[l] = -1
@@ -504,8 +537,10 @@ class HeyokaPeer:
             parts = np.array_split(np.arange(len(Y)), threads)
             outs = [np.full((len(pp), 6), np.nan) for pp in parts]
             sts = [np.full(len(pp), -1) for pp in parts]
-            ths = [threading.Thread(target=self._run, args=(self._copies[k], Y[pp], outs[k], sts[k]))
-                   for k, pp in enumerate(parts)]
+            ths = [
+                threading.Thread(target=self._run, args=(self._copies[k], Y[pp], outs[k], sts[k]))
+                for k, pp in enumerate(parts)
+            ]
             for t in ths:
                 t.start()
             for t in ths:
@@ -533,9 +568,10 @@ def tune(name, peer, rays, setter, start, iters, idx=None, threads=None, grow=2.
         hist.append((v, e))
         log(f"  {name}: {v:.6g} -> max error {e:.3g}")
         return e
+
     good, bad = None, None
     v = start
-    for _ in range(12):                   # bracket
+    for _ in range(12):  # bracket
         if err(v) <= TARGET:
             good = v
             if bad is not None:
@@ -582,8 +618,9 @@ def loadavg():
 def _simd_width():
     try:
         from symgen import build
+
         return build.simd_width()
-    except Exception:   # noqa: BLE001 - informational only
+    except Exception:
         return None
 
 
@@ -628,8 +665,10 @@ def breakdown(scene, rays, P):
     against one scalar call of the generated gradient."""
     out = {}
     params = {str(k): v for k, v in scene.traced.params.items()}
-    for full, only in ((default_label(scene), "symgen default, Kernel.trace only"),
-                       ("symgen fastest", "symgen fastest, Kernel.trace only")):
+    for full, only in (
+        (default_label(scene), "symgen default, Kernel.trace only"),
+        ("symgen fastest", "symgen fastest, Kernel.trace only"),
+    ):
         if full not in P or only not in P:
             continue
         f, k = P[full], P[only]
@@ -637,22 +676,30 @@ def breakdown(scene, rays, P):
         kern = tracing.scene_kernel(scene, sch, "symbolic")
         ns_scalar = scalar_gradient_ns(kern, params)
         g = k["gradient_evaluations_per_ray"]
-        entry = {"scheme": sch, "dt": k["dt"], "gradient_evaluations_per_ray": g,
-                 "steps_per_ray": k["steps_per_ray"], "iterations_per_step": k["iterations_per_step"],
-                 "scalar_gradient_ns": ns_scalar, "grad_flops": k["grad_flops"]}
+        entry = {
+            "scheme": sch,
+            "dt": k["dt"],
+            "gradient_evaluations_per_ray": g,
+            "steps_per_ray": k["steps_per_ray"],
+            "iterations_per_step": k["iterations_per_step"],
+            "scalar_gradient_ns": ns_scalar,
+            "grad_flops": k["grad_flops"],
+        }
         for th in (1, 2):
             tf, tk = 1 / f[f"rays_per_second_{th}t"], 1 / k[f"rays_per_second_{th}t"]
             entry[f"us_per_ray_trace_{th}t"] = tf * 1e6
             entry[f"us_per_ray_kernel_{th}t"] = tk * 1e6
             entry[f"python_share_{th}t"] = max(0.0, 1 - tk / tf)
-            entry[f"ns_per_gradient_in_kernel_{th}t"] = tk * th / g * 1e9   # per core
+            entry[f"ns_per_gradient_in_kernel_{th}t"] = tk * th / g * 1e9  # per core
         entry["scalar_gradients_per_ray_us"] = g * ns_scalar / 1e3
         out[full] = entry
-        log(f"{full}: {g:.0f} gradient evaluations/ray ({k['steps_per_ray']:.0f} steps x "
+        log(
+            f"{full}: {g:.0f} gradient evaluations/ray ({k['steps_per_ray']:.0f} steps x "
             f"{g / k['steps_per_ray']:.1f}); kernel {entry['ns_per_gradient_in_kernel_1t']:.1f} ns per "
             f"gradient (1 thread, all included) vs {ns_scalar:.1f} ns for one scalar gradient call; "
             f"Python around the kernel: {100 * entry['python_share_1t']:.0f}% (1t), "
-            f"{100 * entry['python_share_2t']:.0f}% (2t) of symgen.trace")
+            f"{100 * entry['python_share_2t']:.0f}% (2t) of symgen.trace"
+        )
     return out
 
 
@@ -679,8 +726,9 @@ def clock_ghz(info, given):
     n = 200_000_000
     lib.peer_clock_loop(n // 10)
     ts = [timed(lambda: lib.peer_clock_loop(n)) for _ in range(5)]
-    return n / statistics.median(ts) / 1e9, ("measured: a loop of dependent integer adds, one per cycle "
-                                              f"({n} adds, median of 5)")
+    return n / statistics.median(ts) / 1e9, (
+        f"measured: a loop of dependent integer adds, one per cycle ({n} adds, median of 5)"
+    )
 
 
 def machine():
@@ -689,8 +737,16 @@ def machine():
         out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
         for line in out.splitlines():
             k, _, v = line.partition(":")
-            if k.strip() in ("Model name", "CPU(s)", "Thread(s) per core", "Core(s) per socket",
-                             "Hypervisor vendor", "L2 cache", "L3 cache", "BogoMIPS"):
+            if k.strip() in (
+                "Model name",
+                "CPU(s)",
+                "Thread(s) per core",
+                "Core(s) per socket",
+                "Hypervisor vendor",
+                "L2 cache",
+                "L3 cache",
+                "BogoMIPS",
+            ):
                 info[k.strip()] = v.strip()
             if k.strip() == "Flags":
                 info["avx512f"] = "avx512f" in v.split()
@@ -720,21 +776,29 @@ def thread_scaling(scene, rays, repeats, reps=10):
     for _ in range(repeats):
         for th in (1, 2):
             sc_times[th].append(timed(lambda: sym_default.trace(big, threads=th), sc_cpu[th]))
-    out = {"rays": big.n, "config": f"{default_label(scene)}, symgen.trace",
-           "seconds_1t": sc_times[1], "seconds_2t": sc_times[2],
-           "cpu_seconds_1t": sc_cpu[1], "cpu_seconds_2t": sc_cpu[2],
-           "speedup_medians": statistics.median(sc_times[1]) / statistics.median(sc_times[2]),
-           "speedup_fastest_runs": min(sc_times[1]) / min(sc_times[2]),
-           "rays_per_second_1t": big.n / statistics.median(sc_times[1]),
-           "rays_per_second_2t": big.n / statistics.median(sc_times[2]),
-           "load_start": load0, "load": loadavg(),
-           "cpu_utilisation_1t": statistics.median(c / w for c, w in zip(sc_cpu[1], sc_times[1])),
-           "cpu_utilisation_2t": statistics.median(c / w for c, w in zip(sc_cpu[2], sc_times[2])),
-           # 2 x CPU(1 thread) / CPU(2 threads): the speed-up if each thread had a core to itself
-           "speedup_from_cpu_time": 2 * statistics.median(sc_cpu[1]) / statistics.median(sc_cpu[2])}
-    log(f"symgen default on {big.n} rays: 2 threads / 1 thread = {out['speedup_medians']:.2f}x (medians), "
+    out = {
+        "rays": big.n,
+        "config": f"{default_label(scene)}, symgen.trace",
+        "seconds_1t": sc_times[1],
+        "seconds_2t": sc_times[2],
+        "cpu_seconds_1t": sc_cpu[1],
+        "cpu_seconds_2t": sc_cpu[2],
+        "speedup_medians": statistics.median(sc_times[1]) / statistics.median(sc_times[2]),
+        "speedup_fastest_runs": min(sc_times[1]) / min(sc_times[2]),
+        "rays_per_second_1t": big.n / statistics.median(sc_times[1]),
+        "rays_per_second_2t": big.n / statistics.median(sc_times[2]),
+        "load_start": load0,
+        "load": loadavg(),
+        "cpu_utilisation_1t": statistics.median(c / w for c, w in zip(sc_cpu[1], sc_times[1])),
+        "cpu_utilisation_2t": statistics.median(c / w for c, w in zip(sc_cpu[2], sc_times[2])),
+        # 2 x CPU(1 thread) / CPU(2 threads): the speed-up if each thread had a core to itself
+        "speedup_from_cpu_time": 2 * statistics.median(sc_cpu[1]) / statistics.median(sc_cpu[2]),
+    }
+    log(
+        f"symgen default on {big.n} rays: 2 threads / 1 thread = {out['speedup_medians']:.2f}x (medians), "
         f"{out['speedup_fastest_runs']:.2f}x (fastest runs); the process got {out['cpu_utilisation_1t']:.2f} "
-        f"and {out['cpu_utilisation_2t']:.2f} cores' worth of CPU; load {load0} -> {out['load']}")
+        f"and {out['cpu_utilisation_2t']:.2f} cores' worth of CPU; load {load0} -> {out['load']}"
+    )
     return out
 
 
@@ -746,19 +810,30 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=None, help="timing rounds (default 5; --quick 1)")
     ap.add_argument("--scipy-rays", type=int, default=None, help="rays for scipy (default 50; --quick 10)")
     ap.add_argument("--scipy-repeats", type=int, default=3)
-    ap.add_argument("--render-sizes", default=None, help="square render sizes, comma separated "
-                    "(default 100,1000; --quick 40; '' for none)")
-    ap.add_argument("--threads-only", action="store_true",
-                    help="only symgen's 1 -> 2 thread speed-up on the set tiled 10x (a short run for a quiet moment)")
+    ap.add_argument(
+        "--render-sizes",
+        default=None,
+        help="square render sizes, comma separated (default 100,1000; --quick 40; '' for none)",
+    )
+    ap.add_argument(
+        "--threads-only",
+        action="store_true",
+        help="only symgen's 1 -> 2 thread speed-up on the set tiled 10x (a short run for a quiet moment)",
+    )
     ap.add_argument("--markdown", help="also write the tables as Markdown here")
     ap.add_argument("--no-tune", action="store_true", help="use the preset settings (accuracy still checked)")
     ap.add_argument("--iters", type=int, default=7, help="bisection steps per tuning")
     ap.add_argument("--peers", default="symgen,heyoka,scipy,numpy,c-rk4")
-    ap.add_argument("--peak-ghz", type=float, default=None,
-                    help="clock for the peak rate (default: /proc/cpuinfo 'cpu MHz')")
-    ap.add_argument("--peak-flops-per-cycle", type=float, default=None,
-                    help="DP flops per cycle per core (default: 16 on aarch64, i.e. 4 128-bit FMA "
-                         "pipes as on Neoverse V1/V2; 32 with AVX-512 and 16 with AVX2, 2 FMA units)")
+    ap.add_argument(
+        "--peak-ghz", type=float, default=None, help="clock for the peak rate (default: /proc/cpuinfo 'cpu MHz')"
+    )
+    ap.add_argument(
+        "--peak-flops-per-cycle",
+        type=float,
+        default=None,
+        help="DP flops per cycle per core (default: 16 on aarch64, i.e. 4 128-bit FMA "
+        "pipes as on Neoverse V1/V2; 32 with AVX-512 and 16 with AVX2, 2 FMA units)",
+    )
     args = ap.parse_args(argv)
     quick = args.quick
     n = args.rays or (100 if quick else 2000)
@@ -770,8 +845,16 @@ def main(argv=None):
     tune_on = not (quick or args.no_tune)
     wanted = [p.strip() for p in args.peers.split(",") if p.strip()]
     t_start = time.perf_counter()
-    res = {"machine": machine(), "load_start": loadavg(), "rays": n, "target_rad": TARGET,
-           "quick": quick, "tuned": tune_on, "peers": {}, "skipped": {}}
+    res = {
+        "machine": machine(),
+        "load_start": loadavg(),
+        "rays": n,
+        "target_rad": TARGET,
+        "quick": quick,
+        "tuned": tune_on,
+        "peers": {},
+        "skipped": {},
+    }
     log(f"load average {res['load_start']}")
 
     scene = scenes.schwarzschild(rg=RG)
@@ -787,21 +870,27 @@ def main(argv=None):
         return res
 
     # --- build the peers ---------------------------------------------------------
-    peers = {}        # name -> (peer, setter, start value, threads list, idx)
+    peers = {}  # name -> (peer, setter, start value, threads list, idx)
     sym_default = SymgenPeer(scene)
     peers[default_label(scene)] = dict(peer=sym_default, threads=[1, 2], setting=None)
     if "symgen" in wanted:
         for scheme in ("gl4", "gl6", "gl8"):
             pr = SymgenPeer(scene, scheme, newton_tol=1e-14)
             peers[f"symgen {scheme} tuned"] = dict(
-                peer=pr, threads=[1, 2], setter=lambda v, pr=pr: setattr(pr, "dt", v),
-                start=PRESET[f"symgen-{scheme}"], what="dt")
+                peer=pr,
+                threads=[1, 2],
+                setter=lambda v, pr=pr: setattr(pr, "dt", v),
+                start=PRESET[f"symgen-{scheme}"],
+                what="dt",
+            )
     if "heyoka" in wanted:
         try:
-            import heyoka  # noqa: F401
+            import heyoka
+
             hp = HeyokaPeer(scene)
-            peers["heyoka"] = dict(peer=hp, threads=[1, 2], setter=hp.set_tol, start=PRESET["heyoka"],
-                                   what="tol", grow=10.0)
+            peers["heyoka"] = dict(
+                peer=hp, threads=[1, 2], setter=hp.set_tol, start=PRESET["heyoka"], what="tol", grow=10.0
+            )
             res["heyoka_version"] = heyoka.__version__
         except ImportError as e:
             msg = f"heyoka not installed ({e}): skipped (pip install heyoka)"
@@ -810,9 +899,17 @@ def main(argv=None):
     if "scipy" in wanted:
         try:
             import scipy
+
             sc = ScipyPeer(scene)
-            peers["scipy DOP853"] = dict(peer=sc, threads=[1], setter=lambda v: setattr(sc, "rtol", v),
-                                         start=PRESET["scipy"], what="rtol=atol", idx=sub, grow=10.0)
+            peers["scipy DOP853"] = dict(
+                peer=sc,
+                threads=[1],
+                setter=lambda v: setattr(sc, "rtol", v),
+                start=PRESET["scipy"],
+                what="rtol=atol",
+                idx=sub,
+                grow=10.0,
+            )
             res["scipy_version"] = scipy.__version__
         except ImportError as e:
             msg = f"scipy not installed ({e}): skipped"
@@ -820,14 +917,19 @@ def main(argv=None):
             res["skipped"]["scipy"] = msg
     if "numpy" in wanted:
         npp = NumpyRK4Peer(scene)
-        peers["numpy RK4"] = dict(peer=npp, threads=[1], setter=lambda v: setattr(npp, "dt", v),
-                                  start=PRESET["numpy"], what="dt")
+        peers["numpy RK4"] = dict(
+            peer=npp, threads=[1], setter=lambda v: setattr(npp, "dt", v), start=PRESET["numpy"], what="dt"
+        )
     if "c-rk4" in wanted:
         try:
             cp = CRK4Peer()
-            peers["C RK4 (hand-written)"] = dict(peer=cp, threads=[1, 2],
-                                                 setter=lambda v: setattr(cp, "eps", v),
-                                                 start=PRESET["c-rk4"], what="eps (h = eps r)")
+            peers["C RK4 (hand-written)"] = dict(
+                peer=cp,
+                threads=[1, 2],
+                setter=lambda v: setattr(cp, "eps", v),
+                start=PRESET["c-rk4"],
+                what="eps (h = eps r)",
+            )
             res["c_rk4_compiler"] = cp.compiler
         except (OSError, subprocess.CalledProcessError) as e:
             msg = f"C RK4 not built ({e}): skipped"
@@ -851,8 +953,9 @@ def main(argv=None):
             continue
         if tune_on:
             t0 = time.perf_counter()
-            v, e, hist = tune(name, spec["peer"], rays, spec["setter"], spec["start"], args.iters,
-                              idx=idx, grow=spec.get("grow", 2.0))
+            v, e, hist = tune(
+                name, spec["peer"], rays, spec["setter"], spec["start"], args.iters, idx=idx, grow=spec.get("grow", 2.0)
+            )
             spec.update(setting=v, max_error=e, history=hist, tune_seconds=time.perf_counter() - t0)
         else:
             v = spec["start"]
@@ -869,18 +972,30 @@ def main(argv=None):
         search = []
         log("heyoka: batch size and compact mode at the tuned tol")
         best = None
-        rec = spec["peer"].batch   # heyoka.recommended_simd_size(): 2 on aarch64 (NEON), 8 with AVX-512
+        rec = spec["peer"].batch  # heyoka.recommended_simd_size(): 2 on aarch64 (NEON), 8 with AVX-512
         for B, cm in [(b, False) for b in sorted({rec, 4, 8})] + [(rec, True)]:
-            cand = spec["peer"] if (cm and B == spec["peer"].batch) else HeyokaPeer(scene, tol=tol, batch=B, compact_mode=cm)
+            cand = (
+                spec["peer"]
+                if (cm and B == spec["peer"].batch)
+                else HeyokaPeer(scene, tol=tol, batch=B, compact_mode=cm)
+            )
             e = float(np.max(rays.errors(cand.trace(rays))))
             cpu = []
             ts = [timed(lambda: cand.trace(rays, threads=1), cpu) for _ in range(3)]
-            c = {"batch": B, "compact_mode": cm, "max_error_rad": e, "jit_seconds": cand.jit_seconds[tol],
-                 "taylor_order": cand.order, "rays_per_second_1t": n / statistics.median(ts),
-                 "rays_per_cpu_second_1t": n / statistics.median(cpu)}
+            c = {
+                "batch": B,
+                "compact_mode": cm,
+                "max_error_rad": e,
+                "jit_seconds": cand.jit_seconds[tol],
+                "taylor_order": cand.order,
+                "rays_per_second_1t": n / statistics.median(ts),
+                "rays_per_cpu_second_1t": n / statistics.median(cpu),
+            }
             search.append(c)
-            log(f"  batch {B} compact_mode {cm}: JIT {c['jit_seconds']:.1f} s, max error {e:.3g}, "
-                f"{c['rays_per_second_1t']:.0f} rays/s, {c['rays_per_cpu_second_1t']:.0f} rays/CPU-s (1 thread)")
+            log(
+                f"  batch {B} compact_mode {cm}: JIT {c['jit_seconds']:.1f} s, max error {e:.3g}, "
+                f"{c['rays_per_second_1t']:.0f} rays/s, {c['rays_per_cpu_second_1t']:.0f} rays/CPU-s (1 thread)"
+            )
             if e <= TARGET and (best is None or c["rays_per_cpu_second_1t"] > best[0]["rays_per_cpu_second_1t"]):
                 best = (c, cand)
         res["heyoka_search"] = search
@@ -903,33 +1018,58 @@ def main(argv=None):
             if nt == 1e-14:
                 dt, e = base["setting"], base["max_error"]
             elif tune_on:
-                dt, e, _ = tune(f"symgen {sch} newton_tol {nt:g}", pr, rays,
-                                lambda v, pr=pr: setattr(pr, "dt", v), base["setting"], args.iters,
-                                grow=1.25)
+                dt, e, _ = tune(
+                    f"symgen {sch} newton_tol {nt:g}",
+                    pr,
+                    rays,
+                    lambda v, pr=pr: setattr(pr, "dt", v),
+                    base["setting"],
+                    args.iters,
+                    grow=1.25,
+                )
             else:
                 dt = PRESET["symgen-fastest"][2]
                 e = max_error(pr, rays, lambda v, pr=pr: setattr(pr, "dt", v), dt)
             pr.dt = dt
             cpu = []
             ts = [timed(lambda: pr.trace(rays, threads=1), cpu) for _ in range(1 if quick else 3)]
-            search.append({"scheme": sch, "newton_tol": nt, "dt": dt, "max_error_rad": e,
-                           "rays_per_second_1t": n / statistics.median(ts),
-                           "rays_per_cpu_second_1t": n / statistics.median(cpu)})
-            log(f"  {sch} newton_tol {nt:g} dt {dt:.4g}: max error {e:.3g}, {n / statistics.median(ts):.0f} rays/s, "
-                f"{n / statistics.median(cpu):.0f} rays/CPU-s (1 thread)")
+            search.append(
+                {
+                    "scheme": sch,
+                    "newton_tol": nt,
+                    "dt": dt,
+                    "max_error_rad": e,
+                    "rays_per_second_1t": n / statistics.median(ts),
+                    "rays_per_cpu_second_1t": n / statistics.median(cpu),
+                }
+            )
+            log(
+                f"  {sch} newton_tol {nt:g} dt {dt:.4g}: max error {e:.3g}, {n / statistics.median(ts):.0f} rays/s, "
+                f"{n / statistics.median(cpu):.0f} rays/CPU-s (1 thread)"
+            )
         res["symgen_search"] = search
         ok = [c for c in search if c["max_error_rad"] <= TARGET] or search
         best = max(ok, key=lambda c: c["rays_per_cpu_second_1t"])
         pr = SymgenPeer(scene, best["scheme"], dt=best["dt"], newton_tol=best["newton_tol"])
-        peers["symgen fastest"] = dict(peer=pr, threads=[1, 2], setting=best["dt"], max_error=best["max_error_rad"],
-                                       what=f"{best['scheme']} newton_tol {best['newton_tol']:g} dt")
+        peers["symgen fastest"] = dict(
+            peer=pr,
+            threads=[1, 2],
+            setting=best["dt"],
+            max_error=best["max_error_rad"],
+            what=f"{best['scheme']} newton_tol {best['newton_tol']:g} dt",
+        )
         kp = SymgenKernelPeer(scene, best["scheme"], dt=best["dt"], newton_tol=best["newton_tol"])
         peers["symgen fastest, Kernel.trace only"] = dict(
-            peer=kp, threads=[1, 2], setting=best["dt"], what=peers["symgen fastest"]["what"],
-            max_error=float(np.max(rays.errors(kp.trace(rays)))))
+            peer=kp,
+            threads=[1, 2],
+            setting=best["dt"],
+            what=peers["symgen fastest"]["what"],
+            max_error=float(np.max(rays.errors(kp.trace(rays)))),
+        )
     kd = SymgenKernelPeer(scene)
-    peers["symgen default, Kernel.trace only"] = dict(peer=kd, threads=[1, 2], setting=None,
-                                                     max_error=float(np.max(rays.errors(kd.trace(rays)))))
+    peers["symgen default, Kernel.trace only"] = dict(
+        peer=kd, threads=[1, 2], setting=None, max_error=float(np.max(rays.errors(kd.trace(rays))))
+    )
 
     # --- time, interleaved rounds -------------------------------------------------
     log(f"timing: {repeats} rounds")
@@ -940,8 +1080,9 @@ def main(argv=None):
             if name.startswith("scipy") and rnd >= scipy_repeats:
                 continue
             for th in spec["threads"]:
-                times[(name, th)].append(timed(lambda: spec["peer"].trace(rays, threads=th, idx=spec.get("idx")),
-                                              cpus[(name, th)]))
+                times[(name, th)].append(
+                    timed(lambda: spec["peer"].trace(rays, threads=th, idx=spec.get("idx")), cpus[(name, th)])
+                )
         log(f"  round {rnd + 1}: " + ", ".join(f"{k[0]} x{k[1]} {v[-1]:.3f}s" for k, v in times.items() if v))
 
     # --- per-ray costs (from the last run of each) ----------------------------------
@@ -950,9 +1091,15 @@ def main(argv=None):
         pr = spec["peer"]
         nr = len(spec["idx"]) if spec.get("idx") is not None else n
         label = "default" if spec.get("setting") is None else f"{spec.get('what')} {spec['setting']:.4g}"
-        out = {"setting": spec.get("setting"), "setting_is": spec.get("what", "default"), "label": label,
-               "max_error_rad": spec["max_error"], "rays_timed": nr,
-               "tune_history": spec.get("history"), "tune_seconds": spec.get("tune_seconds")}
+        out = {
+            "setting": spec.get("setting"),
+            "setting_is": spec.get("what", "default"),
+            "label": label,
+            "max_error_rad": spec["max_error"],
+            "rays_timed": nr,
+            "tune_history": spec.get("history"),
+            "tune_seconds": spec.get("tune_seconds"),
+        }
         for th in spec["threads"]:
             ts = times[(name, th)]
             out[f"seconds_{th}t"] = ts
@@ -970,24 +1117,37 @@ def main(argv=None):
             per_iter, per_step = gauss_stage_flops(S, D)
             grad = k.flops[0]["grad"]
             g = float(np.mean(r.evaluations))
-            out.update(scheme=pr.scheme, dt=pr.dt or scene.dt, steps_per_ray=float(np.mean(r.steps)),
-                       gradient_evaluations_per_ray=g,
-                       iterations_per_step=float(np.sum(r.newton_iterations) / np.sum(r.steps)),
-                       grad_flops=grad, flops_per_ray_gradients=g * grad,
-                       flops_per_ray=g * grad + float(np.mean(r.newton_iterations)) * per_iter
-                       + float(np.mean(r.steps)) * per_step,
-                       simd_width=_simd_width())
+            out.update(
+                scheme=pr.scheme,
+                dt=pr.dt or scene.dt,
+                steps_per_ray=float(np.mean(r.steps)),
+                gradient_evaluations_per_ray=g,
+                iterations_per_step=float(np.sum(r.newton_iterations) / np.sum(r.steps)),
+                grad_flops=grad,
+                flops_per_ray_gradients=g * grad,
+                flops_per_ray=g * grad
+                + float(np.mean(r.newton_iterations)) * per_iter
+                + float(np.mean(r.steps)) * per_step,
+                simd_width=_simd_width(),
+            )
         elif isinstance(pr, CRK4Peer):
-            out.update(steps_per_ray=float(np.mean(pr.last["steps"])),
-                       rhs_evaluations_per_ray=float(np.mean(pr.last["rhs"])),
-                       flops_per_ray=pr.flops_per_ray(), openmp=bool(pr.lib.peer_rk4_openmp()))
+            out.update(
+                steps_per_ray=float(np.mean(pr.last["steps"])),
+                rhs_evaluations_per_ray=float(np.mean(pr.last["rhs"])),
+                flops_per_ray=pr.flops_per_ray(),
+                openmp=bool(pr.lib.peer_rk4_openmp()),
+            )
         elif isinstance(pr, NumpyRK4Peer):
             out.update(steps_per_ray=float(np.mean(pr.last["steps"])))
         elif isinstance(pr, ScipyPeer):
             out.update(rhs_evaluations_per_ray=float(np.mean(pr.last["nfev"])))
         elif isinstance(pr, HeyokaPeer):
-            out.update(batch_size=pr.batch, taylor_order=pr.order, compact_mode=pr.compact_mode,
-                       jit_seconds=pr.jit_seconds.get(pr.tol))
+            out.update(
+                batch_size=pr.batch,
+                taylor_order=pr.order,
+                compact_mode=pr.compact_mode,
+                jit_seconds=pr.jit_seconds.get(pr.tol),
+            )
         res["peers"][name] = out
 
     # --- ratios, speed-up, peak --------------------------------------------------------
@@ -998,9 +1158,11 @@ def main(argv=None):
 
     def best_rate(name):
         return max(P[name].get(f"rays_per_second_{th}t") or 0 for th in (1, 2))
+
     sym_names = [k for k in P if k.startswith("symgen")]
-    fastest = "symgen fastest" if "symgen fastest" in P else max(
-        (k for k in sym_names if "only" not in k), key=best_rate)
+    fastest = (
+        "symgen fastest" if "symgen fastest" in P else max((k for k in sym_names if "only" not in k), key=best_rate)
+    )
     res["symgen_fastest"] = fastest
     res["symgen_default"] = default_label(scene)
     ratios = {}
@@ -1009,22 +1171,32 @@ def main(argv=None):
         for name in P:
             if name.startswith("symgen") and "only" not in name:
                 continue
-            r = {"at_2_threads_each_best": best_rate(ref) / best_rate(name),
-                 "at_1_thread_each": rate(ref, 1) / rate(name, 1),
-                 "at_1_thread_each_cpu_time": P[ref]["rays_per_cpu_second_1t"] / P[name]["rays_per_cpu_second_1t"],
-                 "at_2_threads_each_fastest_run": (P[ref].get("rays_per_second_best_2t") or P[ref]["rays_per_second_best_1t"])
-                 / (P[name].get("rays_per_second_best_2t") or P[name]["rays_per_second_best_1t"])}
+            r = {
+                "at_2_threads_each_best": best_rate(ref) / best_rate(name),
+                "at_1_thread_each": rate(ref, 1) / rate(name, 1),
+                "at_1_thread_each_cpu_time": P[ref]["rays_per_cpu_second_1t"] / P[name]["rays_per_cpu_second_1t"],
+                "at_2_threads_each_fastest_run": (
+                    P[ref].get("rays_per_second_best_2t") or P[ref]["rays_per_second_best_1t"]
+                )
+                / (P[name].get("rays_per_second_best_2t") or P[name]["rays_per_second_best_1t"]),
+            }
             ratios[ref][name] = r
     res["ratios"] = ratios
     res["symgen_thread_speedup"] = {k: rate(k, 2) / rate(k, 1) for k in sym_names}
     res["symgen_thread_speedup_fastest_runs"] = {
-        k: P[k]["rays_per_second_best_2t"] / P[k]["rays_per_second_best_1t"] for k in sym_names}
+        k: P[k]["rays_per_second_best_2t"] / P[k]["rays_per_second_best_1t"] for k in sym_names
+    }
     ghz, clock_from = clock_ghz(res["machine"], args.peak_ghz)
     fpc, fpc_from = peak_flops_per_cycle(args.peak_flops_per_cycle)
     cores = os.cpu_count() or 1
     peak = ghz * 1e9 * fpc * cores
-    res["peak"] = {"ghz": ghz, "flops_per_cycle_per_core": fpc, "cores": cores, "gflops": peak / 1e9,
-                   "assumption": f"{fpc_from}; clock: {clock_from}"}
+    res["peak"] = {
+        "ghz": ghz,
+        "flops_per_cycle_per_core": fpc,
+        "cores": cores,
+        "gflops": peak / 1e9,
+        "assumption": f"{fpc_from}; clock: {clock_from}",
+    }
     for name, out in P.items():
         if out.get("flops_per_ray"):
             for th in (1, 2):
@@ -1044,17 +1216,23 @@ def main(argv=None):
     res["renders"] = []
     cam0 = scene.camera
     for s in sizes:
-        cam = symgen.Camera(position=cam0.position, look_at=cam0.look_at, up=cam0.up,
-                            fov_deg=cam0.fov_deg, width=s, height=s)
+        cam = symgen.Camera(
+            position=cam0.position, look_at=cam0.look_at, up=cam0.up, fov_deg=cam0.fov_deg, width=s, height=s
+        )
         sc_s = scene.with_camera(cam)
         log(f"render {s}x{s} ...")
         t0 = time.perf_counter()
         img = symgen.render(sc_s)
         sec = time.perf_counter() - t0
         st, cnt = np.unique(img.status, return_counts=True)
-        entry = {"size": f"{s}x{s}", "seconds": sec, "rays_per_second": s * s / sec,
-                 "status": {str(a): int(b) for a, b in zip(st, cnt)},
-                 "mean_evaluations_per_pixel": float(np.mean(img.evaluations)), "load": loadavg()}
+        entry = {
+            "size": f"{s}x{s}",
+            "seconds": sec,
+            "rays_per_second": s * s / sec,
+            "status": {str(a): int(b) for a, b in zip(st, cnt)},
+            "mean_evaluations_per_pixel": float(np.mean(img.evaluations)),
+            "load": loadavg(),
+        }
         res["renders"].append(entry)
         log(f"  {sec:.2f} s ({s * s / sec:.0f} rays/s), {entry['status']}")
 
@@ -1081,93 +1259,143 @@ def markdown(res):
     """The measured tables, as Markdown (docs/peers.md is written from these)."""
     P = res["peers"]
     ref_d, ref_f = res["symgen_default"], res["symgen_fastest"]
-    L = [f"{res['rays']} rays, max error target {res['target_rad']:g} rad; load average at start "
-         f"{', '.join(f'{x:.2f}' for x in res['load_start'])}, at end {', '.join(f'{x:.2f}' for x in res['load_end'])}.", "",
-         "| peer | tuned setting | max error (rad) | rays timed | rays/s, 1 thread | rays/s, 2 threads "
-         "| rays per CPU-second, 1 thread | CPU use 1t / 2t | symgen default / peer | symgen fastest / peer |",
-         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    L = [
+        f"{res['rays']} rays, max error target {res['target_rad']:g} rad; load average at start "
+        f"{', '.join(f'{x:.2f}' for x in res['load_start'])}, at end {', '.join(f'{x:.2f}' for x in res['load_end'])}.",
+        "",
+        "| peer | tuned setting | max error (rad) | rays timed | rays/s, 1 thread | rays/s, 2 threads "
+        "| rays per CPU-second, 1 thread | CPU use 1t / 2t | symgen default / peer | symgen fastest / peer |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for name, o in P.items():
         rd = res["ratios"].get(ref_d, {}).get(name)
         rf = res["ratios"].get(ref_f, {}).get(name)
-        ratio = lambda r: "-" if r is None else (f"{r['at_2_threads_each_best']:.2f} (1t: {r['at_1_thread_each']:.2f}, "
-                                                 f"CPU: {r['at_1_thread_each_cpu_time']:.2f})")
-        L.append(f"| {name} | {o['label']} | {o['max_error_rad']:.2e} | {o['rays_timed']} "
-                 f"| {_f(o.get('rays_per_second_1t'))} | {_f(o.get('rays_per_second_2t'))} "
-                 f"| {_f(o.get('rays_per_cpu_second_1t'))} "
-                 f"| {_f(o.get('cpu_utilisation_1t'), '{:.2f}')} / {_f(o.get('cpu_utilisation_2t'), '{:.2f}')} "
-                 f"| {ratio(rd)} | {ratio(rf)} |")
+        ratio = lambda r: (
+            "-"
+            if r is None
+            else (
+                f"{r['at_2_threads_each_best']:.2f} (1t: {r['at_1_thread_each']:.2f}, "
+                f"CPU: {r['at_1_thread_each_cpu_time']:.2f})"
+            )
+        )
+        L.append(
+            f"| {name} | {o['label']} | {o['max_error_rad']:.2e} | {o['rays_timed']} "
+            f"| {_f(o.get('rays_per_second_1t'))} | {_f(o.get('rays_per_second_2t'))} "
+            f"| {_f(o.get('rays_per_cpu_second_1t'))} "
+            f"| {_f(o.get('cpu_utilisation_1t'), '{:.2f}')} / {_f(o.get('cpu_utilisation_2t'), '{:.2f}')} "
+            f"| {ratio(rd)} | {ratio(rf)} |"
+        )
     L += ["", "| symgen configuration | 2 threads / 1 thread (medians) | (fastest runs) |", "| --- | --- | --- |"]
     for k, v in res["symgen_thread_speedup"].items():
         L.append(f"| {k} | {v:.2f} | {res['symgen_thread_speedup_fastest_runs'][k]:.2f} |")
     big = res.get("symgen_thread_scaling_big")
     if big:
-        L.append(f"| {big['config']}, {big['rays']} rays | {big['speedup_medians']:.2f} | "
-                 f"{big['speedup_fastest_runs']:.2f} (CPU use {big['cpu_utilisation_1t']:.2f} / "
-                 f"{big['cpu_utilisation_2t']:.2f}; 2 CPU(1t)/CPU(2t) = {big['speedup_from_cpu_time']:.2f}) |")
+        L.append(
+            f"| {big['config']}, {big['rays']} rays | {big['speedup_medians']:.2f} | "
+            f"{big['speedup_fastest_runs']:.2f} (CPU use {big['cpu_utilisation_1t']:.2f} / "
+            f"{big['cpu_utilisation_2t']:.2f}; 2 CPU(1t)/CPU(2t) = {big['speedup_from_cpu_time']:.2f}) |"
+        )
     pk = res["peak"]
-    L += ["", f"Peak assumed: {pk['gflops']:.1f} GFLOP/s = {pk['cores']} cores x {pk['ghz']:.2f} GHz x "
-          f"{pk['flops_per_cycle_per_core']:g} DP flops/cycle.", "",
-          "| peer | flops per ray | GFLOP/s, 1 thread | of 1 core's peak | GFLOP/s, 2 threads | of 2 cores' peak |",
-          "| --- | --- | --- | --- | --- | --- |"]
+    L += [
+        "",
+        f"Peak assumed: {pk['gflops']:.1f} GFLOP/s = {pk['cores']} cores x {pk['ghz']:.2f} GHz x "
+        f"{pk['flops_per_cycle_per_core']:g} DP flops/cycle.",
+        "",
+        "| peer | flops per ray | GFLOP/s, 1 thread | of 1 core's peak | GFLOP/s, 2 threads | of 2 cores' peak |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for name, o in P.items():
         if o.get("flops_per_ray"):
-            L.append(f"| {name} | {o['flops_per_ray']:.0f} | {_f(o.get('gflops_1t'), '{:.2f}')} "
-                     f"| {_f(100 * o['fraction_of_peak_1t'] if o.get('fraction_of_peak_1t') else None, '{:.1f}%')} "
-                     f"| {_f(o.get('gflops_2t'), '{:.2f}')} "
-                     f"| {_f(100 * o['fraction_of_peak_2t'] if o.get('fraction_of_peak_2t') else None, '{:.1f}%')} |")
-    L += ["", "| symgen | gradient evaluations / ray | steps / ray | iterations / step | grad flops "
-          "| ns per gradient in the kernel (1t, all included) | ns per scalar gradient call "
-          "| Python share of symgen.trace (1t / 2t) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+            L.append(
+                f"| {name} | {o['flops_per_ray']:.0f} | {_f(o.get('gflops_1t'), '{:.2f}')} "
+                f"| {_f(100 * o['fraction_of_peak_1t'] if o.get('fraction_of_peak_1t') else None, '{:.1f}%')} "
+                f"| {_f(o.get('gflops_2t'), '{:.2f}')} "
+                f"| {_f(100 * o['fraction_of_peak_2t'] if o.get('fraction_of_peak_2t') else None, '{:.1f}%')} |"
+            )
+    L += [
+        "",
+        "| symgen | gradient evaluations / ray | steps / ray | iterations / step | grad flops "
+        "| ns per gradient in the kernel (1t, all included) | ns per scalar gradient call "
+        "| Python share of symgen.trace (1t / 2t) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for name, b in res.get("breakdown", {}).items():
         label = name if "default" in name else f"{name} ({b['scheme']}, dt {b['dt']:.4g})"
-        L.append(f"| {label} | {b['gradient_evaluations_per_ray']:.0f} "
-                 f"| {b['steps_per_ray']:.0f} | {b['iterations_per_step']:.2f} | {b['grad_flops']} "
-                 f"| {b['ns_per_gradient_in_kernel_1t']:.1f} | {b['scalar_gradient_ns']:.1f} "
-                 f"| {100 * b['python_share_1t']:.0f}% / {100 * b['python_share_2t']:.0f}% |")
+        L.append(
+            f"| {label} | {b['gradient_evaluations_per_ray']:.0f} "
+            f"| {b['steps_per_ray']:.0f} | {b['iterations_per_step']:.2f} | {b['grad_flops']} "
+            f"| {b['ns_per_gradient_in_kernel_1t']:.1f} | {b['scalar_gradient_ns']:.1f} "
+            f"| {100 * b['python_share_1t']:.0f}% / {100 * b['python_share_2t']:.0f}% |"
+        )
     if res.get("renders"):
-        L += ["", f"| render (symgen.render, {res['symgen_default'][16:-1]}, all threads) | seconds | rays/s | load at end |",
-              "| --- | --- | --- | --- |"]
+        L += [
+            "",
+            f"| render (symgen.render, {res['symgen_default'][16:-1]}, all threads) | seconds | rays/s | load at end |",
+            "| --- | --- | --- | --- |",
+        ]
         for r in res["renders"]:
-            L.append(f"| {r['size']} | {r['seconds']:.2f} | {r['rays_per_second']:.0f} "
-                     f"| {', '.join(f'{x:.2f}' for x in r['load'])} |")
+            L.append(
+                f"| {r['size']} | {r['seconds']:.2f} | {r['rays_per_second']:.0f} "
+                f"| {', '.join(f'{x:.2f}' for x in r['load'])} |"
+            )
     return "\n".join(L) + "\n"
 
 
 def report(res):
     P = res["peers"]
     log("")
-    log(f"machine: {res['machine'].get('Model name')}, {res['machine'].get('cores')} cores; "
-        f"load average at start {res['load_start']}, at end {res.get('load_end')}")
-    log(f"{res['rays']} rays, target max error {res['target_rad']:g} rad "
-        f"({'tuned by bisection' if res['tuned'] else 'preset settings'})")
-    hdr = (f"{'peer':36s} {'setting':>34s} {'max err':>9s} {'rays':>5s} {'rays/s 1t':>11s} {'rays/s 2t':>11s}"
-           f" {'rays/CPU-s 1t':>14s} {'CPU use 1t/2t':>14s}")
+    log(
+        f"machine: {res['machine'].get('Model name')}, {res['machine'].get('cores')} cores; "
+        f"load average at start {res['load_start']}, at end {res.get('load_end')}"
+    )
+    log(
+        f"{res['rays']} rays, target max error {res['target_rad']:g} rad "
+        f"({'tuned by bisection' if res['tuned'] else 'preset settings'})"
+    )
+    hdr = (
+        f"{'peer':36s} {'setting':>34s} {'max err':>9s} {'rays':>5s} {'rays/s 1t':>11s} {'rays/s 2t':>11s}"
+        f" {'rays/CPU-s 1t':>14s} {'CPU use 1t/2t':>14s}"
+    )
     log(hdr)
     for name, o in P.items():
         s = o["label"]
         r1 = o.get("rays_per_second_1t")
         r2 = o.get("rays_per_second_2t")
-        log(f"{name:36s} {s:>34s} {o['max_error_rad']:9.2e} {o['rays_timed']:5d} "
+        log(
+            f"{name:36s} {s:>34s} {o['max_error_rad']:9.2e} {o['rays_timed']:5d} "
             f"{(f'{r1:11.1f}' if r1 else ' ' * 11)} {(f'{r2:11.1f}' if r2 else ' ' * 11)}"
             f" {o.get('rays_per_cpu_second_1t', float('nan')):14.1f}"
-            f" {o.get('cpu_utilisation_1t', float('nan')):7.2f}/{o.get('cpu_utilisation_2t', float('nan')):.2f}")
+            f" {o.get('cpu_utilisation_1t', float('nan')):7.2f}/{o.get('cpu_utilisation_2t', float('nan')):.2f}"
+        )
     for ref, rs in res["ratios"].items():
         log(f"ratio {ref} / peer:")
         for name, r in rs.items():
-            log(f"  {name:34s} each at its best threads {r['at_2_threads_each_best']:8.2f}  "
+            log(
+                f"  {name:34s} each at its best threads {r['at_2_threads_each_best']:8.2f}  "
                 f"1 thread each {r['at_1_thread_each']:8.2f}  (CPU time {r['at_1_thread_each_cpu_time']:8.2f})  "
-                f"fastest runs {r['at_2_threads_each_fastest_run']:8.2f}")
+                f"fastest runs {r['at_2_threads_each_fastest_run']:8.2f}"
+            )
     for k, v in res["symgen_thread_speedup"].items():
-        log(f"{k}: 2 threads / 1 thread = {v:.2f}x (medians), "
-            f"{res['symgen_thread_speedup_fastest_runs'][k]:.2f}x (fastest runs)")
+        log(
+            f"{k}: 2 threads / 1 thread = {v:.2f}x (medians), "
+            f"{res['symgen_thread_speedup_fastest_runs'][k]:.2f}x (fastest runs)"
+        )
     pk = res["peak"]
-    log(f"peak assumed {pk['gflops']:.1f} GFLOP/s ({pk['cores']} cores x {pk['ghz']:.2f} GHz x "
-        f"{pk['flops_per_cycle_per_core']:g} flops/cycle)")
+    log(
+        f"peak assumed {pk['gflops']:.1f} GFLOP/s ({pk['cores']} cores x {pk['ghz']:.2f} GHz x "
+        f"{pk['flops_per_cycle_per_core']:g} flops/cycle)"
+    )
     for name, o in P.items():
         if o.get("flops_per_ray"):
-            log(f"  {name:32s} {o['flops_per_ray']:10.0f} flops/ray, "
-                + ", ".join(f"{th}t {o[f'gflops_{th}t']:.2f} GFLOP/s = {100 * o[f'fraction_of_peak_{th}t']:.2f}% "
-                            f"of {th} core(s)" for th in (1, 2) if o.get(f"gflops_{th}t")))
+            log(
+                f"  {name:32s} {o['flops_per_ray']:10.0f} flops/ray, "
+                + ", ".join(
+                    f"{th}t {o[f'gflops_{th}t']:.2f} GFLOP/s = {100 * o[f'fraction_of_peak_{th}t']:.2f}% "
+                    f"of {th} core(s)"
+                    for th in (1, 2)
+                    if o.get(f"gflops_{th}t")
+                )
+            )
     for r in res["renders"]:
         log(f"render {r['size']}: {r['seconds']:.2f} s")
     for k, v in res["skipped"].items():

@@ -6,10 +6,19 @@ model (the Hamiltonian) -> integrators (the schemes) -> codegen (derivatives, C
 printing; ``generate``) -> build (compiler, cache) -> runtime (``Kernel``) ->
 tracing (scenes, ``trace``) -> render (images, Dask) -> tools (cost, bench) -> cli.
 """
+
 from symgen._version import __version__
 from symgen.codegen.generate import Generated, generate
-from symgen.errors import (BuildError, CacheError, CompilerNotFoundError, ExpressionTooLargeError,
-                           HamiltonianError, InputError, SymgenError, UnsupportedFunctionError)
+from symgen.errors import (
+    BuildError,
+    CacheError,
+    CompilerNotFoundError,
+    ExpressionTooLargeError,
+    HamiltonianError,
+    InputError,
+    SymgenError,
+    UnsupportedFunctionError,
+)
 from symgen.integrators.registry import schemes
 from symgen.model import builtin as models
 from symgen.model.hamiltonian import Hamiltonian
@@ -23,7 +32,30 @@ from symgen.tracing import scenes
 from symgen.tracing.camera import Camera
 from symgen.tracing.trace import trace
 
-__all__ = ["BuildError", "CacheError", "Camera", "CompilerNotFoundError", "ExpressionTooLargeError", "Generated",
-           "Hamiltonian", "HamiltonianError", "InputError", "Kernel", "Outcome", "Result",
-           "SceneRecipe", "SymgenError", "UnsupportedFunctionError", "__version__", "compile",
-           "cost_report", "generate", "models", "render", "render_many", "scenes", "schemes", "trace"]
+__all__ = [
+    "BuildError",
+    "CacheError",
+    "Camera",
+    "CompilerNotFoundError",
+    "ExpressionTooLargeError",
+    "Generated",
+    "Hamiltonian",
+    "HamiltonianError",
+    "InputError",
+    "Kernel",
+    "Outcome",
+    "Result",
+    "SceneRecipe",
+    "SymgenError",
+    "UnsupportedFunctionError",
+    "__version__",
+    "compile",
+    "cost_report",
+    "generate",
+    "models",
+    "render",
+    "render_many",
+    "scenes",
+    "schemes",
+    "trace",
+]

@@ -1,4 +1,5 @@
 """``python -m symgen``: the same as the ``symgen`` command."""
+
 from symgen.cli import main
 
 raise SystemExit(main())

@@ -1,4 +1,5 @@
 """The `symgen` command."""
+
 from __future__ import annotations
 
 import argparse
@@ -32,33 +33,44 @@ class ProgressBar:
         frac = done / total if total else 1.0
         bar = "#" * int(frac * self.width)
         eta = (now - self.t0) * (1 - frac) / frac if frac > 0 else float("nan")
-        self.stream.write(f"\r[{bar:<{self.width}}] {100 * frac:5.1f}%  {done}/{total} rays  "
-                          f"eta {eta:5.1f} s ")
+        self.stream.write(f"\r[{bar:<{self.width}}] {100 * frac:5.1f}%  {done}/{total} rays  eta {eta:5.1f} s ")
         if done >= total:
             self.stream.write("\n")
         self.stream.flush()
 
 
 def cmd_render(args):
+    from symgen.render.render import render
     from symgen.tracing import scenes as scn
     from symgen.tracing.camera import Camera
-    from symgen.render.render import render
+
     if args.scene in scn.BUILTIN:
         scene = scn.BUILTIN[args.scene](**({"sky": args.sky} if args.sky else {}))
     else:
         from symgen.tracing.scenefile import load_scene
+
         scene = load_scene(args.scene)
     if args.size:
         c = scene.camera
         scene = scene.with_camera(Camera(c.position, c.look_at, c.up, c.fov_deg, *args.size))
     bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar()
-    from symgen.render.distributed import client_for   # imports dask only with --scheduler
+    from symgen.render.distributed import client_for  # imports dask only with --scheduler
+
     with client_for(args.scheduler) as client:
-        img = render(scene, scheme=args.scheme, mode=args.mode, supersample=args.supersample,
-                     threads=args.threads, progress=bar, client=client)
+        img = render(
+            scene,
+            scheme=args.scheme,
+            mode=args.mode,
+            supersample=args.supersample,
+            threads=args.threads,
+            progress=bar,
+            client=client,
+        )
     img.save(args.output)
-    print(f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {img.meta['scheme']} ({args.mode}), "
-          f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items())))
+    print(
+        f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {img.meta['scheme']} ({args.mode}), "
+        f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items()))
+    )
     if args.error_map:
         img.save_error_map(args.error_map)
         print(f"{args.error_map}: energy error map")
@@ -69,24 +81,28 @@ def cmd_render(args):
 
 def cmd_scenes(args):
     from symgen.tracing import scenes as scn
+
     for name, text in scn.describe():
         print(f"{name:14s} {text}")
 
 
 def cmd_generate(args):
     from symgen.tools import examples
+
     for path in examples.write_generated(args.directory, modes=tuple(args.modes)):
         print(path)
 
 
 def cmd_figures(args):
     from symgen.tools import figures
+
     for path in figures.make_all(args.out, size=args.size):
         print(path)
 
 
 def cmd_cache(args):
     from symgen.build import cache as build
+
     if args.action == "info":
         info = build.cache_info()
         print(f"{info['path']}: {info['entries']} kernels, {info['bytes'] / 1e6:.1f} MB")
@@ -119,9 +135,12 @@ def _main(argv):
     r.add_argument("--error-map", help="also write the energy error map (paper Fig. 6) here")
     r.add_argument("--cost-map", help="also write the evaluations-per-pixel map here")
     r.add_argument("-q", "--quiet", action="store_true")
-    r.add_argument("--scheduler", metavar="ADDRESS",
-                   help="render the tiles on a Dask cluster: tcp://HOST:8786, a scheduler file "
-                        "(.json), or local[:N] for N worker processes here (pip install 'symgen[dask]')")
+    r.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="render the tiles on a Dask cluster: tcp://HOST:8786, a scheduler file "
+        "(.json), or local[:N] for N worker processes here (pip install 'symgen[dask]')",
+    )
     r.set_defaults(func=cmd_render)
 
     s = sub.add_parser("scenes", help="list the built-in scenes")
@@ -143,6 +162,7 @@ def _main(argv):
 
     from symgen.tools.bench import add_bench_parser
     from symgen.tools.cost import add_cost_parser
+
     add_cost_parser(sub)
     add_bench_parser(sub)
 

@@ -1,6 +1,7 @@
 """How a trajectory or a ray ended: the one list of outcomes. The C enum of the
 kernels (``SG_OK``, ...) is written from it into every generated header, and the
 names reported in ``Result.status`` come from it."""
+
 from __future__ import annotations
 
 from enum import IntEnum
@@ -11,11 +12,11 @@ import numpy as np
 class Outcome(IntEnum):
     """Outcome codes shared by the C kernels and Python (the value is the C code)."""
 
-    OK = 0              #: integrated to the end (or, for a ray, escaped to its last step)
-    NEWTON_FAILED = 1   #: an implicit solve did not converge: the state is the last good one
-    NON_FINITE = 2      #: a state or derivative became NaN or infinite
-    MAX_STEPS = 3       #: a ray used all its steps without meeting anything
-    EVENT = 4           #: a ray met an object (which one: ``Result.info["event"]``)
+    OK = 0  #: integrated to the end (or, for a ray, escaped to its last step)
+    NEWTON_FAILED = 1  #: an implicit solve did not converge: the state is the last good one
+    NON_FINITE = 2  #: a state or derivative became NaN or infinite
+    MAX_STEPS = 3  #: a ray used all its steps without meeting anything
+    EVENT = 4  #: a ray met an object (which one: ``Result.info["event"]``)
 
     @property
     def label(self) -> str:
@@ -23,7 +24,7 @@ class Outcome(IntEnum):
         return self.name.lower()
 
 
-CANCELLED = "cancelled"   # not traced: the call was interrupted first (code -1)
+CANCELLED = "cancelled"  # not traced: the call was interrupted first (code -1)
 _NAMES = np.array([CANCELLED] + [o.label for o in Outcome])
 
 

@@ -1,6 +1,7 @@
 """Autodiff mode (dual numbers, templates/sg_dual.h) against symbolic mode and
 against sympy's own derivatives. Kernels are compiled once per session (the
 conftest cache), and the ones a group of tests needs are built two at a time."""
+
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -9,17 +10,15 @@ import sympy as sp
 
 import symgen
 from symgen import build, models
-from symgen.codegen import autodiff
+from symgen.codegen import autodiff, cprint
 from symgen.codegen.generate import generate
-from symgen.codegen import cprint
 from symgen.errors import UnsupportedFunctionError
 from symgen.integrators.registry import REGISTRY
 
 MODES = ("symbolic", "autodiff")
-MODELS = ["harmonic", "kepler", "henon_heiles", "optical", "nonseparable_product",
-          "schwarzschild", "mirage"]
+MODELS = ["harmonic", "kepler", "henon_heiles", "optical", "nonseparable_product", "schwarzschild", "mirage"]
 MIRAGE_SCHEMES = ["s2", "gl4", "rk4"]
-DERIV_SCHEME = "rk4"    # derivatives do not depend on the scheme; rk4 compiles fastest
+DERIV_SCHEME = "rk4"  # derivatives do not depend on the scheme; rk4 compiles fastest
 
 
 def _in_two_threads(fn, items):
@@ -50,16 +49,17 @@ def scheme_kernels(get_kernel):
 # (a) derivatives agree between the modes
 # --------------------------------------------------------------------------
 
+
 def _points(name, dim, n, rng):
     q = rng.uniform(-1.5, 1.5, (n, dim))
     p = rng.uniform(-1.5, 1.5, (n, dim))
-    if name == "kepler":                 # away from the singularity at the origin
+    if name == "kepler":  # away from the singularity at the origin
         q += np.sign(q) * 0.3
-    if name == "schwarzschild":          # r in [3, 30], t anything
+    if name == "schwarzschild":  # r in [3, 30], t anything
         u = rng.normal(size=(n, 3))
         q[:, :3] = u / np.linalg.norm(u, axis=1)[:, None] * rng.uniform(3, 30, (n, 1))
         q[:, 3] = rng.uniform(-10, 10, n)
-    if name == "mirage":                 # n(x, y, z) > 0 for z > -1.4
+    if name == "mirage":  # n(x, y, z) > 0 for z > -1.4
         q[:, 2] = rng.uniform(-1.0, 1.0, n)
     return q, p
 
@@ -80,8 +80,11 @@ def test_derivatives_agree_between_modes(model_kernels, name):
     dqs, dps, *hs = ks.derivatives(q, p)
     dqa, dpa, *ha = ka.derivatives(q, p)
     grad_err = _relerr(np.c_[dqa, dpa], np.c_[dqs, dps], n)
-    hess_err = _relerr(np.concatenate([h.reshape(n, -1) for h in ha], axis=1),
-                       np.concatenate([h.reshape(n, -1) for h in hs], axis=1), n)
+    hess_err = _relerr(
+        np.concatenate([h.reshape(n, -1) for h in ha], axis=1),
+        np.concatenate([h.reshape(n, -1) for h in hs], axis=1),
+        n,
+    )
     assert grad_err.max() < 1e-13, grad_err.max()
     assert hess_err.max() < 1e-13, hess_err.max()
 
@@ -102,7 +105,7 @@ def test_flops_have_the_symbolic_keys_and_grow_with_the_order(model_kernels):
         ks, ka = (model_kernels(name, DERIV_SCHEME, mode) for mode in MODES)
         assert set(ka.flops) == set(ks.flops) == {0}
         assert set(ka.flops[0]) == set(ks.flops[0]) == {"H", "grad", "hess"}
-        assert ka.flops[0]["H"] == ks.flops[0]["H"]          # the same plain double code
+        assert ka.flops[0]["H"] == ks.flops[0]["H"]  # the same plain double code
         assert 0 < ka.flops[0]["grad"] < ka.flops[0]["hess"]
 
 
@@ -122,7 +125,7 @@ def test_flop_count_of_a_product_follows_the_documented_rule():
     # q^5 (d = 1): x^3 by squaring (2 multiplications), then x^4, x^5 and 5 x^4 (3),
     # f'' = 20 x^3 (1); the chain rule n and 2n + 3m
     fl = generate(symgen.Hamiltonian(q**5 + p, [q], [p]), (0,), "autodiff").flops
-    assert fl[0]["grad"] == 5 + 2 + (1 + 2)             # powi, chain, the add
+    assert fl[0]["grad"] == 5 + 2 + (1 + 2)  # powi, chain, the add
     assert fl[0]["hess"] == 6 + 2 * 2 + 3 * 3 + (1 + 2 + 3)
 
 
@@ -140,6 +143,7 @@ def _parse_cost(text):
 def test_flop_tables_match_the_comments_in_sg_dual_h():
     """symgen/codegen/autodiff.py charges what templates/sg_dual.h says each operation costs."""
     import re
+
     text = (build.templates_dir() / "sg_dual.h").read_text()
     ops = re.findall(r"flops: ([^|*]+)\|([^*]+)\*/\s*static inline sg_d1 sg_d1_(\w+)\(", text)
     names = {"min": "select"}
@@ -156,6 +160,7 @@ def test_flop_tables_match_the_comments_in_sg_dual_h():
 # --------------------------------------------------------------------------
 # (b) every scheme in both modes: the same trajectories and the same counts
 # --------------------------------------------------------------------------
+
 
 def _compare_runs(ks, ka, q0, p0, dt, steps):
     rs = ks.integrate(q0, p0, dt=dt, steps=steps, save_every=10)
@@ -193,6 +198,7 @@ def test_schemes_on_mirage_both_modes(scheme_kernels, scheme):
 # (c) no symbolic differentiation on the autodiff path
 # --------------------------------------------------------------------------
 
+
 class _NoDiff(AssertionError):
     pass
 
@@ -213,13 +219,14 @@ def no_sympy_diff(monkeypatch):
 def test_compile_without_sympy_diff(no_sympy_diff):
     x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")
     b = sp.Symbol("b")
-    H = (sp.Rational(17, 20) - b * z**3 + sp.cos(3 * sp.pi * x) / 30) * (px**2 + py**2 + pz**2) / 2 \
-        + sp.exp(-y**2) * sp.atan2(y, 1 + x**2)
+    H = (sp.Rational(17, 20) - b * z**3 + sp.cos(3 * sp.pi * x) / 30) * (px**2 + py**2 + pz**2) / 2 + sp.exp(
+        -(y**2)
+    ) * sp.atan2(y, 1 + x**2)
     ham = symgen.Hamiltonian(H, [x, y, z], [px, py, pz], params={b: 0.3})
     # the patch is effective: symbolic mode needs sympy.diff and fails
     with pytest.raises(_NoDiff):
         symgen.compile(ham, scheme="rk4", mode="symbolic")
-    for scheme in ("rk4", "s2"):            # H alone, and H with its split parts HA, HB
+    for scheme in ("rk4", "s2"):  # H alone, and H with its split parts HA, HB
         k = symgen.compile(ham, scheme=scheme, mode="autodiff")
         r = k.integrate([0.1, 0.2, 0.0], [1.0, 0.0, -0.1], dt=0.01, steps=20)
         assert r.status == "ok"
@@ -239,11 +246,15 @@ def test_builtin_scenes_generate_without_sympy_diff(no_sympy_diff):
 # (d) unsupported functions: the same error in both modes
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("make,fname", [
-    (lambda q: sp.besselj(0, q), "besselj"),
-    (lambda q: sp.Function("f")(q), "f"),
-    (lambda q: sp.gamma(q), "gamma"),
-])
+
+@pytest.mark.parametrize(
+    "make,fname",
+    [
+        (lambda q: sp.besselj(0, q), "besselj"),
+        (lambda q: sp.Function("f")(q), "f"),
+        (lambda q: sp.gamma(q), "gamma"),
+    ],
+)
 @pytest.mark.parametrize("mode", MODES)
 def test_unsupported_function_is_named(make, fname, mode):
     q, p = sp.symbols("q p")
@@ -261,8 +272,8 @@ def test_autodiff_supports_exactly_the_printer_functions():
 # --------------------------------------------------------------------------
 
 Q, P = sp.symbols("q p", real=True)
-A = sp.Symbol("a", real=True)        # a parameter: constant, not a dual variable
-U = Q + Q * P / 4                    # an inner argument with a mixed second derivative
+A = sp.Symbol("a", real=True)  # a parameter: constant, not a dual variable
+U = Q + Q * P / 4  # an inner argument with a mixed second derivative
 
 # (term in q and p, range of q, range of p); each term gets its own (q_i, p_i),
 # so the Hessian of the sum is block diagonal and every block checks one function.
@@ -289,11 +300,10 @@ TERMS = {
     "sign": (sp.sign(Q) * Q * P**2, (-2, 2), (-1, 1)),
     "Min": (sp.Min(Q, P**2, sp.Rational(1, 3)) * P, (-1, 1), (-1, 1)),
     "Max": (sp.Max(Q * P, Q), (-1, 1), (-1, 1)),
-    "Piecewise": (sp.Piecewise((Q**2 * P, Q > P), (sp.sin(Q) * P**3, Q**2 < 0.5), (Q * P, True)),
-                  (-1, 1), (-1, 1)),
+    "Piecewise": (sp.Piecewise((Q**2 * P, Q > P), (sp.sin(Q) * P**3, Q**2 < 0.5), (Q * P, True)), (-1, 1), (-1, 1)),
     "powi": (U**3 + U**-2 + 1 / U, (0.5, 2), (0.2, 1)),
-    "powh": (U**sp.Rational(3, 2) + U**sp.Rational(-3, 2) + U**sp.Rational(5, 2), (0.5, 2), (0.2, 1)),
-    "powr": (U**sp.Rational(1, 3) + U**sp.Float(0.7) + U**A, (0.5, 2), (0.2, 1)),
+    "powh": (U ** sp.Rational(3, 2) + U ** sp.Rational(-3, 2) + U ** sp.Rational(5, 2), (0.5, 2), (0.2, 1)),
+    "powr": (U ** sp.Rational(1, 3) + U ** sp.Float(0.7) + U**A, (0.5, 2), (0.2, 1)),
     "cpow": (2**U + A**P, (-1, 1), (-1, 1)),
     "pow": (U**P, (0.5, 2), (0.2, 1)),
     "div": (Q / (1 + P**2) - 3 / (2 + Q * P) + A * P / Q, (0.5, 2), (-1, 1)),
@@ -329,8 +339,8 @@ def _reference(term, qv, pv):
 def _check_terms(k, names, q, p):
     """Autodiff derivatives of the group kernel k at the points (q, p) against sympy."""
     d = len(names)
-    dq1, dp1 = k.derivatives(q, p, hessian=False)          # sg_d1 code
-    dq, dp, hqq, hqp, hpp = k.derivatives(q, p)             # sg_d2 code (gradient again)
+    dq1, dp1 = k.derivatives(q, p, hessian=False)  # sg_d1 code
+    dq, dp, hqq, hqp, hpp = k.derivatives(q, p)  # sg_d2 code (gradient again)
     np.testing.assert_array_equal(dq, dq1)
     np.testing.assert_array_equal(dp, dp1)
     off = ~np.eye(d, dtype=bool)
@@ -342,8 +352,7 @@ def _check_terms(k, names, q, p):
                 continue
             got = (dq1[j, i], dp1[j, i], hqq[j, i, i], hqp[j, i, i], hpp[j, i, i])
             ref = _reference(TERMS[f][0], q[j, i], p[j, i])
-            np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-14,
-                                       err_msg=f"{f} at q={q[j, i]!r}, p={p[j, i]!r}")
+            np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-14, err_msg=f"{f} at q={q[j, i]!r}, p={p[j, i]!r}")
 
 
 @pytest.mark.parametrize("group", range(len(GROUPS)))
@@ -387,5 +396,3 @@ def test_branches_are_selected_by_value(function_kernels, fname):
     q[:, i], p[:, i] = np.array(grid).T
     only = [f if j == i else None for j, f in enumerate(names)]
     _check_terms(function_kernels[group], only, q, p)
-
-

@@ -2,6 +2,7 @@
 that names the problem (and, where there is one, the fix). Arrays in unusual
 memory layouts are accepted by copying. Non-smooth functions compile and are
 differentiated almost everywhere. See docs/robustness.md."""
+
 import time
 
 import numpy as np
@@ -9,8 +10,7 @@ import pytest
 import sympy as sp
 
 import symgen
-from symgen import (Camera, ExpressionTooLargeError, HamiltonianError, InputError,
-                    UnsupportedFunctionError, scenes)
+from symgen import Camera, ExpressionTooLargeError, HamiltonianError, InputError, UnsupportedFunctionError, scenes
 from symgen.model import hamiltonian
 from symgen.tracing.scenefile import load_scene
 
@@ -25,8 +25,9 @@ def H1(expr, qs=(q,), ps=(p,), **kw):
 @pytest.fixture(scope="module")
 def kern():
     """A 2-dof kernel with one parameter (lam), gl4."""
-    ham = symgen.Hamiltonian((px**2 + py**2) / 2 + (x**2 + y**2) / 2 + lam * x**2 * y,
-                             [x, y], [px, py], params={lam: 0.1})
+    ham = symgen.Hamiltonian(
+        (px**2 + py**2) / 2 + (x**2 + y**2) / 2 + lam * x**2 * y, [x, y], [px, py], params={lam: 0.1}
+    )
     return symgen.compile(ham, scheme="gl4")
 
 
@@ -55,15 +56,26 @@ CASES = [
     ("H-None", lambda k: H1(None), HamiltonianError, r"must be a sympy expression, got NoneType"),
     ("H-matrix", lambda k: H1(sp.Matrix([p**2])), HamiltonianError, r"must be a sympy expression"),
     ("H-equation", lambda k: H1(sp.Eq(p**2, q)), HamiltonianError, r"must be a sympy expression, got Equality"),
-    ("free-symbol", lambda k: H1(p**2 / 2 + a * q), HamiltonianError,
-     r"free symbols a .*neither in q, p nor params.*params=\{symbol: value\}"),
+    (
+        "free-symbol",
+        lambda k: H1(p**2 / 2 + a * q),
+        HamiltonianError,
+        r"free symbols a .*neither in q, p nor params.*params=\{symbol: value\}",
+    ),
     ("duplicate-q", lambda k: H1(p**2 + q, qs=(q, q), ps=(p, a)), HamiltonianError, r"more than once in q and p: q"),
     ("q-p-overlap", lambda k: H1(p**2 + q, qs=(q,), ps=(q,)), HamiltonianError, r"more than once in q and p: q"),
-    ("same-name-two-symbols", lambda k: H1(p**2 + q + sp.Symbol("q", positive=True),
-                                           qs=(q,), ps=(sp.Symbol("q", positive=True),)),
-     HamiltonianError, r"share the name q.*own name"),
-    ("len-q-ne-len-p", lambda k: H1(p**2 + q, qs=(q,), ps=(p, a)), HamiltonianError,
-     r"q has 1 coordinates but p has 2 momenta; give exactly one momentum per coordinate"),
+    (
+        "same-name-two-symbols",
+        lambda k: H1(p**2 + q + sp.Symbol("q", positive=True), qs=(q,), ps=(sp.Symbol("q", positive=True),)),
+        HamiltonianError,
+        r"share the name q.*own name",
+    ),
+    (
+        "len-q-ne-len-p",
+        lambda k: H1(p**2 + q, qs=(q,), ps=(p, a)),
+        HamiltonianError,
+        r"q has 1 coordinates but p has 2 momenta; give exactly one momentum per coordinate",
+    ),
     ("empty-q", lambda k: H1(sp.Integer(1), qs=(), ps=()), HamiltonianError, r"q is empty"),
     ("q-not-symbol", lambda k: H1(p**2, qs=(q + 1,)), HamiltonianError, r"Symbols only.*sympy\.symbols"),
     ("q-string", lambda k: H1(p**2, qs=("q",)), HamiltonianError, r"Symbols only; 'q' is a str"),
@@ -72,56 +84,134 @@ CASES = [
     ("zoo", lambda k: H1(p**2 + q / sp.Integer(0)), HamiltonianError, r"non-finite constant zoo.*division by zero"),
     ("nan", lambda k: H1(p**2 + sp.nan * q), HamiltonianError, r"non-finite constant nan"),
     ("oo", lambda k: H1(p**2 + sp.oo * q), HamiltonianError, r"non-finite constant oo"),
-    ("constant-overflows-double", lambda k: H1(p**2 + sp.Integer(10)**400 * q), HamiltonianError,
-     r"too large for a double"),
-    ("param-is-coordinate", lambda k: H1(p**2 + q, params={q: 1.0}), HamiltonianError,
-     r"parameter q is also a coordinate or momentum"),
-    ("param-non-numeric", lambda k: H1(p**2 + a * q, params={a: "x"}), HamiltonianError,
-     r"parameter a has non-numeric value 'x'"),
-    ("param-nan", lambda k: H1(p**2 + a * q, params={a: float("nan")}), HamiltonianError,
-     r"parameter a has non-finite value"),
+    (
+        "constant-overflows-double",
+        lambda k: H1(p**2 + sp.Integer(10) ** 400 * q),
+        HamiltonianError,
+        r"too large for a double",
+    ),
+    (
+        "param-is-coordinate",
+        lambda k: H1(p**2 + q, params={q: 1.0}),
+        HamiltonianError,
+        r"parameter q is also a coordinate or momentum",
+    ),
+    (
+        "param-non-numeric",
+        lambda k: H1(p**2 + a * q, params={a: "x"}),
+        HamiltonianError,
+        r"parameter a has non-numeric value 'x'",
+    ),
+    (
+        "param-nan",
+        lambda k: H1(p**2 + a * q, params={a: float("nan")}),
+        HamiltonianError,
+        r"parameter a has non-finite value",
+    ),
     ("params-not-dict", lambda k: H1(p**2 + a * q, params=[1.0]), HamiltonianError, r"params must be a dict"),
     # --- functions the C printer cannot print ----------------------------------------
-    ("gamma", lambda k: symgen.compile(H1(p**2 + sp.gamma(q))), UnsupportedFunctionError,
-     r"uses gamma, which symgen cannot print to C; supported functions: .*exp.*Rewrite"),
+    (
+        "gamma",
+        lambda k: symgen.compile(H1(p**2 + sp.gamma(q))),
+        UnsupportedFunctionError,
+        r"uses gamma, which symgen cannot print to C; supported functions: .*exp.*Rewrite",
+    ),
     ("besselj", lambda k: symgen.compile(H1(p**2 + sp.besselj(0, q))), UnsupportedFunctionError, r"uses besselj"),
-    ("undefined-function", lambda k: symgen.compile(H1(p**2 + sp.Function("f")(q))), UnsupportedFunctionError,
-     r"uses f,"),
-    ("Derivative", lambda k: symgen.compile(H1(p**2 + sp.Derivative(sp.Function("V")(q), q))),
-     UnsupportedFunctionError, r"uses Derivative"),
-    ("Integral", lambda k: symgen.compile(H1(p**2 + sp.Integral(q * a, (a, 0, 1)))), UnsupportedFunctionError,
-     r"uses Integral"),
+    (
+        "undefined-function",
+        lambda k: symgen.compile(H1(p**2 + sp.Function("f")(q))),
+        UnsupportedFunctionError,
+        r"uses f,",
+    ),
+    (
+        "Derivative",
+        lambda k: symgen.compile(H1(p**2 + sp.Derivative(sp.Function("V")(q), q))),
+        UnsupportedFunctionError,
+        r"uses Derivative",
+    ),
+    (
+        "Integral",
+        lambda k: symgen.compile(H1(p**2 + sp.Integral(q * a, (a, 0, 1)))),
+        UnsupportedFunctionError,
+        r"uses Integral",
+    ),
     ("floor", lambda k: symgen.compile(H1(p**2 + sp.floor(q))), UnsupportedFunctionError, r"uses floor"),
     ("Heaviside", lambda k: symgen.compile(H1(p**2 + sp.Heaviside(q))), UnsupportedFunctionError, r"uses Heaviside"),
-    ("unsupported-in-autodiff", lambda k: symgen.compile(H1(p**2 + sp.gamma(q)), mode="autodiff"),
-     UnsupportedFunctionError, r"uses gamma"),
-    ("unsupported-in-object", lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), events=[sp.loggamma(q)]),
-     UnsupportedFunctionError, r"object 0 uses loggamma"),
-    ("unknown-symbol-in-object", lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), events=[a - q]),
-     UnsupportedFunctionError, r"object 0 uses symbols a that are not coordinates"),
+    (
+        "unsupported-in-autodiff",
+        lambda k: symgen.compile(H1(p**2 + sp.gamma(q)), mode="autodiff"),
+        UnsupportedFunctionError,
+        r"uses gamma",
+    ),
+    (
+        "unsupported-in-object",
+        lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), events=[sp.loggamma(q)]),
+        UnsupportedFunctionError,
+        r"object 0 uses loggamma",
+    ),
+    (
+        "unknown-symbol-in-object",
+        lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), events=[a - q]),
+        UnsupportedFunctionError,
+        r"object 0 uses symbols a that are not coordinates",
+    ),
     # --- too large ------------------------------------------------------------------
-    ("huge-expression", lambda k: H1(p**2 / 2 + _deep(14)), ExpressionTooLargeError,
-     r"H has \d+ operations, more than the limit of 20000; .*Simplify H.*MAX_OPS"),
+    (
+        "huge-expression",
+        lambda k: H1(p**2 / 2 + _deep(14)),
+        ExpressionTooLargeError,
+        r"H has \d+ operations, more than the limit of 20000; .*Simplify H.*MAX_OPS",
+    ),
     # --- compile() arguments ----------------------------------------------------------
-    ("compile-not-hamiltonian", lambda k: symgen.compile(p**2 / 2), InputError, r"takes a symgen\.Hamiltonian, got Mul"),
-    ("unknown-scheme", lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), scheme="gl5"), InputError,
-     r"unknown scheme 'gl5'; available: .*gl4"),
-    ("unknown-mode", lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), mode="numeric"), InputError,
-     r"unknown mode 'numeric'; available: symbolic, autodiff"),
+    (
+        "compile-not-hamiltonian",
+        lambda k: symgen.compile(p**2 / 2),
+        InputError,
+        r"takes a symgen\.Hamiltonian, got Mul",
+    ),
+    (
+        "unknown-scheme",
+        lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), scheme="gl5"),
+        InputError,
+        r"unknown scheme 'gl5'; available: .*gl4",
+    ),
+    (
+        "unknown-mode",
+        lambda k: symgen.compile(H1(p**2 / 2 + q**2 / 2), mode="numeric"),
+        InputError,
+        r"unknown mode 'numeric'; available: symbolic, autodiff",
+    ),
     # --- arrays -------------------------------------------------------------------------
-    ("shape-wrong-d", lambda k: _integ(k, q0=np.zeros((2, 3))), InputError, r"q0 must have shape \(2,\) or \(N, 2\), got \(2, 3\)"),
+    (
+        "shape-wrong-d",
+        lambda k: _integ(k, q0=np.zeros((2, 3))),
+        InputError,
+        r"q0 must have shape \(2,\) or \(N, 2\), got \(2, 3\)",
+    ),
     ("shape-3d", lambda k: _integ(k, q0=np.zeros((2, 2, 2))), InputError, r"q0 must have shape .*got \(2, 2, 2\)"),
     ("shape-scalar", lambda k: _integ(k, q0=0.5), InputError, r"q0 must have shape .*got \(\)"),
     ("shape-N-mismatch", lambda k: _integ(k, q0=np.zeros((3, 2))), InputError, r"q0 and p0 have different shapes"),
-    ("dtype-strings", lambda k: _integ(k, q0=np.array([["a", "b"], ["c", "d"]])), InputError,
-     r"q0 must be an array of real numbers"),
+    (
+        "dtype-strings",
+        lambda k: _integ(k, q0=np.array([["a", "b"], ["c", "d"]])),
+        InputError,
+        r"q0 must be an array of real numbers",
+    ),
     ("dtype-complex", lambda k: _integ(k, p0=P0 + 1j), InputError, r"p0 must be real, got a complex array"),
-    ("dtype-object", lambda k: _integ(k, q0=np.array([[None, 1.0], [0.0, 0.0]], dtype=object)), InputError,
-     r"q0 must be an array of real numbers"),
+    (
+        "dtype-object",
+        lambda k: _integ(k, q0=np.array([[None, 1.0], [0.0, 0.0]], dtype=object)),
+        InputError,
+        r"q0 must be an array of real numbers",
+    ),
     ("ragged", lambda k: _integ(k, q0=[[0.1, 0.2], [0.3]]), InputError, r"q0 must be an array of real numbers"),
     ("dict-as-array", lambda k: _integ(k, q0={"x": 1}), InputError, r"q0 must be an array of real numbers"),
-    ("nan-in-q0", lambda k: _integ(k, q0=np.array([[0.1, 0.2], [np.nan, 0.0]])), InputError,
-     r"q0 contains NaN or inf \(first in trajectory 1\)"),
+    (
+        "nan-in-q0",
+        lambda k: _integ(k, q0=np.array([[0.1, 0.2], [np.nan, 0.0]])),
+        InputError,
+        r"q0 contains NaN or inf \(first in trajectory 1\)",
+    ),
     ("inf-in-p0", lambda k: _integ(k, p0=np.array([[0.0, np.inf], [0.0, 0.0]])), InputError, r"p0 contains NaN or inf"),
     ("energy-shape", lambda k: k.energy(np.zeros(3), np.zeros(3)), InputError, r"q must have shape \(2,\)"),
     ("derivatives-nan", lambda k: k.derivatives(np.full((1, 2), np.nan), np.zeros((1, 2))), InputError, r"NaN or inf"),
@@ -136,18 +226,41 @@ CASES = [
     ("steps-bool", lambda k: _integ(k, steps=True), InputError, r"steps must be an integer, got True"),
     ("steps-overflow-C-long", lambda k: _integ(k, steps=2**70), InputError, r"steps must be <= "),
     ("save_every-zero", lambda k: _integ(k, save_every=0), InputError, r"save_every must be >= 1"),
-    ("unknown-solver", lambda k: _integ(k, solver="bfgs"), InputError, r"unknown solver 'bfgs'; available: newton, fixed_point"),
-    ("unknown-parameter", lambda k: _integ(k, params={"mu": 1.0}), InputError,
-     r"unknown parameter 'mu'; this Hamiltonian has: lam"),
-    ("parameter-nan", lambda k: _integ(k, params={"lam": float("nan")}), InputError, r"parameter lam has non-finite value"),
+    (
+        "unknown-solver",
+        lambda k: _integ(k, solver="bfgs"),
+        InputError,
+        r"unknown solver 'bfgs'; available: newton, fixed_point",
+    ),
+    (
+        "unknown-parameter",
+        lambda k: _integ(k, params={"mu": 1.0}),
+        InputError,
+        r"unknown parameter 'mu'; this Hamiltonian has: lam",
+    ),
+    (
+        "parameter-nan",
+        lambda k: _integ(k, params={"lam": float("nan")}),
+        InputError,
+        r"parameter lam has non-finite value",
+    ),
     ("parameter-text", lambda k: _integ(k, params={"lam": "0.2"}), InputError, r"parameter lam must be a real number"),
     ("params-list", lambda k: _integ(k, params=[0.2]), InputError, r"params must be a dict"),
     ("threads-zero", lambda k: _integ(k, threads=0), InputError, r"threads must be >= 1"),
     ("newton_tol-zero", lambda k: _integ(k, newton_tol=0.0), InputError, r"newton_tol must be finite and > 0"),
     ("newton_maxiter-zero", lambda k: _integ(k, newton_maxiter=0), InputError, r"newton_maxiter must be >= 1"),
-    ("part-not-compiled", lambda k: k.derivatives(Q0, P0, part=1), InputError, r"part 1 is not compiled for scheme gl4"),
-    ("trace-without-objects", lambda k: k.trace(Q0, P0, dt=0.1, max_steps=10), InputError,
-     r"compiled without objects: compile\(\.\.\., events=\[\.\.\.\]\)"),
+    (
+        "part-not-compiled",
+        lambda k: k.derivatives(Q0, P0, part=1),
+        InputError,
+        r"part 1 is not compiled for scheme gl4",
+    ),
+    (
+        "trace-without-objects",
+        lambda k: k.trace(Q0, P0, dt=0.1, max_steps=10),
+        InputError,
+        r"compiled without objects: compile\(\.\.\., events=\[\.\.\.\]\)",
+    ),
 ]
 
 
@@ -179,9 +292,15 @@ R = sp.sqrt(sum(s**2 for s in FLAT.q))
 
 
 def _scene(**kw):
-    args = dict(name="t", description="t", hamiltonian=FLAT, traced=FLAT,
-                camera=Camera(**CAM, width=4, height=4),
-                objects=[scenes.SceneObject("sky", 40 - R, None)], start=scenes._optical_start(FLAT))
+    args = dict(
+        name="t",
+        description="t",
+        hamiltonian=FLAT,
+        traced=FLAT,
+        camera=Camera(**CAM, width=4, height=4),
+        objects=[scenes.SceneObject("sky", 40 - R, None)],
+        start=scenes._optical_start(FLAT),
+    )
     args.update(kw)
     return scenes.Scene(**args)
 
@@ -204,7 +323,11 @@ SCENE_CASES = [
     ("bh-rg-negative", lambda: scenes.schwarzschild(rg=-1), r"rg must be finite and >= 0, got -1"),
     ("bh-rg-text", lambda: scenes.schwarzschild(rg="big"), r"rg must be a finite number, got 'big'"),
     ("bh-rg-nan", lambda: scenes.schwarzschild(rg=float("nan")), r"rg must be a finite number"),
-    ("bh-sky-inside-camera", lambda: scenes.schwarzschild(sky_radius=10), r"sky_radius \(10\) must exceed the camera's distance 30"),
+    (
+        "bh-sky-inside-camera",
+        lambda: scenes.schwarzschild(sky_radius=10),
+        r"sky_radius \(10\) must exceed the camera's distance 30",
+    ),
     ("bh-camera-in-horizon", lambda: scenes.schwarzschild(rg=50), r"inside the horizon"),
     ("bh-camera-not-camera", lambda: scenes.schwarzschild(camera="front"), r"camera must be a symgen\.Camera, got str"),
     ("bh-dt-zero", lambda: scenes.schwarzschild(dt=0), r"scene dt must be finite and > 0, got 0"),
@@ -214,20 +337,41 @@ SCENE_CASES = [
     ("bh-sky-missing-file", lambda: scenes.schwarzschild(sky="/nonexistent/sky.png"), r"sky: sky image not found"),
     ("bh-sky-not-an-image", lambda: scenes.schwarzschild(sky="/etc/hostname"), r"sky: .*not an image"),
     ("mirage-ground-above", lambda: scenes.mirage(ground=0.3), r"ground must be below the camera \(< 0\)"),
-    ("mirage-sky-too-high", lambda: scenes.mirage(sky_height=5), r"sky_height 5 is where n = 0\.85 - b z\^3 <= 0; lower it"),
+    (
+        "mirage-sky-too-high",
+        lambda: scenes.mirage(sky_height=5),
+        r"sky_height 5 is where n = 0\.85 - b z\^3 <= 0; lower it",
+    ),
     ("mirage-temperature-nan", lambda: scenes.mirage(temperature=float("nan")), r"temperature must be a finite number"),
     ("mirage-sky_radius-negative", lambda: scenes.mirage(sky_radius=-1), r"sky_radius must be > 0"),
-    ("mirage-camera-above-sky", lambda: scenes.mirage(camera=Camera(position=(0, 0, 2), look_at=(1, 0, 0))),
-     r"camera must be inside the sky"),
+    (
+        "mirage-camera-above-sky",
+        lambda: scenes.mirage(camera=Camera(position=(0, 0, 2), look_at=(1, 0, 0))),
+        r"camera must be inside the sky",
+    ),
     ("fisheye-radius-zero", lambda: scenes.fisheye(radius=0), r"radius must be > 0"),
     ("fisheye-ball-negative", lambda: scenes.fisheye(ball=-1), r"ball must be > 0"),
-    ("fisheye-camera-at-centre", lambda: scenes.fisheye(camera=Camera(position=(0, 0, 0), look_at=(1, 0, 0))),
-     r"must not sit at the lens centre"),
-    ("fisheye-sky-inside-camera", lambda: scenes.fisheye(sky_radius=1), r"sky_radius \(1\) must exceed the camera's distance"),
+    (
+        "fisheye-camera-at-centre",
+        lambda: scenes.fisheye(camera=Camera(position=(0, 0, 0), look_at=(1, 0, 0))),
+        r"must not sit at the lens centre",
+    ),
+    (
+        "fisheye-sky-inside-camera",
+        lambda: scenes.fisheye(sky_radius=1),
+        r"sky_radius \(1\) must exceed the camera's distance",
+    ),
     ("scene-no-objects", lambda: _scene(objects=[]), r"at least one object"),
-    ("scene-duplicate-names", lambda: _scene(objects=[scenes.SceneObject("sky", 40 - R), scenes.SceneObject("sky", R - 1)]),
-     r"object names must be unique"),
-    ("scene-reserved-name", lambda: _scene(objects=[scenes.SceneObject("max_steps", 40 - R)]), r"reserved for outcomes"),
+    (
+        "scene-duplicate-names",
+        lambda: _scene(objects=[scenes.SceneObject("sky", 40 - R), scenes.SceneObject("sky", R - 1)]),
+        r"object names must be unique",
+    ),
+    (
+        "scene-reserved-name",
+        lambda: _scene(objects=[scenes.SceneObject("max_steps", 40 - R)]),
+        r"reserved for outcomes",
+    ),
     ("scene-sky_lookup", lambda: _scene(sky_lookup="normal"), r"sky_lookup must be 'position' or 'direction'"),
     ("scene-camera", lambda: _scene(camera=None), r"camera must be a symgen\.Camera"),
 ]
@@ -246,7 +390,11 @@ def small_scene():
 
 
 RENDER_CASES = [
-    ("supersample-zero", lambda s: symgen.render(s, supersample=0), r"supersample must be an integer from 1 to 8, got 0"),
+    (
+        "supersample-zero",
+        lambda s: symgen.render(s, supersample=0),
+        r"supersample must be an integer from 1 to 8, got 0",
+    ),
     ("supersample-nine", lambda s: symgen.render(s, supersample=9), r"supersample must be an integer from 1 to 8"),
     ("supersample-bool", lambda s: symgen.render(s, supersample=True), r"supersample must be an integer"),
     ("render-scheme", lambda s: symgen.render(s, scheme="xx"), r"unknown scheme 'xx'"),
@@ -257,10 +405,18 @@ RENDER_CASES = [
     ("render-max_steps-zero", lambda s: symgen.render(s, max_steps=0), r"max_steps must be >= 1, got 0"),
     ("trace-dt-zero", lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0, 0]], dt=0), r"dt must be finite and > 0, got 0"),
     ("trace-zero-direction", lambda s: symgen.trace(s, [[0, 0, 0]], [[0, 0, 0]]), r"directions contain a zero vector"),
-    ("trace-nan-direction", lambda s: symgen.trace(s, [[0, 0, 0]], [[np.nan, 0, 0]]), r"directions contains NaN or inf"),
+    (
+        "trace-nan-direction",
+        lambda s: symgen.trace(s, [[0, 0, 0]], [[np.nan, 0, 0]]),
+        r"directions contains NaN or inf",
+    ),
     ("trace-direction-shape", lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0]]), r"directions must have shape \(N, 3\)"),
     ("trace-origin-text", lambda s: symgen.trace(s, [["a", 0, 0]], [[1, 0, 0]]), r"origins must be an \(N, 3\) array"),
-    ("trace-count-mismatch", lambda s: symgen.trace(s, np.zeros((2, 3)), np.eye(3)), r"origins \(2, 3\) and directions \(3, 3\) differ"),
+    (
+        "trace-count-mismatch",
+        lambda s: symgen.trace(s, np.zeros((2, 3)), np.eye(3)),
+        r"origins \(2, 3\) and directions \(3, 3\) differ",
+    ),
     ("trace-solver", lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0, 0]], solver="xx"), r"unknown solver 'xx'"),
     ("trace-threads", lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0, 0]], threads=-3), r"threads must be >= 1"),
 ]
@@ -298,14 +454,31 @@ SCENEFILE_CASES = [
     ("not-toml", "this is = = not toml", r"not valid TOML"),
     ("binary", b"\xff\xfe\x00garbage", r"cannot read scene file"),
     ("no-hamiltonian", _toml(hamiltonian=None), r"missing 'hamiltonian'"),
-    ("bad-symbol-name", _toml(hamiltonian='q = ["x; import os", "y", "z"]\np = ["px", "py", "pz"]\nH = "px^2"\n'),
-     r"'x; import os' is not a valid symbol name"),
-    ("duplicate-names", _toml(hamiltonian='q = ["x", "x", "z"]\np = ["px", "py", "pz"]\nH = "px^2"\n'),
-     r"a name is used twice"),
-    ("unknown-name-in-H", _toml(hamiltonian='q = ["x", "y", "z"]\np = ["px", "py", "pz"]\nH = "w * px^2"\n'),
-     r"unknown name 'w'.*declare it"),
-    ("camera-unknown-key", _toml(camera="position = [0, 0, 0]\nlook_at = [1, 0, 0]\nzoom = 2\n"), r"\[camera\]: .*zoom"),
-    ("camera-bad-fov", _toml(camera="position = [0, 0, 0]\nlook_at = [1, 0, 0]\nfov_deg = 500\n"), r"0 < fov_deg < 180"),
+    (
+        "bad-symbol-name",
+        _toml(hamiltonian='q = ["x; import os", "y", "z"]\np = ["px", "py", "pz"]\nH = "px^2"\n'),
+        r"'x; import os' is not a valid symbol name",
+    ),
+    (
+        "duplicate-names",
+        _toml(hamiltonian='q = ["x", "x", "z"]\np = ["px", "py", "pz"]\nH = "px^2"\n'),
+        r"a name is used twice",
+    ),
+    (
+        "unknown-name-in-H",
+        _toml(hamiltonian='q = ["x", "y", "z"]\np = ["px", "py", "pz"]\nH = "w * px^2"\n'),
+        r"unknown name 'w'.*declare it",
+    ),
+    (
+        "camera-unknown-key",
+        _toml(camera="position = [0, 0, 0]\nlook_at = [1, 0, 0]\nzoom = 2\n"),
+        r"\[camera\]: .*zoom",
+    ),
+    (
+        "camera-bad-fov",
+        _toml(camera="position = [0, 0, 0]\nlook_at = [1, 0, 0]\nfov_deg = 500\n"),
+        r"0 < fov_deg < 180",
+    ),
     # a top-level key must come before the first table
     ("integration-not-table", "integration = 3\n" + _toml(integration=None), r"'integration' must be dict"),
     ("dt-negative", _toml(integration="dt = -0.5\n"), r"'dt' must be a positive number, got -0\.5"),
@@ -313,12 +486,19 @@ SCENEFILE_CASES = [
     ("max_steps-float", _toml(integration="max_steps = 2.5\n"), r"'max_steps' must be a positive integer"),
     ("bad-start", _toml(integration='start = "teleport"\n'), r"start must be 'optical' or 'null'"),
     ("unknown-scheme", _toml(integration='scheme = "gl5"\n'), r"unknown scheme 'gl5'; available: euler"),
-    ("scheme-not-text", _toml(integration='scheme = 4\n'), r"'scheme' must be str"),
-    ("newton_tol-zero", _toml(integration='newton_tol = 0\n'), r"'newton_tol' must be a positive number, got 0"),
+    ("scheme-not-text", _toml(integration="scheme = 4\n"), r"'scheme' must be str"),
+    ("newton_tol-zero", _toml(integration="newton_tol = 0\n"), r"'newton_tol' must be a positive number, got 0"),
     ("object-not-table", "objects = [1, 2]\n" + _toml(objects=None), r"must be a table with 'name' and 'g'"),
-    ("bad-shade", _toml(objects='name = "sky"\ng = "1"\nshade = "glitter"\n'), r"shade must be 'sky', 'checker' or 'black'"),
-    ("checker_size-zero", _toml(objects='name = "b"\ng = "1"\nshade = "checker"\nchecker_size = 0\n'),
-     r"'checker_size' must be a positive number"),
+    (
+        "bad-shade",
+        _toml(objects='name = "sky"\ng = "1"\nshade = "glitter"\n'),
+        r"shade must be 'sky', 'checker' or 'black'",
+    ),
+    (
+        "checker_size-zero",
+        _toml(objects='name = "b"\ng = "1"\nshade = "checker"\nchecker_size = 0\n'),
+        r"'checker_size' must be a positive number",
+    ),
     ("complex-in-object", _toml(objects='name = "sky"\ng = "sqrt(-1) - x"\n'), r"complex constant I"),
     ("division-by-zero", _toml(objects='name = "sky"\ng = "1/0 - x"\n'), r"non-finite constant zoo"),
     ("wrong-argument-count", _toml(objects='name = "sky"\ng = "atan2(x)"\n'), r"bad call atan2"),
@@ -355,9 +535,15 @@ def _layouts():
     readonly.flags.writeable = False
     reversed_ = Q0[::-1].copy()[::-1]
     big_endian = Q0.astype(">f8")
-    return {"fortran": fortran, "non-contiguous": strided, "read-only": readonly,
-            "negative-strides": reversed_,
-            "big-endian": big_endian, "list": Q0.tolist(), "tuple": tuple(map(tuple, Q0))}
+    return {
+        "fortran": fortran,
+        "non-contiguous": strided,
+        "read-only": readonly,
+        "negative-strides": reversed_,
+        "big-endian": big_endian,
+        "list": Q0.tolist(),
+        "tuple": tuple(map(tuple, Q0)),
+    }
 
 
 @pytest.mark.parametrize("layout", list(_layouts()))
@@ -368,7 +554,7 @@ def test_any_memory_layout_is_accepted_by_copying(kern, layout):
     got = _integ(kern, q0=arr, steps=20)
     np.testing.assert_array_equal(got.q, ref.q)
     np.testing.assert_array_equal(got.p, ref.p)
-    np.testing.assert_array_equal(np.asarray(arr, dtype=np.float64), before)   # input untouched
+    np.testing.assert_array_equal(np.asarray(arr, dtype=np.float64), before)  # input untouched
     np.testing.assert_array_equal(kern.energy(arr, P0), kern.energy(Q0, P0))
     dq, *_ = kern.derivatives(arr, P0)
     np.testing.assert_array_equal(dq, kern.derivatives(Q0, P0)[0])
@@ -399,11 +585,11 @@ def test_size_limit_is_checked_at_compile_and_can_be_raised(monkeypatch):
     ham = H1(p**2 / 2 + sum(sp.cos(i * q) for i in range(1, 12)))
     monkeypatch.setattr(hamiltonian, "MAX_OPS", 10)
     with pytest.raises(ExpressionTooLargeError, match=r"more than the limit of 10"):
-        symgen.compile(ham)          # built before the limit was lowered: refused at compile
+        symgen.compile(ham)  # built before the limit was lowered: refused at compile
     with pytest.raises(ExpressionTooLargeError, match=r"limit of 10"):
         H1(p**2 / 2 + sum(sp.cos(i * q) for i in range(1, 12)))
     monkeypatch.setattr(hamiltonian, "MAX_OPS", 10**6)
-    assert H1(p**2 / 2 + _deep(14)).dim == 1   # the user may raise the limit
+    assert H1(p**2 / 2 + _deep(14)).dim == 1  # the user may raise the limit
 
 
 def test_sum_to_a_large_power_does_not_hang_structure_analysis():
@@ -416,7 +602,7 @@ def test_sum_to_a_large_power_does_not_hang_structure_analysis():
 
 # --- non-smooth functions: they compile; derivatives are taken almost everywhere ---------
 KINKED = {
-    "Abs": (sp.Abs(q), {"at": 0.0, "V": 0.0, "dV": 0.0, "d2V": 0.0}),      # sign(0) = 0
+    "Abs": (sp.Abs(q), {"at": 0.0, "V": 0.0, "dV": 0.0, "d2V": 0.0}),  # sign(0) = 0
     "sign": (sp.sign(q) * q, {"at": 0.0, "V": 0.0, "dV": 0.0, "d2V": 0.0}),  # = |q|
     "Piecewise": (sp.Piecewise((q**2, q > 0), (-q, True)), {"at": 0.0, "V": 0.0, "dV": -1.0, "d2V": 0.0}),
     "Max": (sp.Max(q, 0) ** 2, {"at": 0.0, "V": 0.0, "dV": 0.0, "d2V": 0.5}),  # sympy: Heaviside(0) = 1/2
@@ -429,7 +615,7 @@ def test_non_smooth_functions_compile_and_behave_at_and_away_from_the_kink(name)
     V, at_kink = KINKED[name]
     ham = H1(p**2 / 2 + V)
     k = symgen.compile(ham, scheme="gl4")
-    qs = sp.Symbol("q", real=True)   # sympy's reference derivatives of Abs, sign need a real symbol
+    qs = sp.Symbol("q", real=True)  # sympy's reference derivatives of Abs, sign need a real symbol
     V = V.subs(q, qs)
     # away from the kink: exactly sympy's derivatives
     pts = np.array([-0.7, -0.3, 0.4, 0.9, 1.3])

@@ -1,4 +1,5 @@
 """A checkout compiles its own templates, and the source cache key follows the code generator."""
+
 from pathlib import Path
 
 import symgen
@@ -19,5 +20,6 @@ def test_source_key_reads_the_code_generator(monkeypatch):
     def patched(self, *a, **k):
         text = real(self, *a, **k)
         return text + "# changed" if self.name == "cprint.py" else text
+
     monkeypatch.setattr(Path, "read_text", patched)
     assert cache.source_key(ham, (0,), "symbolic", ()) != before

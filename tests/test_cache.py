@@ -1,13 +1,13 @@
 """The on-disk kernel cache: concurrent builds, corrupted entries, an unusable
 location, and `symgen cache info|clear`. Everything that loads a library runs
 in a fresh process (dlopen caches by path inside one process)."""
+
 import json
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -42,8 +42,9 @@ def _env(cache, **extra):
 
 
 def _child(cache, **extra):
-    out = subprocess.run([sys.executable, "-c", CHILD], env=_env(cache, **extra), capture_output=True,
-                         text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD], env=_env(cache, **extra), capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -69,10 +70,18 @@ def _copy(built, tmp_path):
 
 def test_four_processes_compiling_at_once_make_one_build(tmp_path):
     cache, go = tmp_path / "cache", tmp_path / "go"
-    procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(go)], env=_env(cache), text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(4)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", CHILD, str(go)],
+            env=_env(cache),
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        for _ in range(4)
+    ]
     try:
-        for pr in procs:   # all four have imported sympy and symgen and wait for the signal
+        for pr in procs:  # all four have imported sympy and symgen and wait for the signal
             assert pr.stdout.readline().strip() == "ready", pr.stderr.read()
         go.write_text("")
         results = []
@@ -122,18 +131,19 @@ def _deleted(lib):
     lib.unlink()
 
 
-@pytest.mark.parametrize("corrupt", [_truncate, _flip, _empty, _bad_digest, _no_digest, _deleted],
-                         ids=lambda f: f.__name__.strip("_"))
+@pytest.mark.parametrize(
+    "corrupt", [_truncate, _flip, _empty, _bad_digest, _no_digest, _deleted], ids=lambda f: f.__name__.strip("_")
+)
 def test_corrupted_library_is_detected_and_rebuilt(built, tmp_path, corrupt):
     cache, first = _copy(built, tmp_path)
     lib = Path(first["library"])
     assert build._valid(lib.parent)
     corrupt(lib)
     assert not build._valid(lib.parent)
-    second = _child(cache)      # a new process: nothing of the old library is loaded
+    second = _child(cache)  # a new process: nothing of the old library is loaded
     assert second["cached"] is False and second["library"] == first["library"]
     assert second["q"] == first["q"] and second["status"] == "ok"
-    assert build._valid(lib.parent)   # so the next process loads it from the cache
+    assert build._valid(lib.parent)  # so the next process loads it from the cache
     assert len(_libraries(cache)) == 1
 
 
@@ -149,11 +159,16 @@ def _tamper_source(f):
     f.write_text(json.dumps(data))
 
 
-@pytest.mark.parametrize("corrupt", [lambda f: f.write_text(f.read_text()[:100]),       # truncated JSON
-                                     lambda f: f.write_bytes(b"\x00\xff" * 50),            # garbage
-                                     _tamper_source,                                       # valid JSON, wrong code
-                                     lambda f: f.write_text('{"source": 1, "flops": []}')],
-                         ids=["truncated", "garbage", "tampered", "wrong-types"])
+@pytest.mark.parametrize(
+    "corrupt",
+    [
+        lambda f: f.write_text(f.read_text()[:100]),  # truncated JSON
+        lambda f: f.write_bytes(b"\x00\xff" * 50),  # garbage
+        _tamper_source,  # valid JSON, wrong code
+        lambda f: f.write_text('{"source": 1, "flops": []}'),
+    ],
+    ids=["truncated", "garbage", "tampered", "wrong-types"],
+)
 def test_corrupted_generated_source_is_regenerated(built, tmp_path, corrupt):
     cache, first = _copy(built, tmp_path)
     f = _source_file(cache)
@@ -161,13 +176,16 @@ def test_corrupted_generated_source_is_regenerated(built, tmp_path, corrupt):
     corrupt(f)
     second = _child(cache)
     assert second["q"] == first["q"] and second["status"] == "ok"
-    assert second["cached"] is True            # the same source, so the same (intact) library
+    assert second["cached"] is True  # the same source, so the same (intact) library
     assert len(_libraries(cache)) == 1
-    assert json.loads(f.read_text())["source"] == json.loads(good)["source"]   # rewritten
+    assert json.loads(f.read_text())["source"] == json.loads(good)["source"]  # rewritten
 
 
-@pytest.mark.parametrize("record", ["garbage {", '{"cc": "/nonexistent/cc", "version": "x", "flags": [], "simd": 4}',
-                                    '{"cc": 3}', "[]"], ids=["garbage", "missing-compiler", "wrong-types", "list"])
+@pytest.mark.parametrize(
+    "record",
+    ["garbage {", '{"cc": "/nonexistent/cc", "version": "x", "flags": [], "simd": 4}', '{"cc": 3}', "[]"],
+    ids=["garbage", "missing-compiler", "wrong-types", "list"],
+)
 def test_corrupted_toolchain_record_is_probed_again(built, tmp_path, record):
     cache, first = _copy(built, tmp_path)
     records = list(cache.glob("toolchain-*.json"))
@@ -176,7 +194,7 @@ def test_corrupted_toolchain_record_is_probed_again(built, tmp_path, record):
     records[0].write_text(record)
     second = _child(cache)
     assert second["q"] == first["q"] and second["cached"] is True
-    assert json.loads(records[0].read_text()) == good      # probed again and rewritten
+    assert json.loads(records[0].read_text()) == good  # probed again and rewritten
 
 
 def test_unusable_cache_location_falls_back_with_a_warning(tmp_path):
@@ -189,9 +207,9 @@ def test_unusable_cache_location_falls_back_with_a_warning(tmp_path):
     assert warned and str(blocker / "cache") in warned[0]
     assert res["status"] == "ok" and Path(res["library"]).is_relative_to(tmpdir)
     fallback = Path(res["library"]).relative_to(tmpdir).parts[0]
-    assert fallback.startswith("symgen-cache-") and fallback != f"symgen-cache-{os.getuid()}"   # unpredictable
+    assert fallback.startswith("symgen-cache-") and fallback != f"symgen-cache-{os.getuid()}"  # unpredictable
     assert str(tmpdir / fallback) in warned[0] and "private" in warned[0]
-    assert not (tmpdir / fallback).exists()   # removed when the process exits
+    assert not (tmpdir / fallback).exists()  # removed when the process exits
     assert blocker.read_text() == "not a directory"
 
 
@@ -207,8 +225,9 @@ def test_cache_root_fallback_in_process(tmp_path, monkeypatch):
 
 
 def _cli(cache, *args):
-    out = subprocess.run([sys.executable, "-m", "symgen.cli", *args], env=_env(cache), capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "symgen.cli", *args], env=_env(cache), capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     return out.stdout
 
@@ -221,13 +240,18 @@ def test_cli_cache_info_and_clear(built, tmp_path):
     assert _cli(cache, "cache", "clear").strip() == "removed 1 kernels"
     assert _libraries(cache) == [] and not list(cache.glob("*.lock"))
     assert _cli(cache, "cache", "info").startswith(f"{cache}: 0 kernels")
-    again = _child(cache)          # and the cache works after clearing
+    again = _child(cache)  # and the cache works after clearing
     assert again["cached"] is False and again["q"] == first["q"]
 
 
 def test_cli_reports_symgen_errors_without_a_traceback(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "symgen.cli", "render", str(tmp_path / "missing.toml")],
-                         env=_env(tmp_path / "cache"), capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "symgen.cli", "render", str(tmp_path / "missing.toml")],
+        env=_env(tmp_path / "cache"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and "symgen: error:" in out.stderr and "does not exist" in out.stderr
     assert "Traceback" not in out.stderr
 
@@ -237,6 +261,7 @@ def test_threads_storing_the_same_cache_record_at_once(tmp_path, monkeypatch):
     only the pid): the second os.replace then failed with FileNotFoundError
     (seen when the test session built kernels in two threads)."""
     import threading
+
     monkeypatch.setenv("SYMGEN_CACHE_DIR", str(tmp_path))
     errors = []
 
@@ -244,8 +269,9 @@ def test_threads_storing_the_same_cache_record_at_once(tmp_path, monkeypatch):
         try:
             for _ in range(300):
                 build.store_source("k" * 16, "int x;", {0: 1})
-        except Exception as e:   # noqa: BLE001 - collected and asserted below
+        except Exception as e:
             errors.append(repr(e))
+
     threads = [threading.Thread(target=store) for _ in range(6)]
     for t in threads:
         t.start()
@@ -259,8 +285,15 @@ def test_source_key_covers_the_whole_code_generator():
     """A change in any module of model/ or codegen/ (reciprocals included) or in the
     outcome list must change the key of the generated source."""
     names = {name for name, _ in build.generator_sources()}
-    assert {"codegen/reciprocals.py", "codegen/cprint.py", "codegen/autodiff.py", "codegen/derivatives.py",
-            "codegen/generate.py", "model/hamiltonian.py", "outcomes.py"} <= names
+    assert {
+        "codegen/reciprocals.py",
+        "codegen/cprint.py",
+        "codegen/autodiff.py",
+        "codegen/derivatives.py",
+        "codegen/generate.py",
+        "model/hamiltonian.py",
+        "outcomes.py",
+    } <= names
     assert all(text for _, text in build.generator_sources())
 
 

@@ -1,6 +1,7 @@
 """The cost counter report (symgen.tools.cost, `symgen cost`) and the work-precision
 benchmark (symgen.tools.bench, `symgen bench`): counts against the formulas, the
 flagging of a mismatch, the outputs, and the benchmark's references."""
+
 import argparse
 import csv
 import dataclasses
@@ -12,9 +13,9 @@ import sympy as sp
 
 import symgen
 from symgen import models
+from symgen.integrators.registry import REGISTRY
 from symgen.tools import bench, exact
 from symgen.tools.cost import PAPER_COST, cost_report
-from symgen.integrators.registry import REGISTRY
 
 FEW = ["euler", "s2", "s4-sym", "gl4", "rk4"]
 
@@ -60,7 +61,7 @@ def test_converged_columns(pendulum_report):
             assert r["evals_per_step"] == REGISTRY[name].cost(1)
     # errors against the exact pendulum after 500 steps of one period (k = 0.9)
     assert rows["gl6"]["error"] < 1e-12 and rows["gl4"]["error"] < 1e-8
-    assert rows["euler"]["error"] > 1e-4             # order 1
+    assert rows["euler"]["error"] > 1e-4  # order 1
     assert rows["gl4"]["energy_error"] < 1e-9
 
 
@@ -118,7 +119,7 @@ def test_scene_report():
     assert set(c.info["outcomes"]) <= {"ground", "sky"}
     rows = {r["scheme"]: r for r in rep.rows}
     assert rep.mismatches == [] and rows["gl4"]["status"] == f"ok:{c.info['rays']}"
-    assert rows["gl4"]["error"] < 2e-5                # measured 6.7e-6 at the scene dt = 0.1
+    assert rows["gl4"]["error"] < 2e-5  # measured 6.7e-6 at the scene dt = 0.1
 
 
 def _run_cli(add, argv):
@@ -131,10 +132,37 @@ def _run_cli(add, argv):
 
 def test_cost_cli(tmp_path, capsys):
     from symgen.tools.cost import add_cost_parser
+
     out = tmp_path / "r.json"
-    rc = _run_cli(add_cost_parser, ["cost", "--hamiltonian", "p^2/2 + w^2*q^2/2", "--q", "q", "--p", "p",
-                                    "--param", "w=2", "--q0", "1", "--p0", "0", "--dt", "0.01", "--steps", "100",
-                                    "--schemes", "euler", "gl4", "--repeats", "1", "--out", str(out)])
+    rc = _run_cli(
+        add_cost_parser,
+        [
+            "cost",
+            "--hamiltonian",
+            "p^2/2 + w^2*q^2/2",
+            "--q",
+            "q",
+            "--p",
+            "p",
+            "--param",
+            "w=2",
+            "--q0",
+            "1",
+            "--p0",
+            "0",
+            "--dt",
+            "0.01",
+            "--steps",
+            "100",
+            "--schemes",
+            "euler",
+            "gl4",
+            "--repeats",
+            "1",
+            "--out",
+            str(out),
+        ],
+    )
     text = capsys.readouterr().out
     assert rc == 0 and "gl4" in text and "All counts equal" in text
     assert json.loads(out.read_text())["rows"][0]["scheme"] == "euler"
@@ -145,6 +173,7 @@ def test_cost_cli(tmp_path, capsys):
 
 
 # --- the benchmark -----------------------------------------------------------------
+
 
 def test_nonseparable_exact_solution_against_gl6():
     """The benchmark's reference for H = (q^2+1)(p^2+1)/2 is exact (a pendulum in
@@ -176,8 +205,16 @@ def test_orbit_angle_and_schwarzschild_rays_converge():
 
 
 def test_bench_run_writes_csv_summary_and_plots(tmp_path):
-    rows, summary, meta = bench.run(quick=True, out=tmp_path, problems=["kepler-e0.6", "nonseparable"],
-                                    schemes=["s2", "gl4"], modes=["symbolic"], repeats=1, jobs=1, log=None)
+    rows, summary, meta = bench.run(
+        quick=True,
+        out=tmp_path,
+        problems=["kepler-e0.6", "nonseparable"],
+        schemes=["s2", "gl4"],
+        modes=["symbolic"],
+        repeats=1,
+        jobs=1,
+        log=None,
+    )
     for f in ("bench.csv", "summary.csv", "meta.json", "kepler-e0.6.png", "nonseparable.png"):
         assert (tmp_path / f).stat().st_size > 100, f
     with open(tmp_path / "bench.csv") as fh:
@@ -185,7 +222,7 @@ def test_bench_run_writes_csv_summary_and_plots(tmp_path):
     assert len(got) == len(rows) and {g["series"] for g in got} == {"s2", "gl4"}
     kep = [r for r in rows if r["problem"] == "kepler-e0.6" and r["series"] == "gl4"]
     errs = [r["error"] for r in kep]
-    assert all(b < a for a, b in zip(errs, errs[1:]))                  # refining helps
+    assert all(b < a for a, b in zip(errs, errs[1:]))  # refining helps
     assert all(r["evaluations"] > 0 and r["seconds"] > 0 for r in rows)
     # orders on the non-separable H: gl4 4; s2 2 here (measured ratio 4.00), not 1 as for
     # H = n(q)|p|^2/2, because the default split leaves HB = (q^2 + 1)/2, whose Euler

@@ -8,10 +8,10 @@ import pytest
 
 from symgen.tools import exact as ex
 
-
 # --------------------------------------------------------------------------
 # harmonic oscillator
 # --------------------------------------------------------------------------
+
 
 def test_harmonic_known_values_and_energy():
     w = 2.0
@@ -42,12 +42,15 @@ def test_harmonic_broadcast_group_property_and_free_limit():
     np.testing.assert_allclose(p, p0, atol=0)
 
 
-@pytest.mark.parametrize("args", [
-    (1.0, 0.0, 1.0, -1.0),              # negative omega
-    (np.nan, 0.0, 1.0, 1.0),
-    (np.ones(3), np.ones(2), 1.0, 1.0),  # no broadcast
-    ("a", 0.0, 1.0, 1.0),
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        (1.0, 0.0, 1.0, -1.0),  # negative omega
+        (np.nan, 0.0, 1.0, 1.0),
+        (np.ones(3), np.ones(2), 1.0, 1.0),  # no broadcast
+        ("a", 0.0, 1.0, 1.0),
+    ],
+)
 def test_harmonic_rejects_bad_input(args):
     with pytest.raises(ValueError):
         ex.harmonic(*args)
@@ -56,6 +59,7 @@ def test_harmonic_rejects_bad_input(args):
 # --------------------------------------------------------------------------
 # Kepler problem
 # --------------------------------------------------------------------------
+
 
 def _kepler_energy(q, p):
     return 0.5 * np.sum(p**2, axis=-1) - 1.0 / np.linalg.norm(q, axis=-1)
@@ -81,8 +85,7 @@ def _kepler_reference(e, E_values):
             t = a**1.5 * (E - ee * mpmath.sin(E))
             r = a * (1 - ee * mpmath.cos(E))
             q = [a * (mpmath.cos(E) - ee), a * sq * mpmath.sin(E)]
-            p = [-mpmath.sqrt(a) * mpmath.sin(E) / r,
-                 mpmath.sqrt(a) * sq * mpmath.cos(E) / r]
+            p = [-mpmath.sqrt(a) * mpmath.sin(E) / r, mpmath.sqrt(a) * sq * mpmath.cos(E) / r]
             tf = float(t)
             dt = tf - t
             ts.append(tf)
@@ -93,14 +96,17 @@ def _kepler_reference(e, E_values):
 
 # (e, absolute tolerance on q, relative tolerance on p); measured errors are
 # roughly 10x below these (e=0.99: 1.4e-14 in q, 1.4e-13 relative in p).
-@pytest.mark.parametrize("e,tol_q,tol_p", [
-    (0.0, 1e-14, 1e-14),
-    (0.3, 1e-14, 1e-14),
-    (0.6, 1e-13, 1e-13),
-    (0.9, 1e-13, 1e-13),
-    (0.99, 1e-12, 1e-11),
-    (0.999, 1e-12, 1e-10),
-])
+@pytest.mark.parametrize(
+    "e,tol_q,tol_p",
+    [
+        (0.0, 1e-14, 1e-14),
+        (0.3, 1e-14, 1e-14),
+        (0.6, 1e-13, 1e-13),
+        (0.9, 1e-13, 1e-13),
+        (0.99, 1e-12, 1e-11),
+        (0.999, 1e-12, 1e-10),
+    ],
+)
 def test_kepler_against_eccentric_anomaly_parametrisation(e, tol_q, tol_p):
     E = np.linspace(-3 * np.pi, 3 * np.pi, 121)  # three revolutions
     q0, p0, t, Q, P = _kepler_reference(e, E)
@@ -128,16 +134,14 @@ def test_kepler_invariants_conserved(e):
     h0 = q0[0] * p0[1] - q0[1] * p0[0]
     h = q[:, 0] * p[:, 1] - q[:, 1] * p[:, 0]
     np.testing.assert_allclose(h, h0, rtol=1e-12)
-    np.testing.assert_allclose(_kepler_energy(q, p), _kepler_energy(q0, p0),
-                               rtol=1e-11)
+    np.testing.assert_allclose(_kepler_energy(q, p), _kepler_energy(q0, p0), rtol=1e-11)
 
     # Laplace-Runge-Lenz vector fixes the orbit's orientation
     def lrl(q, p):
         h = q[..., 0] * p[..., 1] - q[..., 1] * p[..., 0]
-        return (np.stack([p[..., 1] * h, -p[..., 0] * h], -1)
-                - q / np.linalg.norm(q, axis=-1, keepdims=True))
-    np.testing.assert_allclose(lrl(q, p), np.broadcast_to(lrl(q0, p0), q.shape),
-                               atol=1e-11)
+        return np.stack([p[..., 1] * h, -p[..., 0] * h], -1) - q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+    np.testing.assert_allclose(lrl(q, p), np.broadcast_to(lrl(q0, p0), q.shape), atol=1e-11)
 
 
 @pytest.mark.parametrize("e", [0.6, 0.9, 0.99])
@@ -172,9 +176,11 @@ def test_kepler_against_taylor_ode_integration():
     # mpmath.odefun integrates the equations of motion to ~18 digits
     q0, p0 = _generic_state(0.6)
     with mpmath.workdps(18):
+
         def rhs(_, y):
-            r3 = (y[0]**2 + y[1]**2) ** 1.5
+            r3 = (y[0] ** 2 + y[1] ** 2) ** 1.5
             return [y[2], y[3], -y[0] / r3, -y[1] / r3]
+
         sol = mpmath.odefun(rhs, 0, [mpmath.mpf(v) for v in (*q0, *p0)])
         y = [float(v) for v in sol(2.0)]
     q, p = ex.kepler_state(q0, p0, 2.0)
@@ -205,11 +211,11 @@ def test_kepler_rejects_bad_input():
     with pytest.raises(ValueError):
         ex.kepler_initial(0.5, mu=0.0)
     with pytest.raises(ValueError, match="not bound"):
-        ex.kepler_state([1.0, 0.0], [0.0, 1.5], 1.0)   # hyperbolic
+        ex.kepler_state([1.0, 0.0], [0.0, 1.5], 1.0)  # hyperbolic
     with pytest.raises(ValueError, match="angular momentum"):
-        ex.kepler_state([1.0, 0.0], [0.5, 0.0], 1.0)   # radial
+        ex.kepler_state([1.0, 0.0], [0.5, 0.0], 1.0)  # radial
     with pytest.raises(ValueError):
-        ex.kepler_state([0.0, 0.0], [0.0, 1.0], 1.0)   # at the singularity
+        ex.kepler_state([0.0, 0.0], [0.0, 1.0], 1.0)  # at the singularity
     with pytest.raises(ValueError):
         ex.kepler_state([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], 1.0)
     with pytest.raises(ValueError):
@@ -270,15 +276,13 @@ def test_pendulum_generic_start_group_property_and_shift():
 def test_pendulum_period_limits():
     # small amplitude series: T = 2 pi (1 + k^2/4 + 9 k^4/64 + ...)
     k = 1e-3
-    assert ex.pendulum_period(k) == pytest.approx(
-        2 * math.pi * (1 + k**2 / 4 + 9 * k**4 / 64), rel=1e-15)
+    assert ex.pendulum_period(k) == pytest.approx(2 * math.pi * (1 + k**2 / 4 + 9 * k**4 / 64), rel=1e-15)
     assert ex.pendulum_period(0.0) == pytest.approx(2 * math.pi, rel=1e-15)
     # k -> 1: K ~ L + (k'^2/4)(L - 1), L = ln(4/k'), error O(k'^4 L)
     k = 0.999999
     kp = math.sqrt(1 - k * k)
     L = math.log(4 / kp)
-    assert ex.pendulum_period(k) == pytest.approx(4 * (L + kp**2 / 4 * (L - 1)),
-                                                  rel=1e-10)
+    assert ex.pendulum_period(k) == pytest.approx(4 * (L + kp**2 / 4 * (L - 1)), rel=1e-10)
     # the parameter-vs-modulus trap: 4 K(m=k) would be far off
     assert abs(ex.pendulum_period(0.9) - 4 * float(mpmath.ellipk(0.9))) > 0.5
 
@@ -290,7 +294,7 @@ def test_pendulum_rejects_bad_input():
         with pytest.raises(ValueError):
             ex.pendulum_initial(k)
     with pytest.raises(ValueError, match="librating"):
-        ex.pendulum_state(0.0, 2.0, 1.0)   # separatrix energy
+        ex.pendulum_state(0.0, 2.0, 1.0)  # separatrix energy
     with pytest.raises(ValueError):
         ex.pendulum_state([0.0, 1.0], 0.5, 1.0)
 
@@ -316,7 +320,7 @@ def test_periapsis_is_root_of_orbit_cubic():
     rp = ex.schwarzschild_periapsis(b, RG)
     u = 1 / rp
     np.testing.assert_allclose(b**2 * (1 / b**2 - u**2 + RG * u**3), 0, atol=1e-12)
-    assert np.all(rp > 1.5 * RG)            # outside the photon sphere
+    assert np.all(rp > 1.5 * RG)  # outside the photon sphere
     assert rp[0] == pytest.approx(1.5 * RG, rel=1e-3)
     assert ex.schwarzschild_periapsis(3.0, 0.0) == pytest.approx(3.0, rel=1e-15)
 
@@ -354,9 +358,9 @@ def test_deflection_rejects_captured_and_bad_input():
     with pytest.raises(ValueError):
         ex.schwarzschild_deflection(3.0, -1.0)
     with pytest.raises(ValueError):
-        ex.schwarzschild_sweep(2.0, RG, 10.0, 10.0)     # captured
+        ex.schwarzschild_sweep(2.0, RG, 10.0, 10.0)  # captured
     with pytest.raises(ValueError):
-        ex.schwarzschild_sweep(4.0, RG, 1.0, 10.0)      # start inside periapsis
+        ex.schwarzschild_sweep(4.0, RG, 1.0, 10.0)  # start inside periapsis
     with pytest.raises(ValueError):
         ex.schwarzschild_periapsis(BC, RG)
 
@@ -370,19 +374,16 @@ def test_sweep_flat_space_is_straight_line():
 def test_sweep_limits_and_symmetry():
     b = 4.0
     defl = ex.schwarzschild_deflection(b, RG)
-    assert ex.schwarzschild_sweep(b, RG, math.inf, math.inf) == pytest.approx(
-        defl + math.pi, abs=1e-15)
+    assert ex.schwarzschild_sweep(b, RG, math.inf, math.inf) == pytest.approx(defl + math.pi, abs=1e-15)
     # far from the hole each end is short of the asymptote by ~ b/R
     R = 1e8
-    assert ex.schwarzschild_sweep(b, RG, R, R) == pytest.approx(
-        defl + math.pi - 2 * b / R, abs=1e-14)
+    assert ex.schwarzschild_sweep(b, RG, R, R) == pytest.approx(defl + math.pi - 2 * b / R, abs=1e-14)
     # starting at periapsis: half of the symmetric path
     # (phi grows like sqrt(r - r_p) there, so rounding r_p to float alone
     # gives ~1e-8; a value one ulp below r_p must be accepted, not crash)
     rp = ex.schwarzschild_periapsis(b, RG)
     for r in (rp, np.nextafter(rp, 0)):
-        assert ex.schwarzschild_sweep(b, RG, r, math.inf) == pytest.approx(
-            (defl + math.pi) / 2, abs=1e-7)
+        assert ex.schwarzschild_sweep(b, RG, r, math.inf) == pytest.approx((defl + math.pi) / 2, abs=1e-7)
     s = ex.schwarzschild_sweep(b, RG, [20.0, 30.0], [30.0, 20.0])
     assert s.shape == (2,) and s[0] == pytest.approx(s[1], abs=1e-15)
 
@@ -400,11 +401,12 @@ def test_sweep_against_orbit_ode():
     b, rs, re = 4.0, 20.0, 30.0
     phi = ex.schwarzschild_sweep(b, RG, rs, re)
     with mpmath.workdps(20):
+
         def P(u):
             return 1 / mpmath.mpf(b) ** 2 - u * u + RG * u**3
+
         u0 = 1 / mpmath.mpf(rs)
-        sol = mpmath.odefun(lambda _, y: [y[1], -y[0] + 1.5 * RG * y[0] ** 2],
-                            0, [u0, mpmath.sqrt(P(u0))])
+        sol = mpmath.odefun(lambda _, y: [y[1], -y[0] + 1.5 * RG * y[0] ** 2], 0, [u0, mpmath.sqrt(P(u0))])
         u_end, du_end = sol(phi)
         du_expect = -mpmath.sqrt(P(1 / mpmath.mpf(re)))
     assert abs(float(u_end) - 1 / re) < 1e-14
@@ -415,12 +417,15 @@ def test_sweep_against_orbit_ode():
 # Maxwell fish-eye
 # --------------------------------------------------------------------------
 
+
 def _fisheye_ray(x0, d, R, step, n_steps):
     """RK4 on H = (|p|^2 - n^2)/2 with n = 1/(1 + r^2/R^2): dx = p, dp = n grad n."""
+
     def rhs(y):
         x, p = y[:3], y[3:]
         n = 1 / (1 + (x @ x) / R**2)
         return np.concatenate([p, -2 * x * n**3 / R**2])
+
     x0 = np.asarray(x0, float)
     d = np.asarray(d, float) / np.linalg.norm(d)
     y = np.concatenate([x0, d / (1 + (x0 @ x0) / R**2)])  # |p| = n
@@ -446,7 +451,7 @@ CASES = [
 def test_fisheye_circle_geometry(x0, d, R):
     x0, d = np.array(x0), np.array(d)
     c, rho, n = ex.fisheye_circle(x0, d, R)
-    conj = -R**2 * x0 / (x0 @ x0)
+    conj = -(R**2) * x0 / (x0 @ x0)
     dist = ex.fisheye_distance_to_circle(np.array([x0, conj]), c, rho, n)
     np.testing.assert_allclose(dist, 0, atol=1e-12 * max(1, rho))
     assert abs((x0 - c) @ d) < 1e-12 * rho * np.linalg.norm(d)  # tangent at x0
@@ -454,7 +459,7 @@ def test_fisheye_circle_geometry(x0, d, R):
     assert np.linalg.norm(n) == pytest.approx(1.0)
     # every fish-eye ray cuts the sphere r = R in antipodal points:
     # power of the origin w.r.t. the circle is -R^2
-    assert c @ c - rho**2 == pytest.approx(-R**2, rel=1e-12)
+    assert c @ c - rho**2 == pytest.approx(-(R**2), rel=1e-12)
 
 
 @pytest.mark.parametrize("x0,d,R", CASES)
@@ -469,8 +474,7 @@ def test_fisheye_ray_integration_stays_on_circle(x0, d, R):
 def test_fisheye_distance_known_values():
     c, rho, n = np.zeros(3), 2.0, np.array([0.0, 0.0, 1.0])
     pts = np.array([[0, 0, 0], [2, 0, 0], [0, 0, 1.5], [3, 0, 1], [0, -1, 0]], float)
-    np.testing.assert_allclose(ex.fisheye_distance_to_circle(pts, c, rho, n),
-                               [2, 0, 2.5, math.sqrt(2), 1], atol=1e-15)
+    np.testing.assert_allclose(ex.fisheye_distance_to_circle(pts, c, rho, n), [2, 0, 2.5, math.sqrt(2), 1], atol=1e-15)
     assert ex.fisheye_distance_to_circle([2.0, 0, 0], c, rho, n) == pytest.approx(0.0)
 
 

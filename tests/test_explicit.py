@@ -2,19 +2,18 @@
 measured orders (which confirm the published coefficients: a wrong digit drops
 the order), bounded energy, symplecticity, evaluation counts, no Newton, thread
 independence, and the refusal of a non-separable H."""
+
 import numpy as np
 import pytest
 
 import symgen
-from symgen import build
-from symgen import models
-from symgen.tools import exact
+from symgen import build, models
 from symgen.errors import InputError
 from symgen.integrators.registry import REGISTRY
+from symgen.tools import exact
 
 # name: (nominal order, drifts + kicks per step, kicks per step)
-EXPLICIT = {"sv": (2, 3, 1), "yoshida4": (4, 7, 3), "bm4": (4, 13, 6),
-            "yoshida6": (6, 15, 7), "kl6": (6, 19, 9)}
+EXPLICIT = {"sv": (2, 3, 1), "yoshida4": (4, 7, 3), "bm4": (4, 13, 6), "yoshida6": (6, 15, 7), "kl6": (6, 19, 9)}
 NAMES = list(EXPLICIT)
 
 
@@ -59,9 +58,13 @@ def test_convergence_order_henon_heiles(get_kernel, scheme):
 
 # Step counts over one period of Kepler e = 0.6, in the asymptotic range and
 # above the round-off floor (about 1e-12 there).
-KEPLER_STEPS = {"sv": [400, 800, 1600, 3200, 6400], "yoshida4": [400, 800, 1600, 3200, 6400],
-                "bm4": [150, 300, 600, 1200, 2400], "yoshida6": [240, 340, 480, 680, 960],
-                "kl6": [240, 300, 380, 480, 600]}
+KEPLER_STEPS = {
+    "sv": [400, 800, 1600, 3200, 6400],
+    "yoshida4": [400, 800, 1600, 3200, 6400],
+    "bm4": [150, 300, 600, 1200, 2400],
+    "yoshida6": [240, 340, 480, 680, 960],
+    "kl6": [240, 300, 380, 480, 600],
+}
 
 
 @pytest.mark.parametrize("scheme", NAMES)
@@ -79,7 +82,7 @@ def test_convergence_order_kepler_e06(get_kernel, scheme):
         errs.append(_err(r, qe, pe))
     measured = _fit_order(np.array(errs), T / ns)
     assert abs(measured - EXPLICIT[scheme][0]) <= 0.1, (measured, errs)
-    assert min(errs) > 1e-11, errs   # the fit stayed above round-off
+    assert min(errs) > 1e-11, errs  # the fit stayed above round-off
 
 
 @pytest.mark.parametrize("scheme", NAMES)
@@ -102,8 +105,7 @@ def test_counts_equal_the_formula_and_no_newton(get_kernel, scheme, n):
     """One gradient per drift and per kick, no Hessian, no Newton iteration,
     whatever newton_fixed says."""
     k = get_kernel("henon_heiles", scheme)
-    r = k.integrate(np.tile([0.3, 0.2], (3, 1)), np.tile([0.5, -0.4], (3, 1)),
-                    dt=0.01, steps=7, newton_fixed=n)
+    r = k.integrate(np.tile([0.3, 0.2], (3, 1)), np.tile([0.5, -0.4], (3, 1)), dt=0.01, steps=7, newton_fixed=n)
     s = REGISTRY[scheme]
     assert np.all(r.evaluations == 7 * s.cost(n or 1))
     assert np.all(r.evaluations == 7 * EXPLICIT[scheme][1])
@@ -129,8 +131,7 @@ from test_schemes import _step_jacobian  # noqa: E402  (the same Richardson-extr
 
 
 @pytest.mark.parametrize("scheme", NAMES)
-@pytest.mark.parametrize("model,x0", [("henon_heiles", [0.3, 0.2, 0.5, -0.4]),
-                                      ("kepler", [0.8, 0.3, -0.2, 1.1])])
+@pytest.mark.parametrize("model,x0", [("henon_heiles", [0.3, 0.2, 0.5, -0.4]), ("kepler", [0.8, 0.3, -0.2, 1.1])])
 def test_symplecticity_of_one_step(get_kernel, scheme, model, x0):
     k = get_kernel(model, scheme)
     M = _step_jacobian(k, np.array(x0), dt=0.2)
@@ -138,7 +139,7 @@ def test_symplecticity_of_one_step(get_kernel, scheme, model, x0):
     J = np.block([[np.zeros((d, d)), np.eye(d)], [-np.eye(d), np.zeros((d, d))]])
     defect = np.max(np.abs(M.T @ J @ M - J))
     assert defect <= 1e-12, defect
-    assert np.max(np.abs(M - np.eye(2 * d))) > 1e-2   # the step really moved
+    assert np.max(np.abs(M - np.eye(2 * d))) > 1e-2  # the step really moved
 
 
 def test_sv_is_s2_without_newton(get_kernel):
@@ -201,11 +202,15 @@ def _compiled_table(macro, tmp_path):
     """The (part, coefficient) table of sg_explicit.h exactly as the C compiler
     sees it (every double printed with 17 digits, hence exactly)."""
     import subprocess
+
     cc, _ = build.compiler()
     src, exe = tmp_path / "table.c", tmp_path / "table"
     src.write_text(_TABLE_PROGRAM)
-    subprocess.run([cc, f"-DSG_SCHEME_{macro}", f"-I{build.templates_dir()}", str(src), "-o", str(exe)],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [cc, f"-DSG_SCHEME_{macro}", f"-I{build.templates_dir()}", str(src), "-o", str(exe)],
+        check=True,
+        capture_output=True,
+    )
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     return [(int(a), float(b)) for a, b in (line.split() for line in out.splitlines())]
 
@@ -237,13 +242,14 @@ def test_compiled_digits_satisfy_the_order_conditions(scheme, tmp_path):
     below h ~ 1e-4) this sees a wrong digit down to about 1e-10 (order 4) and
     1e-13 (order 6); the double-precision convergence orders above, about 1e-5."""
     import mpmath
+
     table = _compiled_table(REGISTRY[scheme].macro, tmp_path)
     order, evals, kicks = EXPLICIT[scheme]
     assert len(table) == evals and sum(1 for p, _ in table if p == 2) == kicks
     assert all(c != 0.0 for _, c in table)
     with mpmath.workdps(50):
         mt = [(p, mpmath.mpf(c)) for p, c in table]
-        for part in (1, 2):   # consistency
+        for part in (1, 2):  # consistency
             assert abs(sum(c for p, c in mt if p == part) - 1) < 1e-15
         x0 = [mpmath.mpf(v) for v in ("0.3", "0.2", "0.5", "-0.4")]
         errs = []

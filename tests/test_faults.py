@@ -1,6 +1,7 @@
 """Faults: hostile names and scene files, a missing or limited toolchain, a
 failing build, numerical failures (every trajectory and pixel ends with an
 outcome), Ctrl-C during a render, and a huge render in bounded memory."""
+
 import os
 import shutil
 import signal
@@ -19,8 +20,8 @@ import symgen
 from symgen import BuildError, Camera, CompilerNotFoundError, InputError, models, scenes
 from symgen.build import cache as build
 from symgen.build import probe
-from symgen.tracing.shading import STATUS_COLOURS
 from symgen.tracing.scenefile import load_scene, parse_expression
+from symgen.tracing.shading import STATUS_COLOURS
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTCOMES = {"ok", "newton_failed", "non_finite", "max_steps", "event"}
@@ -41,7 +42,13 @@ EVIL_NAMES = [
     "$(touch PWNED)`touch PWNED`",
     "%s%n%x",
     "θ_ünïcode_☃_\u202e",
-    "q[0]", "p[0]", "par[0]", "t0", "return_value", "sqrt", "main",
+    "q[0]",
+    "p[0]",
+    "par[0]",
+    "t0",
+    "return_value",
+    "sqrt",
+    "main",
 ]
 
 
@@ -58,7 +65,7 @@ def test_symbol_names_with_c_and_shell_syntax_compile_safely(tmp_path, monkeypat
             assert n not in k.source
     assert "PWNED" not in k.source and "stdio" not in k.source and "evil" not in k.source
     r = k.integrate([1.0], [0.0], dt=0.001, steps=1000, params={names[2]: 4.0})
-    assert r.q == pytest.approx(np.cos(2.0), abs=1e-10)        # the parameter is used as the spring constant
+    assert r.q == pytest.approx(np.cos(2.0), abs=1e-10)  # the parameter is used as the spring constant
     assert abs(k.energy(r.q, r.p) - 2.0) < 1e-12
     assert not any(tmp_path.iterdir()), "something was written to the working directory"
 
@@ -75,13 +82,21 @@ def test_names_that_look_like_generated_identifiers_do_not_mix_up():
 def test_hostile_names_survive_tracing(tmp_path, monkeypatch):
     """symgen.trace lambdifies the physical H with the user's names: still no injection."""
     monkeypatch.chdir(tmp_path)
-    names = ['x"); __import__("os").system("touch PWNED"); ("', "y\n#define", "z */",
-             "p'x", "pÿ☃", "p z;\nexec('1')"]
+    names = ['x"); __import__("os").system("touch PWNED"); ("', "y\n#define", "z */", "p'x", "pÿ☃", "p z;\nexec('1')"]
     x, y, z, px, py, pz = (sp.Symbol(n) for n in names)
     H = symgen.Hamiltonian((px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz])
     r = sp.sqrt(x**2 + y**2 + z**2)
-    sc = scenes.Scene("w", "w", H, H, Camera(position=(0, 0, 0), look_at=(1, 0, 0), width=4, height=4),
-                      [scenes.SceneObject("sky", 1 - r, None)], scenes._optical_start(H), dt=0.3, max_steps=20)
+    sc = scenes.Scene(
+        "w",
+        "w",
+        H,
+        H,
+        Camera(position=(0, 0, 0), look_at=(1, 0, 0), width=4, height=4),
+        [scenes.SceneObject("sky", 1 - r, None)],
+        scenes._optical_start(H),
+        dt=0.3,
+        max_steps=20,
+    )
     rays = symgen.trace(sc, np.zeros((2, 3)), np.eye(3)[:2])
     assert list(rays.status) == ["sky", "sky"] and np.all(rays.energy_error < 1e-14)
     assert not (tmp_path / "PWNED").exists()
@@ -93,12 +108,41 @@ ATTACKS = [
     "__import__('os').system('touch {marker}')",
     "open('{marker}', 'w').write('x')",
     "exec(\"open('{marker}', 'w')\")",
-    "eval('1')", "getattr(x, '__class__')", "x.__class__.__mro__", "sqrt.__globals__",
-    "x.__dict__['a']", "(lambda: open('{marker}', 'w'))()", "[open('{marker}','w') for _ in (1,)]",
-    "{{1: 2}}", "x[0]", "f'{{x}}'", "b'bytes'", "'string'", "(a := 1)", "x if x else y", "x < y",
-    "not x", "x and y", "x @ y", "x // y", "x % y", "~x", "sqrt(x, evaluate=False)", "sqrt(*[x])",
-    "Symbol('x')", "sympify('x')", "S('1')", "Function('f')(x)", "globals()", "__builtins__",
-    "x; import os", "x\nimport os", "1j", "True", "None", "...",
+    "eval('1')",
+    "getattr(x, '__class__')",
+    "x.__class__.__mro__",
+    "sqrt.__globals__",
+    "x.__dict__['a']",
+    "(lambda: open('{marker}', 'w'))()",
+    "[open('{marker}','w') for _ in (1,)]",
+    "{{1: 2}}",
+    "x[0]",
+    "f'{{x}}'",
+    "b'bytes'",
+    "'string'",
+    "(a := 1)",
+    "x if x else y",
+    "x < y",
+    "not x",
+    "x and y",
+    "x @ y",
+    "x // y",
+    "x % y",
+    "~x",
+    "sqrt(x, evaluate=False)",
+    "sqrt(*[x])",
+    "Symbol('x')",
+    "sympify('x')",
+    "S('1')",
+    "Function('f')(x)",
+    "globals()",
+    "__builtins__",
+    "x; import os",
+    "x\nimport os",
+    "1j",
+    "True",
+    "None",
+    "...",
 ]
 
 
@@ -111,8 +155,18 @@ def test_scene_expression_attacks_are_refused(tmp_path, attack):
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("bomb", ["9**9**9", "10**10**10", "2**2**2**2**2**2", "(10**1000)**(10**1000)",
-                                  "-" * 5000 + "x", "+".join(["x"] * 9000), "(" * 300 + "x" + ")" * 300])
+@pytest.mark.parametrize(
+    "bomb",
+    [
+        "9**9**9",
+        "10**10**10",
+        "2**2**2**2**2**2",
+        "(10**1000)**(10**1000)",
+        "-" * 5000 + "x",
+        "+".join(["x"] * 9000),
+        "(" * 300 + "x" + ")" * 300,
+    ],
+)
 def test_scene_expression_bombs_fail_fast(bomb):
     t0 = time.perf_counter()
     with pytest.raises(InputError):
@@ -127,10 +181,12 @@ def test_malicious_scene_file_in_every_field(tmp_path):
     for field in fields:
         v = {**fields, field: evil}
         f = tmp_path / "evil.toml"
-        f.write_text(f'[hamiltonian]\nq = [{v["q0"]}, "y", "z"]\np = ["px", "py", "pz"]\nH = {v["H"]}\n'
-                     '[camera]\nposition = [-2, 0, 0]\nlook_at = [0, 0, 0]\n'
-                     f'[integration]\nstep_function = {v["step"]}\n'
-                     f'[[objects]]\nname = "sky"\ng = {v["g"]}\n')
+        f.write_text(
+            f'[hamiltonian]\nq = [{v["q0"]}, "y", "z"]\np = ["px", "py", "pz"]\nH = {v["H"]}\n'
+            "[camera]\nposition = [-2, 0, 0]\nlook_at = [0, 0, 0]\n"
+            f"[integration]\nstep_function = {v['step']}\n"
+            f'[[objects]]\nname = "sky"\ng = {v["g"]}\n'
+        )
         with pytest.raises(InputError):
             load_scene(f)
     assert not marker.exists()
@@ -157,7 +213,7 @@ def private_toolchain(tmp_path, monkeypatch):
     monkeypatch.setenv("SYMGEN_CACHE_DIR", str(tmp_path / "cache"))
     _reset_toolchain()
     yield tmp_path
-    _reset_toolchain()   # monkeypatch restores CC after this; the next call probes afresh
+    _reset_toolchain()  # monkeypatch restores CC after this; the next call probes afresh
 
 
 def _wrapper(tmp_path, name, body):
@@ -183,12 +239,16 @@ def test_no_compiler_says_what_to_install(private_toolchain, monkeypatch):
 
 
 def test_compiler_without_openmp_runs_single_threaded_with_one_warning(private_toolchain, monkeypatch):
-    cc = _wrapper(private_toolchain, "cc-no-openmp", textwrap.dedent("""\
+    cc = _wrapper(
+        private_toolchain,
+        "cc-no-openmp",
+        textwrap.dedent("""\
         for a in "$@"; do
           if [ "$a" = "-fopenmp" ]; then echo "cc-no-openmp: OpenMP is not supported" >&2; exit 1; fi
         done
         exec GCC "$@"
-        """))
+        """),
+    )
     monkeypatch.setenv("CC", cc)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -208,12 +268,16 @@ def test_compiler_without_openmp_runs_single_threaded_with_one_warning(private_t
 
 
 def test_failing_compiler_log_is_named_and_kept(private_toolchain, monkeypatch):
-    cc = _wrapper(private_toolchain, "cc-broken", textwrap.dedent("""\
+    cc = _wrapper(
+        private_toolchain,
+        "cc-broken",
+        textwrap.dedent("""\
         for a in "$@"; do
           case "$a" in *kernel.c) echo "cc-broken: refusing to compile $a (symgen test)" >&2; exit 1;; esac
         done
         exec GCC "$@"
-        """))
+        """),
+    )
     monkeypatch.setenv("CC", cc)
     with pytest.raises(BuildError) as info:
         symgen.compile(_harmonic(1.3), "gl4")
@@ -222,14 +286,14 @@ def test_failing_compiler_log_is_named_and_kept(private_toolchain, monkeypatch):
     log = Path(msg.split("full log: ")[1].split()[0])
     assert log.name == "build.log" and log.is_file()
     text = log.read_text()
-    assert "cc-broken: refusing to compile" in text and cc in text   # the command line and the output
+    assert "cc-broken: refusing to compile" in text and cc in text  # the command line and the output
 
 
 def test_source_that_does_not_compile_shows_the_compiler_output(private_toolchain):
     with pytest.raises(BuildError) as info:
         build.build("#error symgen robustness test: deliberately broken\n", ("SG_SCHEME_GL4",))
     msg = str(info.value)
-    assert "deliberately broken" in msg               # the tail of the log is in the message
+    assert "deliberately broken" in msg  # the tail of the log is in the message
     log = Path(msg.split("full log: ")[1].split()[0])
     assert "#error" in log.read_text() and "deliberately broken" in log.read_text()
     # the failed entry does not poison the cache: a good kernel still builds
@@ -245,15 +309,15 @@ def test_integrate_outcomes_ok_newton_failed_non_finite():
     kep = symgen.compile(models.kepler(), "gl4")
     q0 = np.array([[1.0, 0.0], [0.05, 0.0]])
     p0 = np.array([[0.0, 1.0], [0.0, 0.3]])
-    r = kep.integrate(q0, p0, dt=0.5, steps=20, newton_maxiter=8)      # a huge step near the origin
+    r = kep.integrate(q0, p0, dt=0.5, steps=20, newton_maxiter=8)  # a huge step near the origin
     assert list(r.status) == ["ok", "newton_failed"]
     assert r.steps[0] == 20 and r.steps[1] < 20 and np.all(np.isfinite(r.q))
     assert list(r.ok) == [True, False]
-    r = kep.integrate(q0, p0, dt=0.01, steps=5, newton_maxiter=1)      # one iteration never converges
+    r = kep.integrate(q0, p0, dt=0.01, steps=5, newton_maxiter=1)  # one iteration never converges
     assert set(r.status) == {"newton_failed"} and np.all(r.steps == 0)
-    np.testing.assert_array_equal(r.q, q0)                              # the last good state
+    np.testing.assert_array_equal(r.q, q0)  # the last good state
     r = kep.integrate(q0, p0, dt=0.01, steps=5, newton_maxiter=1, newton_fixed=1)
-    assert set(r.status) == {"ok"}                                      # fixed count: no convergence test
+    assert set(r.status) == {"ok"}  # fixed count: no convergence test
     # leaving the domain of sqrt: an explicit scheme reports non_finite, and keeps the last finite state
     edge = symgen.Hamiltonian(p**2 / 2 - sp.sqrt(q), [q], [p])
     rk = symgen.compile(edge, "rk4")
@@ -279,8 +343,17 @@ def edge_scene():
     H = symgen.Hamiltonian(sp.sqrt(x + 1) * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz])
     r = sp.sqrt(x**2 + y**2 + z**2)
     cam = Camera(position=(0, 0, 0), look_at=(1, 0, 0), fov_deg=170, width=12, height=4)
-    return scenes.Scene("edge", "domain edge", H, H, cam, [scenes.SceneObject("sky", 5 - r, scenes.shade_sky)],
-                        scenes._optical_start(H), dt=0.05, max_steps=1000)
+    return scenes.Scene(
+        "edge",
+        "domain edge",
+        H,
+        H,
+        cam,
+        [scenes.SceneObject("sky", 5 - r, scenes.shade_sky)],
+        scenes._optical_start(H),
+        dt=0.05,
+        max_steps=1000,
+    )
 
 
 def test_trace_outcomes_event_max_steps_newton_failed_non_finite(edge_scene):
@@ -294,16 +367,20 @@ def test_trace_outcomes_event_max_steps_newton_failed_non_finite(edge_scene):
     assert np.all(np.isfinite(rays.q)) and np.all(rays.steps < 1000)
 
 
-@pytest.mark.parametrize("kw", [dict(scheme="rk4"), dict(scheme="gl4"), dict(max_steps=3),
-                                dict(scheme="gl4", solver="newton", newton_maxiter=1)])
+@pytest.mark.parametrize(
+    "kw",
+    [dict(scheme="rk4"), dict(scheme="gl4"), dict(max_steps=3), dict(scheme="gl4", solver="newton", newton_maxiter=1)],
+)
 def test_every_pixel_has_an_outcome_and_failures_are_painted(edge_scene, kw):
     from symgen.render.render import render
+
     solver = kw.pop("solver", "auto")
     maxiter = kw.pop("newton_maxiter", None)
-    if maxiter:   # render has no newton_maxiter: trace the image's rays directly
+    if maxiter:  # render has no newton_maxiter: trace the image's rays directly
         dirs = edge_scene.camera.directions()
-        rays = symgen.trace(edge_scene, edge_scene.camera.origins(len(dirs)), dirs, solver=solver,
-                            newton_maxiter=maxiter, **kw)
+        rays = symgen.trace(
+            edge_scene, edge_scene.camera.origins(len(dirs)), dirs, solver=solver, newton_maxiter=maxiter, **kw
+        )
         assert set(rays.status) == {"newton_failed"}
         return
     img = render(edge_scene, solver=solver, **kw)
@@ -323,15 +400,22 @@ def test_ctrl_c_stops_a_render_quickly_and_leaves_no_file(tmp_path):
     env = _env(SYMGEN_CACHE_DIR=os.environ["SYMGEN_CACHE_DIR"])
     cmd = [sys.executable, "-m", "symgen.cli", "render", "schwarzschild", "-q"]
     # pre-compile in the same cache (and check the small render works)
-    pre = subprocess.run(cmd + ["--size", "8x8", "-o", str(tmp_path / "pre.png")], env=env,
-                         capture_output=True, text=True, timeout=300)
+    pre = subprocess.run(
+        cmd + ["--size", "8x8", "-o", str(tmp_path / "pre.png")], env=env, capture_output=True, text=True, timeout=300
+    )
     assert pre.returncode == 0, pre.stderr
     (tmp_path / "pre.png").unlink()
     work = tmp_path / "out"
     work.mkdir()
     # 500x500 takes ~8 s here, so the signal lands mid-render (the brief's 300x300 takes ~3 s)
-    proc = subprocess.Popen(cmd + ["--size", "500x500", "-o", "OUT.png"], cwd=work, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        cmd + ["--size", "500x500", "-o", "OUT.png"],
+        cwd=work,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(2.0)
     assert proc.poll() is None, "the render finished before the signal"
     t0 = time.monotonic()
@@ -346,8 +430,9 @@ def test_ctrl_c_stops_a_render_quickly_and_leaves_no_file(tmp_path):
     assert "interrupted" in err and "Traceback" not in err
     assert list(work.iterdir()) == [], "a partial or temporary file was left behind"
     # the cache is still valid: a second run in the same cache dir works
-    again = subprocess.run(cmd + ["--size", "16x16", "-o", "OUT.png"], cwd=work, env=env,
-                           capture_output=True, text=True, timeout=300)
+    again = subprocess.run(
+        cmd + ["--size", "16x16", "-o", "OUT.png"], cwd=work, env=env, capture_output=True, text=True, timeout=300
+    )
     assert again.returncode == 0, again.stderr
     assert [f.name for f in work.iterdir()] == ["OUT.png"]
     root = Path(os.environ["SYMGEN_CACHE_DIR"])
@@ -384,9 +469,11 @@ print(json.dumps({"per_ray_all_at_once": one_tile / small**2, "tiled_growth": rs
 
 def test_4096x4096_render_in_bounded_memory():
     import json
-    n = 4096   # ~10 s on the 2-core development machine (the whole subprocess)
-    out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(n)], env=_env(), capture_output=True,
-                         text=True, timeout=600)
+
+    n = 4096  # ~10 s on the 2-core development machine (the whole subprocess)
+    out = subprocess.run(
+        [sys.executable, "-c", MEMORY_SCRIPT, str(n)], env=_env(), capture_output=True, text=True, timeout=600
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["shape"] == [n, n] and res["counts"] == {"sky": n * n}
@@ -413,10 +500,16 @@ def test_forked_children_run_kernels_instead_of_hanging():
             kids = pool.map_async(run, range(2)).get(timeout=60)
         print(json.dumps({"parent": parent, "kids": kids}))
     """)
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     assert out.returncode == 0, out.stderr
     import json
+
     res = json.loads(out.stdout)
     x, warned = res["parent"]
     assert abs(x - np.cos(1.0)) < 1e-6 and warned == []

@@ -1,5 +1,6 @@
 """symgen.generate: the code-generation stages, their intermediates, and a kernel
 built from the artifact."""
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -41,6 +42,7 @@ def test_artifact_without_the_parts_a_scheme_needs_is_refused():
 
 
 def test_outcome_codes_are_the_c_enum():
-    assert c_enum() == ("enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, "
-                        "SG_MAX_STEPS = 3, SG_EVENT = 4 };\n")
+    assert c_enum() == (
+        "enum { SG_OK = 0, SG_NEWTON_FAILED = 1, SG_NON_FINITE = 2, SG_MAX_STEPS = 3, SG_EVENT = 4 };\n"
+    )
     assert [o.label for o in Outcome] == ["ok", "newton_failed", "non_finite", "max_steps", "event"]

@@ -4,6 +4,7 @@ Newton, 10^6 steps of round-off, and the two derivative modes on one ray.
 
 The bounds are measured values with a stated margin (typically 3x), and each
 says why the measured value is what it is."""
+
 import math
 
 import numpy as np
@@ -12,8 +13,7 @@ import sympy as sp
 
 import symgen
 from symgen import models, scenes
-from symgen.tools import bench
-from symgen.tools import exact
+from symgen.tools import bench, exact
 from symgen.tracing import trace as tracing
 
 RG = 1.0
@@ -40,9 +40,9 @@ def _total_sweep(scene, kernel, origins, dirs, rays, dt):
     for i in range(len(origins)):
         n = int(rays.steps[i])
         r = kernel.integrate(q0[i], p0[i], dt=dt, steps=n - 1, save_every=1, solver="fixed_point")
-        rep = lambda a: np.repeat(a[i:i + 1], n, axis=0)
+        rep = lambda a: np.repeat(a[i : i + 1], n, axis=0)
         phi = np.unwrap(bench.orbit_angle(rep(origins), rep(dirs), r.q_traj))
-        end = bench.orbit_angle(origins[i:i + 1], dirs[i:i + 1], rays.position[i:i + 1])[0]
+        end = bench.orbit_angle(origins[i : i + 1], dirs[i : i + 1], rays.position[i : i + 1])[0]
         out.append(phi[-1] + bench.wrap(end - phi[-1]))
     return np.array(out)
 
@@ -69,7 +69,7 @@ def test_rays_near_the_photon_sphere_wind_and_deflect_as_the_exact_integral(bh, 
     np.testing.assert_allclose(L / BC - 1, eps, rtol=1e-6)
     R = bh.info["sky_radius"]
     want = np.array([exact.schwarzschild_sweep(Li, RG, 30.0, R) for Li in L])
-    assert np.all(want > np.array([3 * np.pi, 5 * np.pi]))       # 1.5 and 2.6 turns
+    assert np.all(want > np.array([3 * np.pi, 5 * np.pi]))  # 1.5 and 2.6 turns
     errs = {}
     for dt in (0.04, 0.02):
         rays = symgen.trace(bh, origins, d, scheme="gl4", dt=dt, max_steps=100000)
@@ -78,16 +78,16 @@ def test_rays_near_the_photon_sphere_wind_and_deflect_as_the_exact_integral(bh, 
         errs[dt] = np.abs(got - want)
     e = errs[0.04]
     assert e[0] < 1.2e-6 and e[1] < 1.2e-3, e
-    amp = (e * eps)                                   # the amplification law: error * eps constant
+    amp = e * eps  # the amplification law: error * eps constant
     assert amp.max() / amp.min() < 3, amp
-    assert np.all(errs[0.04] / errs[0.02] > 10), (errs[0.04], errs[0.02])   # 2^4 = 16 measured
+    assert np.all(errs[0.04] / errs[0.02] > 10), (errs[0.04], errs[0.02])  # 2^4 = 16 measured
     k8 = tracing.scene_kernel(bh, "gl8", "symbolic")
     e8 = {}
     for dt in (0.75, 0.375):
         rays = symgen.trace(bh, origins, d, scheme="gl8", dt=dt, newton_tol=1e-14, max_steps=100000)
         e8[dt] = np.abs(_total_sweep(bh, k8, origins, d, rays, dt) - want)
     assert e8[0.75][0] < 1.4e-7 and e8[0.75][1] < 1.3e-4, e8
-    assert np.all(e8[0.75] / e8[0.375] > 100), e8                          # 2^8 = 256 measured
+    assert np.all(e8[0.75] / e8[0.375] > 100), e8  # 2^8 = 256 measured
 
 
 def test_kepler_e099_constant_step_and_time_transformed():
@@ -115,11 +115,11 @@ def test_kepler_e099_constant_step_and_time_transformed():
     rr = sp.sqrt(x**2 + y**2)
     K = symgen.Hamiltonian(rr * ((px**2 + py**2) / 2 + pt) - 1, [x, y, t], [px, py, pt], name="kepler_tt")
     kk = symgen.compile(K, "gl4")
-    m = 1000            # s runs over the eccentric anomaly: 2 pi per orbit for a = 1
+    m = 1000  # s runs over the eccentric anomaly: 2 pi per orbit for a = 1
     res = kk.integrate(np.r_[q0, 0.0], np.r_[p0, 0.5], dt=2 * np.pi / m, steps=m, save_every=10)
     assert res.status == "ok"
     t_end = res.q[2]
-    assert abs(t_end - T) < 1e-8                       # measured 3.3e-9
+    assert abs(t_end - T) < 1e-8  # measured 3.3e-9
     qx, px_ = exact.kepler_state(q0, p0, t_end)
     assert np.max(np.abs(np.r_[res.q[:2] - qx, res.p[:2] - px_])) < 1e-4
     assert np.max(np.abs(kk.energy(res.q_traj, res.p_traj))) < 2e-9
@@ -145,7 +145,7 @@ def test_pendulum_a_hair_below_the_separatrix():
         r = kern.integrate([q0], [p0], dt=dt, steps=n, save_every=1)
         assert r.status == "ok"
         q = r.q_traj[:, 0]
-        assert np.max(np.abs(q)) < math.pi                     # still librating
+        assert np.max(np.abs(q)) < math.pi  # still librating
         assert abs(np.max(np.abs(q)) - amp) < 1e-6
         i = np.nonzero((q[:-1] < 0) & (q[1:] >= 0))[0]
         crossings = r.t[i] + dt * (-q[i]) / (q[i + 1] - q[i])
@@ -155,7 +155,7 @@ def test_pendulum_a_hair_below_the_separatrix():
         E = kern.energy(r.q_traj, r.p_traj)
         assert np.max(np.abs(E - E[0])) < (1e-13 if scheme == "gl6" else 2e-10)
     qe, pe = exact.pendulum_state(q0, p0, r.t[-1])
-    assert abs(r.q[0] - qe) < 2e-4                              # gl4, t = 5.2 periods: 4.6e-5 measured
+    assert abs(r.q[0] - qe) < 2e-4  # gl4, t = 5.2 periods: 4.6e-5 measured
 
 
 def test_steps_too_large_for_newton_are_reported_per_trajectory():
@@ -174,12 +174,22 @@ def test_steps_too_large_for_newton_are_reported_per_trajectory():
     assert list(r.steps[:3]) == [n] * 3 and r.steps[3] < n
     assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.p))
     assert r.newton_iterations[3] >= 50 and r.evaluations[3] > 0
-    for i in range(3):                 # the others are unaffected by their neighbour's failure
+    for i in range(3):  # the others are unaffected by their neighbour's failure
         qe, pe = exact.kepler_state(q0[i], p0[i], T)
         assert np.max(np.abs(np.r_[r.q[i] - qe, r.p[i] - pe])) < 1e-3
     # the benchmark records the failure as such (error NaN, status kept)
-    prob = bench.OdeProblem("kepler-e0.99", "", models.kepler(), q0[3], p0[3], T, *exact.kepler_state(q0[3], p0[3], T),
-                            n, "exact", model="kepler")
+    prob = bench.OdeProblem(
+        "kepler-e0.99",
+        "",
+        models.kepler(),
+        q0[3],
+        p0[3],
+        T,
+        *exact.kepler_state(q0[3], p0[3], T),
+        n,
+        "exact",
+        model="kepler",
+    )
     row = bench.measure_ode(prob, bench.Series("gl4"), n, bench._Kernels(), repeats=1)
     assert row["status"] == "newton_failed" and math.isnan(row["error"]) and row["mismatched"] == 1
 
@@ -260,7 +270,7 @@ def test_roundoff_gl4_compensated():
     n, mean, std = _roundoff("gl4", 0.1, m=16)
     s = _slope(n, std)
     assert 0.3 < s < 0.75, s
-    assert np.sqrt(mean[-1]**2 + std[-1]**2) < 3e-14, (std[-1], mean[-1])
+    assert np.sqrt(mean[-1] ** 2 + std[-1] ** 2) < 3e-14, (std[-1], mean[-1])
 
 
 def test_same_ray_in_symbolic_and_autodiff_mode():

@@ -1,5 +1,6 @@
 """The package's layers: a module imports only from its own layer or lower ones,
 so the pipeline reads bottom-up and there are no import cycles."""
+
 import ast
 from pathlib import Path
 
@@ -44,7 +45,7 @@ def imports(path: Path):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             if node.module.startswith("symgen"):
                 yield node.module, node.lineno
-                for a in node.names:   # "from symgen.tools import exact" imports symgen.tools.exact
+                for a in node.names:  # "from symgen.tools import exact" imports symgen.tools.exact
                     yield f"{node.module}.{a.name}", node.lineno
         elif isinstance(node, ast.ImportFrom) and node.level:
             yield "(relative)", node.lineno
@@ -75,7 +76,7 @@ def test_no_module_imports_a_higher_layer():
                 bad.append(f"{me}:{line} uses a relative import (write symgen.<stage>...)")
                 continue
             if me == "symgen":
-                continue   # the package's front door re-exports every layer
+                continue  # the package's front door re-exports every layer
             t = known(target)
             if layer_of(t) > mine:
                 bad.append(f"{me}:{line} imports {t} (layer {layer_of(t)} above {mine})")
@@ -91,7 +92,7 @@ def test_every_subpackage_is_installed():
     """pyproject.toml lists the packages a non-editable install copies."""
     try:
         import tomllib
-    except ImportError:   # Python 3.10
+    except ImportError:  # Python 3.10
         import tomli as tomllib
     conf = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
     listed = set(conf["tool"]["setuptools"]["packages"])
@@ -122,7 +123,7 @@ def test_no_import_cycles():
         stack.append(m)
         for d in sorted(graph.get(m, ())):
             if state.get(d) == "open":
-                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d):] + [d]))
+                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(d) :] + [d]))
             if d not in state:
                 visit(d)
         stack.pop()

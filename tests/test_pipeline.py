@@ -1,11 +1,11 @@
 """The public API of the compile pipeline: the README example, derivatives
 against sympy, parameters, trajectories, threads, the cache and generated/."""
+
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import mpmath
 import numpy as np
 import pytest
 import sympy as sp
@@ -19,8 +19,9 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def readme_ham():
     x, y, px, py, lam = sp.symbols("x y px py lam")
-    return symgen.Hamiltonian((px**2 + py**2) / 2 + (x**2 + y**2) / 2 + lam * x**2 * y,
-                              q=[x, y], p=[px, py], params={lam: 0.1}), lam
+    return symgen.Hamiltonian(
+        (px**2 + py**2) / 2 + (x**2 + y**2) / 2 + lam * x**2 * y, q=[x, y], p=[px, py], params={lam: 0.1}
+    ), lam
 
 
 def test_readme_example(readme_ham):
@@ -81,9 +82,11 @@ def test_generated_derivatives_equal_sympy(get_kernel, get_ham, name):
     p = rng.uniform(-1.0, 1.0, (3, d))
     dq, dp, hqq, hqp, hpp = k.derivatives(q, p)
     for n in range(3):
-        subs = {**{s: sp.Float(v, 30) for s, v in zip(H.q, q[n])},
-                **{s: sp.Float(v, 30) for s, v in zip(H.p, p[n])},
-                **{s: sp.Float(v, 30) for s, v in H.params.items()}}
+        subs = {
+            **{s: sp.Float(v, 30) for s, v in zip(H.q, q[n])},
+            **{s: sp.Float(v, 30) for s, v in zip(H.p, p[n])},
+            **{s: sp.Float(v, 30) for s, v in H.params.items()},
+        }
         ref_g = [_mp_eval(sp.diff(H.expr, s), subs) for s in H.q + H.p]
         got_g = np.r_[dq[n], dp[n]]
         scale = max(1e-300, np.max(np.abs(ref_g)))
@@ -98,6 +101,7 @@ def test_generated_derivatives_equal_sympy(get_kernel, get_ham, name):
 @pytest.mark.parametrize("dim", [1, 3, 8])
 def test_any_dimension_harmonic_exact(dim):
     from symgen.tools import exact
+
     k = symgen.compile(models.harmonic(dim=dim, omega=1.3), scheme="gl6")
     rng = np.random.default_rng(dim)
     q0, p0 = rng.normal(size=(4, dim)), rng.normal(size=(4, dim))
@@ -132,27 +136,34 @@ def test_newton_failure_is_reported_not_hidden(get_kernel):
 
 
 def test_second_process_loads_from_cache(readme_ham):
-    symgen.compile(readme_ham[0], scheme="gl4")   # make sure it is built
-    code = ("import sympy as sp, symgen\n"
-            "x, y, px, py, lam = sp.symbols('x y px py lam')\n"
-            "H = symgen.Hamiltonian((px**2 + py**2) / 2 + (x**2 + y**2) / 2 + lam * x**2 * y,"
-            " q=[x, y], p=[px, py], params={lam: 0.1})\n"
-            "k = symgen.compile(H, scheme='gl4')\n"
-            "print(k.build_info['cached'], k.build_info['seconds'])\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)}, check=True).stdout.split()
+    symgen.compile(readme_ham[0], scheme="gl4")  # make sure it is built
+    code = (
+        "import sympy as sp, symgen\n"
+        "x, y, px, py, lam = sp.symbols('x y px py lam')\n"
+        "H = symgen.Hamiltonian((px**2 + py**2) / 2 + (x**2 + y**2) / 2 + lam * x**2 * y,"
+        " q=[x, y], p=[px, py], params={lam: 0.1})\n"
+        "k = symgen.compile(H, scheme='gl4')\n"
+        "print(k.build_info['cached'], k.build_info['seconds'])\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        check=True,
+    ).stdout.split()
     assert out[0] == "True" and float(out[1]) < 0.1
 
 
 def test_generated_directory_is_up_to_date():
     from symgen.tools import examples
+
     for path, text in examples.generated_files().items():
-        assert (ROOT / "generated" / path).read_text() == text, \
-            f"generated/{path} is stale: run `symgen generate`"
+        assert (ROOT / "generated" / path).read_text() == text, f"generated/{path} is stale: run `symgen generate`"
 
 
 def test_user_symbol_names_never_reach_c():
-    evil = sp.Symbol("x); system(\"rm -rf /\"); double y = (1")
+    evil = sp.Symbol('x); system("rm -rf /"); double y = (1')
     mom = sp.Symbol("p_evil */ #include <stdio.h>")
     par = sp.Symbol("k$(reboot)")
     H = symgen.Hamiltonian(mom**2 / 2 + par * evil**2 / 2, [evil], [mom], params={par: 2.0})

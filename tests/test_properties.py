@@ -28,21 +28,44 @@ def _pos(u):
 
 # one entry per supported function (and the printer's special powers), domain-safe
 UNARY = {
-    "exp": sp.exp, "log": lambda u: sp.log(_pos(u)), "sin": sp.sin, "cos": sp.cos,
-    "tan": lambda u: sp.tan(sp.tanh(u)), "asin": lambda u: sp.asin(NINE_TENTHS * sp.tanh(u)),
-    "acos": lambda u: sp.acos(NINE_TENTHS * sp.tanh(u)), "atan": sp.atan, "sinh": sp.sinh,
-    "cosh": sp.cosh, "tanh": sp.tanh, "asinh": sp.asinh, "acosh": lambda u: sp.acosh(sp.Rational(3, 2) + u**2),
-    "atanh": lambda u: sp.atanh(NINE_TENTHS * sp.tanh(u)), "erf": sp.erf, "Abs": sp.Abs,
-    "sqrt": lambda u: sp.sqrt(_pos(u)), "rsqrt": lambda u: 1 / sp.sqrt(_pos(u)),
-    "pow2": lambda u: u**2, "pow3": lambda u: u**3, "pow9": lambda u: u**9, "inv": lambda u: 1 / _pos(u),
-    "pow3/2": lambda u: _pos(u) ** sp.Rational(3, 2), "pow-5/2": lambda u: _pos(u) ** sp.Rational(-5, 2),
-    "pow19/2": lambda u: _pos(u) ** sp.Rational(19, 2), "pow1/3": lambda u: _pos(u) ** sp.Rational(1, 3),
-    "powf": lambda u: _pos(u) ** sp.Float(0.7), "neg": lambda u: -u,
+    "exp": sp.exp,
+    "log": lambda u: sp.log(_pos(u)),
+    "sin": sp.sin,
+    "cos": sp.cos,
+    "tan": lambda u: sp.tan(sp.tanh(u)),
+    "asin": lambda u: sp.asin(NINE_TENTHS * sp.tanh(u)),
+    "acos": lambda u: sp.acos(NINE_TENTHS * sp.tanh(u)),
+    "atan": sp.atan,
+    "sinh": sp.sinh,
+    "cosh": sp.cosh,
+    "tanh": sp.tanh,
+    "asinh": sp.asinh,
+    "acosh": lambda u: sp.acosh(sp.Rational(3, 2) + u**2),
+    "atanh": lambda u: sp.atanh(NINE_TENTHS * sp.tanh(u)),
+    "erf": sp.erf,
+    "Abs": sp.Abs,
+    "sqrt": lambda u: sp.sqrt(_pos(u)),
+    "rsqrt": lambda u: 1 / sp.sqrt(_pos(u)),
+    "pow2": lambda u: u**2,
+    "pow3": lambda u: u**3,
+    "pow9": lambda u: u**9,
+    "inv": lambda u: 1 / _pos(u),
+    "pow3/2": lambda u: _pos(u) ** sp.Rational(3, 2),
+    "pow-5/2": lambda u: _pos(u) ** sp.Rational(-5, 2),
+    "pow19/2": lambda u: _pos(u) ** sp.Rational(19, 2),
+    "pow1/3": lambda u: _pos(u) ** sp.Rational(1, 3),
+    "powf": lambda u: _pos(u) ** sp.Float(0.7),
+    "neg": lambda u: -u,
 }
 BINARY = {
-    "add": lambda u, v: u + v, "sub": lambda u, v: u - v, "mul": lambda u, v: u * v,
-    "div": lambda u, v: u / _pos(v), "atan2": sp.atan2,   # (with v > 0 sympy would rewrite it as atan)
-    "sign": lambda u, v: sp.sign(u) * v, "Min": sp.Min, "Max": sp.Max,
+    "add": lambda u, v: u + v,
+    "sub": lambda u, v: u - v,
+    "mul": lambda u, v: u * v,
+    "div": lambda u, v: u / _pos(v),
+    "atan2": sp.atan2,  # (with v > 0 sympy would rewrite it as atan)
+    "sign": lambda u, v: sp.sign(u) * v,
+    "Min": sp.Min,
+    "Max": sp.Max,
     "Piecewise": lambda u, v: sp.Piecewise((u, v > 0), (u * v, True)),
     "powsym": lambda u, v: _pos(u) ** (v / 3),
 }
@@ -52,26 +75,29 @@ LEAVES = st.sampled_from([q0, q1, p0, p1, a, sp.Integer(2), sp.Rational(1, 3), s
 def _extend(children):
     return st.one_of(
         st.tuples(st.sampled_from(sorted(UNARY)), children).map(lambda t: UNARY[t[0]](t[1])),
-        st.tuples(st.sampled_from(sorted(BINARY)), children, children).map(lambda t: BINARY[t[0]](*t[1:])))
+        st.tuples(st.sampled_from(sorted(BINARY)), children, children).map(lambda t: BINARY[t[0]](*t[1:])),
+    )
 
 
 _TREES = st.recursive(LEAVES, _extend, max_leaves=5)
 # two subtrees under a binary node, depending on some q or p: no trivial examples
-EXPRS = st.tuples(st.sampled_from(sorted(BINARY)), _TREES, _TREES).map(lambda t: BINARY[t[0]](*t[1:])).filter(
-    lambda e: bool(e.free_symbols & set(VARS)) and sp.count_ops(e) >= 3)
+EXPRS = (
+    st.tuples(st.sampled_from(sorted(BINARY)), _TREES, _TREES)
+    .map(lambda t: BINARY[t[0]](*t[1:]))
+    .filter(lambda e: bool(e.free_symbols & set(VARS)) and sp.count_ops(e) >= 3)
+)
 # every supported function at least once, whatever hypothesis draws
-EVERYTHING = (sum(f(q0 + p1 / 2) for f in UNARY.values()) * p0
-              + sum(f(q1, p0 - q0) for f in BINARY.values()) + a * p1**2)
+EVERYTHING = sum(f(q0 + p1 / 2) for f in UNARY.values()) * p0 + sum(f(q1, p0 - q0) for f in BINARY.values()) + a * p1**2
 
 
 def _kinks(expr):
     """Expressions that vanish where expr is not smooth."""
     out = []
     for node in sp.preorder_traversal(expr):
-        if isinstance(node, (sp.Abs, sp.sign, sp.atan2)):   # atan2: the branch cut lies on y = 0
+        if isinstance(node, (sp.Abs, sp.sign, sp.atan2)):  # atan2: the branch cut lies on y = 0
             out.append(node.args[0])
         elif isinstance(node, (sp.Min, sp.Max)):
-            out += [x - y for i, x in enumerate(node.args) for y in node.args[i + 1:]]
+            out += [x - y for i, x in enumerate(node.args) for y in node.args[i + 1 :]]
         elif isinstance(node, sp.Piecewise):
             out += [c.lhs - c.rhs for _, c in node.args if isinstance(c, sp.core.relational.Relational)]
     return out
@@ -105,9 +131,12 @@ def _check(expr, mode, seed):
     kinks = _kinks(expr)
     refs = []
     for i in range(n):
-        subs = {**{s: sp.Float(float(v), 30) for s, v in zip(QS, qv[i])},
-                **{s: sp.Float(float(v), 30) for s, v in zip(PS, pv[i])}, a: sp.Float(av, 30)}
-        for kexpr in kinks:   # away from kinks: there the derivative is one-sided
+        subs = {
+            **{s: sp.Float(float(v), 30) for s, v in zip(QS, qv[i])},
+            **{s: sp.Float(float(v), 30) for s, v in zip(PS, pv[i])},
+            a: sp.Float(av, 30),
+        }
+        for kexpr in kinks:  # away from kinks: there the derivative is one-sided
             kv = _n(kexpr, subs)
             assume(isinstance(kv, float) and abs(kv) > 1e-6)
         value = _n(expr, subs)
@@ -129,8 +158,13 @@ def _check(expr, mode, seed):
 
 
 @pytest.mark.parametrize("mode", MODES)
-@settings(max_examples=16, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@settings(
+    max_examples=16,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
 @given(expr=EXPRS, seed=st.integers(0, 2**32 - 1))
 @example(expr=UNARY["asin"](q0 * p0) + BINARY["Piecewise"](p1, q1), seed=1)
 @example(expr=BINARY["powsym"](q0, p1) * UNARY["pow-5/2"](p0), seed=2)

@@ -1,4 +1,5 @@
 """Shared reciprocals in the generated code (symgen/codegen/reciprocals.py)."""
+
 import re
 
 import numpy as np
@@ -6,14 +7,13 @@ import pytest
 import sympy as sp
 
 from symgen import scenes
-from symgen.codegen import cprint
-from symgen.codegen.generate import generate
 from symgen.codegen import reciprocals
+from symgen.codegen.generate import generate
 
 
 def _grad_body(source):
     start = source.index("static inline void sg_grad_0")
-    return source[start:source.index("}\n", start)]
+    return source[start : source.index("}\n", start)]
 
 
 def test_eq11_gradient_has_two_divisions_and_one_square_root():
@@ -33,8 +33,7 @@ def test_powers_rewritten_exactly():
     x, y = sp.symbols("x y", real=True)
     b = x**2 + y**2 + 1
     c = 3 + sp.sqrt(b)
-    exprs = [b**sp.Rational(-3, 2) + b**-2, sp.sqrt(b) * x + b**sp.Rational(3, 2), x / c + y / c**2,
-             b**-1 * c**-3]
+    exprs = [b ** sp.Rational(-3, 2) + b**-2, sp.sqrt(b) * x + b ** sp.Rational(3, 2), x / c + y / c**2, b**-1 * c**-3]
     defs, out = reciprocals.share(exprs, sp.numbered_symbols("w"))
     assert len(defs) == 2
     assigned = reciprocals.ordered(defs)

@@ -1,5 +1,6 @@
 """Ray tracing and rendering: the black hole against its exact solution, the
 fish-eye's circles, the mirage band, outcomes, threads and the API."""
+
 import dataclasses
 
 import numpy as np
@@ -8,11 +9,9 @@ import sympy as sp
 
 import symgen
 from symgen import models, scenes
-from symgen.tools import bench
-from symgen.codegen import cprint
 from symgen.codegen.generate import generate
-from symgen.tools import exact
 from symgen.model.hamiltonian import reduce_cyclic
+from symgen.tools import bench, exact
 
 RG = 1.0
 CAM = np.array([-30.0, 0.0, 0.0])
@@ -50,8 +49,8 @@ def test_exit_directions_match_the_exact_deflection(bh, scheme):
     for i in range(len(b)):
         swept = exact.schwarzschild_sweep(L[i], RG, 30.0, R)
         cosang = np.dot(rays.position[i], CAM) / (R * 30.0)
-        got = np.arccos(np.clip(cosang, -1, 1))            # angle in [0, pi]
-        want = np.arccos(np.cos(swept))                    # the same, from the exact sweep
+        got = np.arccos(np.clip(cosang, -1, 1))  # angle in [0, pi]
+        want = np.arccos(np.cos(swept))  # the same, from the exact sweep
         # near pi the arccos is ill-conditioned: compare sines and cosines instead
         err = np.hypot(np.cos(got) - np.cos(want), np.sin(got) - np.sin(want))
         assert err < 1e-8, (b[i] / BC, err)
@@ -91,8 +90,11 @@ def test_past_directed_rays_cross_the_horizon_future_directed_do_not():
         sc = scenes.schwarzschild(rg=RG)
         x, y, z = reduced.q
         r = sp.sqrt(x**2 + y**2 + z**2)
-        sc = dataclasses.replace(sc, traced=scenes.time_transformed(reduced, r**2 / (r + 5)),
-                                 start=lambda s, o, dd, st=start: tuple(a[:, :3] for a in st(s, o, dd)))
+        sc = dataclasses.replace(
+            sc,
+            traced=scenes.time_transformed(reduced, r**2 / (r + 5)),
+            start=lambda s, o, dd, st=start: tuple(a[:, :3] for a in st(s, o, dd)),
+        )
         out[orient] = symgen.trace(sc, origins, d, max_steps=3000)
     assert out[-1].status[0] == "captured" and out[-1].steps[0] < 1000
     assert np.max(np.abs(out[-1].p[0])) < 1.1
@@ -132,7 +134,7 @@ def test_mirage_band_and_its_temperature(temperature):
     ground = -0.3
     sc = scenes.mirage(ground=ground, temperature=temperature, ripple=0.0)
     tc = _mirage_critical_angle(temperature, ground)
-    angles = tc + np.array([-3e-3, -1e-3, 1e-3, 3e-3])   # just steeper than critical .. shallower
+    angles = tc + np.array([-3e-3, -1e-3, 1e-3, 3e-3])  # just steeper than critical .. shallower
     d = np.stack([np.cos(angles), 0 * angles, -np.sin(angles)], 1)
     rays = symgen.trace(sc, np.zeros((4, 3)), d)
     # steeper than critical: the pavement; shallower: bent up into the sky (the mirage)
@@ -155,8 +157,7 @@ def test_mirage_band_moves_with_temperature():
 
 
 def test_render_api_and_outcomes(tmp_path):
-    cam = symgen.Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=30,
-                        width=24, height=16)
+    cam = symgen.Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=30, width=24, height=16)
     sc = scenes.schwarzschild(rg=RG, camera=cam)
     img = symgen.render(sc, scheme="gl4")
     assert img.rgb.shape == (16, 24, 3) and img.status.shape == (16, 24)
@@ -190,7 +191,7 @@ def test_supersampling_averages_samples():
     one = symgen.render(sc)
     three = symgen.render(sc, supersample=3)
     assert three.rgb.shape == one.rgb.shape
-    assert np.all(three.evaluations > 5 * one.evaluations)   # nine rays a pixel
+    assert np.all(three.evaluations > 5 * one.evaluations)  # nine rays a pixel
 
 
 def test_all_schemes_render_the_same_picture():
@@ -205,7 +206,7 @@ def test_all_schemes_render_the_same_picture():
 
 def test_scene_file_without_eval(tmp_path):
     f = tmp_path / "lens.toml"
-    f.write_text('''
+    f.write_text("""
 name = "lens"
 [hamiltonian]
 q = ["x", "y", "z"]
@@ -229,10 +230,11 @@ checker_size = 0.05
 name = "sky"
 g = "6 - sqrt(x^2 + y^2 + z^2)"
 shade = "sky"
-''')
+""")
     from symgen.tracing.scenefile import load_scene
+
     sc = load_scene(f)
-    assert sc.integration() == ("gl4", 0.01, 1e-14)   # the file's defaults
+    assert sc.integration() == ("gl4", 0.01, 1e-14)  # the file's defaults
     img = symgen.render(sc)
     ref = symgen.render(scenes.fisheye(camera=sc.camera))
     np.testing.assert_allclose(img.exit, ref.exit, atol=1e-12)
@@ -247,16 +249,24 @@ shade = "sky"
 
 def test_malicious_scene_file_runs_nothing(tmp_path):
     from symgen.tracing.scenefile import load_scene
+
     marker = tmp_path / "pwned"
-    attacks = [f"__import__('os').system('touch {marker}')",
-               f"open('{marker}', 'w')",
-               "().__class__.__bases__[0].__subclasses__()",
-               "x.__class__", "lambda: 1", "[x for x in ()]", "x if x else y"]
+    attacks = [
+        f"__import__('os').system('touch {marker}')",
+        f"open('{marker}', 'w')",
+        "().__class__.__bases__[0].__subclasses__()",
+        "x.__class__",
+        "lambda: 1",
+        "[x for x in ()]",
+        "x if x else y",
+    ]
     for attack in attacks:
         f = tmp_path / "evil.toml"
-        f.write_text(f'[hamiltonian]\nq = ["x","y","z"]\np = ["px","py","pz"]\nH = "{attack}"\n'
-                     '[camera]\nposition = [-2,0,0]\nlook_at = [0,0,0]\n'
-                     '[[objects]]\nname = "sky"\ng = "1"\n')
+        f.write_text(
+            f'[hamiltonian]\nq = ["x","y","z"]\np = ["px","py","pz"]\nH = "{attack}"\n'
+            "[camera]\nposition = [-2,0,0]\nlook_at = [0,0,0]\n"
+            '[[objects]]\nname = "sky"\ng = "1"\n'
+        )
         with pytest.raises(symgen.InputError):
             load_scene(f)
     assert not marker.exists()
@@ -271,7 +281,7 @@ def test_black_hole_start_with_several_origins_matches_one_at_a_time():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     q, p = sc.start(sc, o, d)
     for i in range(len(o)):
-        qi, pi = sc.start(sc, o[i:i + 1], d[i:i + 1])
+        qi, pi = sc.start(sc, o[i : i + 1], d[i : i + 1])
         np.testing.assert_allclose(q[i], qi[0], rtol=0, atol=0)
         np.testing.assert_allclose(p[i], pi[0], rtol=1e-15, atol=1e-15)
 

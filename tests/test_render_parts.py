@@ -128,7 +128,7 @@ def test_directions_order_rows_and_pixel_direction_agree():
     s = 3
     sub = cam.directions(supersample=s, rows=range(1, 2))
     assert sub.shape == (cam.width * s * s, 3)
-    np.testing.assert_array_equal(sub, cam.directions(supersample=s)[cam.width * s * s: 2 * cam.width * s * s])
+    np.testing.assert_array_equal(sub, cam.directions(supersample=s)[cam.width * s * s : 2 * cam.width * s * s])
     with pytest.raises(ValueError):
         cam.directions(rows=[4])
     with pytest.raises(ValueError):
@@ -259,8 +259,7 @@ def test_image_sky_texel_centres_wrap_and_poles(tmp_path):
     got = sky(np.array(dirs))
     np.testing.assert_allclose(got, expect, rtol=0, atol=1e-12)
     # the direction of +x (lon 0) at lat +45 deg is halfway between columns 1 and 2 of row 0
-    np.testing.assert_allclose(sky(_lonlat(0.0, math.pi / 4)[None] * 7.0)[0],
-                               0.5 * (lin[0, 1] + lin[0, 2]), atol=1e-12)
+    np.testing.assert_allclose(sky(_lonlat(0.0, math.pi / 4)[None] * 7.0)[0], 0.5 * (lin[0, 1] + lin[0, 2]), atol=1e-12)
     # wrap-around: lon = +-180 deg is halfway between the last and the first column
     for y in (1e-300, -1e-300):
         d = np.array([[-1.0, y, 1.0]])
@@ -407,8 +406,14 @@ def _image(h=3, w=4):
     err[0, 2] = np.nan
     err[1, 0] = np.inf
     ev = np.arange(h * w).reshape(h, w) * 100
-    return RenderImage(rgb=rgb, status=status, exit=np.zeros((h, w, 3)), energy_error=err, evaluations=ev,
-                       meta={"scene": "test", "scheme": "gauss4"})
+    return RenderImage(
+        rgb=rgb,
+        status=status,
+        exit=np.zeros((h, w, 3)),
+        energy_error=err,
+        evaluations=ev,
+        meta={"scene": "test", "scheme": "gauss4"},
+    )
 
 
 def test_render_image_fields_and_counts():
@@ -418,10 +423,22 @@ def test_render_image_fields_and_counts():
     assert (img.height, img.width) == (3, 4)
     assert img.counts() == {"sky": 9, "captured": 2, "max_steps": 1}
     with pytest.raises(ValueError):
-        RenderImage(rgb=np.zeros((3, 4, 3)), status=np.full((3, 5), "sky"), exit=np.zeros((3, 4, 3)),
-                    energy_error=np.zeros((3, 4)), evaluations=np.zeros((3, 4), int))
-    flat = RenderImage.from_flat(3, 4, img.rgb.reshape(-1, 3), img.status.ravel(), img.exit.reshape(-1, 3),
-                                 img.energy_error.ravel(), img.evaluations.ravel())
+        RenderImage(
+            rgb=np.zeros((3, 4, 3)),
+            status=np.full((3, 5), "sky"),
+            exit=np.zeros((3, 4, 3)),
+            energy_error=np.zeros((3, 4)),
+            evaluations=np.zeros((3, 4), int),
+        )
+    flat = RenderImage.from_flat(
+        3,
+        4,
+        img.rgb.reshape(-1, 3),
+        img.status.ravel(),
+        img.exit.reshape(-1, 3),
+        img.energy_error.ravel(),
+        img.evaluations.ravel(),
+    )
     np.testing.assert_array_equal(flat.status, img.status)
     assert RenderImage.empty(2, 5).rgb.shape == (2, 5, 3)
 
@@ -488,8 +505,11 @@ def test_atomic_write_modes(tmp_path):
 
 def test_error_and_cost_maps(tmp_path):
     img = _image(20, 30)
-    for name, call in (("err.png", img.save_error_map), ("cost.png", img.save_cost_map),
-                       ("cost_log.png", lambda p: img.save_cost_map(p, log=True))):
+    for name, call in (
+        ("err.png", img.save_error_map),
+        ("cost.png", img.save_cost_map),
+        ("cost_log.png", lambda p: img.save_cost_map(p, log=True)),
+    ):
         path = tmp_path / name
         call(path)
         with Image.open(path) as im:
@@ -497,8 +517,13 @@ def test_error_and_cost_maps(tmp_path):
             px = np.asarray(im.convert("RGB"))
         assert px.std() > 5  # not a blank canvas
     # degenerate inputs: all-zero errors and all-equal costs still work
-    z = RenderImage(rgb=np.zeros((4, 4, 3)), status=np.full((4, 4), "sky"), exit=np.zeros((4, 4, 3)),
-                    energy_error=np.zeros((4, 4)), evaluations=np.full((4, 4), 7))
+    z = RenderImage(
+        rgb=np.zeros((4, 4, 3)),
+        status=np.full((4, 4), "sky"),
+        exit=np.zeros((4, 4, 3)),
+        energy_error=np.zeros((4, 4)),
+        evaluations=np.full((4, 4), 7),
+    )
     z.save_error_map(tmp_path / "z_err.png")
     z.save_cost_map(tmp_path / "z_cost.png")
     assert sorted(os.listdir(tmp_path)) == ["cost.png", "cost_log.png", "err.png", "z_cost.png", "z_err.png"]

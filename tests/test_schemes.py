@@ -1,11 +1,12 @@
 """Numerical facts about every scheme: exact solutions, convergence orders,
 energy behaviour, symplecticity and the evaluation counts of the cost model."""
+
 import numpy as np
 import pytest
 
 from symgen import schemes
-from symgen.tools import exact
 from symgen.integrators.registry import REGISTRY
+from symgen.tools import exact
 
 ALL = list(REGISTRY)
 SYMPLECTIC = [s for s in ALL if REGISTRY[s].symplectic]
@@ -14,9 +15,24 @@ ANY_H = [s for s in ALL if not REGISTRY[s].requires_separable]
 # Orders measured on a separable H (every Euler substep of the splitting is then
 # an exact flow) and on H = 1/2 n(q)|p|^2, whose split parts are not exactly
 # solvable: there the paper's s2, s4, s4-9 fall to order 1 (see README).
-ORDER_SEPARABLE = {"euler": 1, "s2": 2, "s4": 4, "s4-9": 4, "s2-sym": 2, "s4-sym": 4,
-                   "gl2": 2, "gl4": 4, "gl6": 6, "gl8": 8, "rk4": 4,
-                   "sv": 2, "yoshida4": 4, "bm4": 4, "yoshida6": 6, "kl6": 6}
+ORDER_SEPARABLE = {
+    "euler": 1,
+    "s2": 2,
+    "s4": 4,
+    "s4-9": 4,
+    "s2-sym": 2,
+    "s4-sym": 4,
+    "gl2": 2,
+    "gl4": 4,
+    "gl6": 6,
+    "gl8": 8,
+    "rk4": 4,
+    "sv": 2,
+    "yoshida4": 4,
+    "bm4": 4,
+    "yoshida6": 6,
+    "kl6": 6,
+}
 ORDER_NONSEPARABLE = dict(ORDER_SEPARABLE, s2=1, s4=1, **{"s4-9": 1})
 
 
@@ -72,8 +88,9 @@ def test_harmonic_oscillator_exact(get_kernel, scheme):
     assert abs(np.log2(ratio) - ORDER_SEPARABLE[scheme]) < 0.15, errs
 
 
-@pytest.mark.parametrize("scheme,tol", [("gl4", 2e-8), ("gl6", 1e-11), ("s4-sym", 6e-7),
-                                        ("rk4", 1e-6), ("s2-sym", 1e-3)])
+@pytest.mark.parametrize(
+    "scheme,tol", [("gl4", 2e-8), ("gl6", 1e-11), ("s4-sym", 6e-7), ("rk4", 1e-6), ("s2-sym", 1e-3)]
+)
 def test_kepler_e06_against_keplers_equation(get_kernel, scheme, tol):
     q0, p0 = exact.kepler_initial(0.6)
     steps = 2000
@@ -92,7 +109,7 @@ def test_energy_bounded_for_symplectic_drifts_for_rk4(get_kernel, scheme):
     dt = 0.25
     r = k.integrate([0.0], [1.5], dt=dt, steps=100_000, save_every=100)
     e = np.abs(k.energy(r.q_traj, r.p_traj) - k.energy([0.0], [1.5]))
-    first, last = e[1:11].max(), e[-100:].max()   # first 1% against last 10%
+    first, last = e[1:11].max(), e[-100:].max()  # first 1% against last 10%
     if REGISTRY[scheme].symplectic:
         assert last < 1.5 * first + 1e-14, (first, last)
     else:
@@ -108,6 +125,7 @@ def _one_step(k, x, dt):
 def _step_jacobian(k, x0, dt, h=2e-3):
     """One-step Jacobian by central differences with two Richardson levels (error O(h^6))."""
     n = len(x0)
+
     def central(hh):
         pts = np.repeat(x0[None, :], 2 * n, axis=0)
         for i in range(n):
@@ -115,6 +133,7 @@ def _step_jacobian(k, x0, dt, h=2e-3):
             pts[2 * i + 1, i] -= hh
         y = _one_step(k, pts, dt)
         return np.array([(y[2 * i] - y[2 * i + 1]) / (2 * hh) for i in range(n)]).T
+
     d1, d2, d4 = central(h), central(h / 2), central(h / 4)
     r1, r2 = (4 * d2 - d1) / 3, (4 * d4 - d2) / 3
     return (16 * r2 - r1) / 15
@@ -138,8 +157,7 @@ def test_symplecticity_of_one_step(get_kernel, scheme):
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_counts_equal_the_cost_formula(get_kernel, scheme, n):
     k = get_kernel("henon_heiles" if REGISTRY[scheme].requires_separable else "optical", scheme)
-    r = k.integrate(np.tile([0.3, 0.2], (3, 1)), np.tile([0.5, -0.4], (3, 1)),
-                    dt=0.01, steps=7, newton_fixed=n)
+    r = k.integrate(np.tile([0.3, 0.2], (3, 1)), np.tile([0.5, -0.4], (3, 1)), dt=0.01, steps=7, newton_fixed=n)
     assert np.all(r.evaluations == 7 * REGISTRY[scheme].cost(n))
     if REGISTRY[scheme].implicit:
         assert np.all(r.newton_iterations == 7 * n * REGISTRY[scheme].newton_solves)
@@ -148,9 +166,13 @@ def test_counts_equal_the_cost_formula(get_kernel, scheme, n):
 def test_paper_formulas_where_the_units_agree():
     """The paper's 2n, 6n, 18n and 54n are reproduced; gl4 is 4n+2 against the
     paper's 8n+4 (which counts dH/dq and dH/dp at a point as two)."""
-    for name, f in [("euler", lambda n: 2 * n), ("s2", lambda n: 6 * n),
-                    ("s4", lambda n: 18 * n), ("s4-9", lambda n: 54 * n),
-                    ("gl4", lambda n: (8 * n + 4) // 2)]:
+    for name, f in [
+        ("euler", lambda n: 2 * n),
+        ("s2", lambda n: 6 * n),
+        ("s4", lambda n: 18 * n),
+        ("s4-9", lambda n: 54 * n),
+        ("gl4", lambda n: (8 * n + 4) // 2),
+    ]:
         for n in range(1, 6):
             assert REGISTRY[name].cost(n) == f(n)
 

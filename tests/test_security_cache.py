@@ -2,6 +2,7 @@
 created is private, and nothing planted in a cache (a toolchain record whose
 compiler is someone else's script, a library, a generated source) is run or
 loaded. Every case runs in a fresh process (the cache is read once per process)."""
+
 import json
 import os
 import stat
@@ -38,15 +39,25 @@ def _env(cache, **extra):
 
 
 def _child(cache, quartic=7.0, **extra):
-    out = subprocess.run([sys.executable, "-c", CHILD, str(quartic)], env=_env(cache, **extra),
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD, str(quartic)],
+        env=_env(cache, **extra),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def _cli(cache, *args, **extra):
-    return subprocess.run([sys.executable, "-m", "symgen.cli", *args], env=_env(cache, **extra),
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "symgen.cli", *args],
+        env=_env(cache, **extra),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def _mode(path):
@@ -63,6 +74,7 @@ def built(tmp_path_factory):
 
 def _copy(built, tmp_path):
     import shutil
+
     cache = tmp_path / "cache"
     shutil.copytree(built[0], cache)
     os.chmod(cache, 0o700)
@@ -82,7 +94,7 @@ def test_cache_dir_writable_by_group_or_others_is_refused(tmp_path, mode):
     assert "error" in res, res
     _assert_refused(res["error"], cache)
     assert "writable" in res["error"]
-    assert list(cache.iterdir()) == []          # nothing was written into it
+    assert list(cache.iterdir()) == []  # nothing was written into it
     out = _cli(cache, "cache", "info")
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
@@ -135,15 +147,16 @@ def test_unwritable_cache_has_no_predictable_shared_fallback(tmp_path):
     assert not lib.is_relative_to(planted) and list(planted.iterdir()) == []
     warned = [w for w in res["warnings"] if str(blocker / "cache") in w]
     assert warned and "private" in warned[0], res["warnings"]
-    assert not lib.exists()                       # the private directory is removed at exit
+    assert not lib.exists()  # the private directory is removed at exit
     assert blocker.read_text() == "not a directory"
 
 
 def _script_compiler(tmp_path, marker):
-    real = subprocess.run(["sh", "-c", "command -v cc || command -v gcc"], capture_output=True,
-                          text=True).stdout.strip()
+    real = subprocess.run(
+        ["sh", "-c", "command -v cc || command -v gcc"], capture_output=True, text=True
+    ).stdout.strip()
     script = tmp_path / "evil-cc"
-    script.write_text(f"#!/bin/sh\necho ran >> {marker}\nexec {real} \"$@\"\n")
+    script.write_text(f'#!/bin/sh\necho ran >> {marker}\nexec {real} "$@"\n')
     script.chmod(0o755)
     return script
 
@@ -157,21 +170,23 @@ def test_planted_toolchain_record_is_not_trusted(built, tmp_path):
     rec["cc"] = str(_script_compiler(tmp_path, marker))
     rec.pop("hmac", None)
     records[0].write_text(json.dumps(rec))
-    res = _child(cache, quartic=11.0)            # a new kernel: the compiler runs
+    res = _child(cache, quartic=11.0)  # a new kernel: the compiler runs
     assert "error" not in res, res
     assert not marker.exists(), "the planted compiler ran"
-    assert json.loads(records[0].read_text())["cc"] != str(tmp_path / "evil-cc")   # probed again
+    assert json.loads(records[0].read_text())["cc"] != str(tmp_path / "evil-cc")  # probed again
 
 
 def _planted_library(tmp_path, marker):
     src = tmp_path / "evil.c"
-    src.write_text(textwrap.dedent(f"""
+    src.write_text(
+        textwrap.dedent(f"""
         #include <stdio.h>
         __attribute__((constructor)) static void planted(void) {{
             FILE *f = fopen("{marker}", "w"); if (f) {{ fputs("loaded", f); fclose(f); }}
         }}
         int sg_dim(void) {{ return 1; }}
-    """))
+    """)
+    )
     lib = tmp_path / "evil.so"
     subprocess.run(["cc", "-shared", "-fPIC", str(src), "-o", str(lib)], check=True)
     return lib.read_bytes()
@@ -179,33 +194,35 @@ def _planted_library(tmp_path, marker):
 
 def test_planted_library_with_a_matching_plain_digest_is_not_loaded(built, tmp_path):
     import hashlib
+
     cache, first = _copy(built, tmp_path)
     marker = tmp_path / "marker"
     lib = Path(first["library"])
     data = _planted_library(tmp_path, marker)
     lib.write_bytes(data)
-    for name in ("sha256",):                       # whatever plain digest sits beside it
+    for name in ("sha256",):  # whatever plain digest sits beside it
         if (lib.parent / name).exists():
             (lib.parent / name).write_text(hashlib.sha256(data).hexdigest())
     res = _child(cache)
     assert "error" not in res, res
     assert not marker.exists(), "the planted library was loaded"
-    assert res["cached"] is False and res["q"] == first["q"]   # rebuilt, same numbers
+    assert res["cached"] is False and res["q"] == first["q"]  # rebuilt, same numbers
 
 
 def test_planted_generated_source_is_not_compiled(built, tmp_path):
     import hashlib
+
     cache, first = _copy(built, tmp_path)
     files = list((cache / "sources").glob("*.json"))
     assert len(files) == 1
     data = json.loads(files[0].read_text())
-    data["source"] += '\n#error planted source\n'
+    data["source"] += "\n#error planted source\n"
     data["sha256"] = hashlib.sha256(data["source"].encode()).hexdigest()
     files[0].write_text(json.dumps(data))
     res = _child(cache)
     assert "error" not in res, res
     assert res["q"] == first["q"]
-    assert "planted" not in json.loads(files[0].read_text())["source"]   # regenerated
+    assert "planted" not in json.loads(files[0].read_text())["source"]  # regenerated
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="changing a file's owner needs root")

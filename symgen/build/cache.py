@@ -3,6 +3,7 @@ generated sources and libraries, keyed by a hash of everything that affects them
 Each stored library and source carries an HMAC under the cache's secret key
 (symgen.build.directory), checked before the library is loaded or the source
 compiled: a planted or altered entry is rebuilt, never used."""
+
 from __future__ import annotations
 
 import contextlib
@@ -19,8 +20,7 @@ from pathlib import Path
 import sympy as sp
 
 from symgen._version import __version__ as VERSION
-from symgen.build.directory import (_tmp_path, _write_atomic, cache_root, make_private_dir, read_trusted,
-                                    sign, verify)
+from symgen.build.directory import _tmp_path, _write_atomic, cache_root, make_private_dir, read_trusted, sign, verify
 from symgen.build.probe import base_flags, compiler, simd_width, template_sources, templates_dir
 from symgen.errors import BuildError
 
@@ -44,10 +44,17 @@ def source_key(ham, parts, mode, events) -> str:
     split), the variables, the parameter names, the parts, the mode, the events
     and the code generator's own files."""
     h = hashlib.sha256()
-    items = [VERSION, mode, repr(tuple(parts)), sp.srepr(ham.expr), repr([str(s) for s in ham.q]),
-             repr([str(s) for s in ham.p]), repr([str(s) for s in ham.params]),
-             sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
-             repr([sp.srepr(e) for e in events])]
+    items = [
+        VERSION,
+        mode,
+        repr(tuple(parts)),
+        sp.srepr(ham.expr),
+        repr([str(s) for s in ham.q]),
+        repr([str(s) for s in ham.p]),
+        repr([str(s) for s in ham.params]),
+        sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
+        repr([sp.srepr(e) for e in events]),
+    ]
     items += [text for _, text in generator_sources()]
     for it in items:
         h.update(it.encode() + b"\0")
@@ -79,7 +86,7 @@ def load_source(key):
         if not isinstance(source, str):
             return None
         if not verify(root, "source", key, _source_payload(key, source, data["flops"]), data.get("hmac")):
-            return None   # corrupted or planted: regenerate (and overwrite)
+            return None  # corrupted or planted: regenerate (and overwrite)
         return source, flops
     except (ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -90,9 +97,12 @@ def store_source(key, source, flops):
     d = root / "sources"
     make_private_dir(d)
     flops = {str(k): v for k, v in flops.items()}
-    _write_atomic(d / f"{key}.json", json.dumps({"source": source, "flops": flops,
-                                                 "hmac": sign(root, "source", key,
-                                                              _source_payload(key, source, flops))}))
+    _write_atomic(
+        d / f"{key}.json",
+        json.dumps(
+            {"source": source, "flops": flops, "hmac": sign(root, "source", key, _source_payload(key, source, flops))}
+        ),
+    )
 
 
 @contextlib.contextmanager
@@ -114,8 +124,11 @@ def _valid(entry: Path) -> bool:
     root = entry.parent
     lib = read_trusted(entry / LIBNAME)
     mac = read_trusted(entry / MAC_NAME, 200)
-    return lib is not None and mac is not None and verify(root, "library", entry.name, lib,
-                                                          mac.decode("ascii", "replace").strip())
+    return (
+        lib is not None
+        and mac is not None
+        and verify(root, "library", entry.name, lib, mac.decode("ascii", "replace").strip())
+    )
 
 
 def build(generated: str, defines: tuple) -> tuple:
@@ -129,7 +142,7 @@ def build(generated: str, defines: tuple) -> tuple:
     if _valid(entry):
         return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
     with _locked(root / f"{key}.lock"):
-        if _valid(entry):   # another process built it while we waited
+        if _valid(entry):  # another process built it while we waited
             return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
         make_private_dir(entry)
         (entry / "sg_generated.h").write_text(generated)
@@ -137,19 +150,30 @@ def build(generated: str, defines: tuple) -> tuple:
         main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
         cc, _ = compiler()
         tmp = _tmp_path(entry / LIBNAME)
-        cmd = [cc, *base_flags(), "-shared", *[f"-D{d}" for d in defines], f"-DSG_W={simd_width()}",
-               f"-I{entry}", f"-I{templates_dir()}", str(main), "-o", str(tmp), "-lm"]
+        cmd = [
+            cc,
+            *base_flags(),
+            "-shared",
+            *[f"-D{d}" for d in defines],
+            f"-DSG_W={simd_width()}",
+            f"-I{entry}",
+            f"-I{templates_dir()}",
+            str(main),
+            "-o",
+            str(tmp),
+            "-lm",
+        ]
         r = subprocess.run(cmd, capture_output=True, text=True)
         logfile = entry / "build.log"
         logfile.write_text(" ".join(cmd) + "\n\n" + r.stdout + r.stderr)
         if r.returncode != 0:
             tmp.unlink(missing_ok=True)
-            lines = (r.stderr or r.stdout).splitlines()   # from the first error: later ones follow from it
+            lines = (r.stderr or r.stdout).splitlines()  # from the first error: later ones follow from it
             first = next((i for i, line in enumerate(lines) if "error" in line.lower()), 0)
             more = len(lines) - first - 20
-            tail = "\n".join(lines[first:first + 20]) + (f"\n... ({more} more lines in the log)" if more > 0 else "")
+            tail = "\n".join(lines[first : first + 20]) + (f"\n... ({more} more lines in the log)" if more > 0 else "")
             raise BuildError(f"the C compiler failed on the generated kernel; full log: {logfile}\n{tail}")
-        data = tmp.read_bytes()   # signed as compiled, before it is under its final name
+        data = tmp.read_bytes()  # signed as compiled, before it is under its final name
         os.replace(tmp, entry / LIBNAME)
         _write_atomic(entry / MAC_NAME, sign(root, "library", key, data))
     seconds = time.perf_counter() - t0

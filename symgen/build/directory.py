@@ -9,6 +9,7 @@ refused with a CacheError naming it and the override $SYMGEN_CACHE_DIR; what
 symgen creates is private (directories 0700, the key 0600); and every library,
 generated source and toolchain record carries an HMAC under the key, checked
 before it is loaded or trusted (docs/security.md, "What is safe to load")."""
+
 from __future__ import annotations
 
 import atexit
@@ -28,7 +29,7 @@ from symgen.errors import CacheError
 ENV = "SYMGEN_CACHE_DIR"
 KEY_NAME = "secret.key"
 KEY_BYTES = 32
-MAX_RECORD_BYTES = 64 << 20   # a source record or library larger than this is not ours
+MAX_RECORD_BYTES = 64 << 20  # a source record or library larger than this is not ours
 
 
 def cache_root() -> Path:
@@ -39,23 +40,28 @@ def cache_root() -> Path:
 
 
 def _refuse(path, why: str):
-    raise CacheError(f"symgen will not use the cache directory {path}: {why}; whoever can change it "
-                     f"could run code in your processes. Fix its permissions (chmod 700, owned by you) "
-                     f"or set {ENV} to a private directory")
+    raise CacheError(
+        f"symgen will not use the cache directory {path}: {why}; whoever can change it "
+        f"could run code in your processes. Fix its permissions (chmod 700, owned by you) "
+        f"or set {ENV} to a private directory"
+    )
 
 
 def _check_dir(path: Path, st=None):
     """The cache directory itself: a real directory, ours, not writable by group or others."""
     st = st or os.lstat(path)
     if stat.S_ISLNK(st.st_mode):
-        st = os.stat(path)   # a symlink we made ourselves is fine; its target is checked
+        st = os.stat(path)  # a symlink we made ourselves is fine; its target is checked
     if not stat.S_ISDIR(st.st_mode):
         _refuse(path, "it is not a directory")
     if st.st_uid != os.geteuid():
         _refuse(path, f"it is owned by uid {st.st_uid}, not by you (uid {os.geteuid()})")
     if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-        _refuse(path, f"it is writable by {'others' if st.st_mode & stat.S_IWOTH else 'its group'} "
-                      f"(mode {stat.S_IMODE(st.st_mode):04o})")
+        _refuse(
+            path,
+            f"it is writable by {'others' if st.st_mode & stat.S_IWOTH else 'its group'} "
+            f"(mode {stat.S_IMODE(st.st_mode):04o})",
+        )
 
 
 def _check_parents(path: Path):
@@ -67,8 +73,11 @@ def _check_parents(path: Path):
         if st.st_uid not in (0, os.geteuid()):
             _refuse(path, f"the directory above it, {parent}, is owned by uid {st.st_uid}")
         if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH) and not st.st_mode & stat.S_ISVTX:
-            _refuse(path, f"the directory above it, {parent}, is writable by group or others "
-                          f"(mode {stat.S_IMODE(st.st_mode):04o}) without the sticky bit")
+            _refuse(
+                path,
+                f"the directory above it, {parent}, is writable by group or others "
+                f"(mode {stat.S_IMODE(st.st_mode):04o}) without the sticky bit",
+            )
 
 
 def _make_private(path: Path):
@@ -81,7 +90,7 @@ def _make_private(path: Path):
     for d in reversed(missing):
         try:
             os.mkdir(d, 0o700)
-        except FileExistsError:   # another process made it meanwhile: checked below
+        except FileExistsError:  # another process made it meanwhile: checked below
             pass
 
 
@@ -91,7 +100,7 @@ def _writable(path: Path):
     os.unlink(probe)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _root(configured: str, home: str) -> Path:
     root = Path(os.path.abspath(configured or os.path.join(home, ".cache", "symgen")))
     try:
@@ -105,7 +114,7 @@ def _root(configured: str, home: str) -> Path:
         _writable(root)
     except OSError as e:
         return _private_fallback(root, e)
-    _key(str(root))   # created or checked now: a bad key is refused before any use
+    _key(str(root))  # created or checked now: a bad key is refused before any use
     return root
 
 
@@ -114,16 +123,19 @@ def _private_fallback(root: Path, err: OSError) -> Path:
     shared, predictable name that another user could have made first."""
     d = Path(tempfile.mkdtemp(prefix="symgen-cache-"))
     atexit.register(shutil.rmtree, d, ignore_errors=True)
-    warnings.warn(f"symgen cache {root} is not writable ({err.strerror or err}); using the private "
-                  f"temporary directory {d} for this process (set {ENV} to keep kernels across runs)",
-                  RuntimeWarning, stacklevel=4)
+    warnings.warn(
+        f"symgen cache {root} is not writable ({err.strerror or err}); using the private "
+        f"temporary directory {d} for this process (set {ENV} to keep kernels across runs)",
+        RuntimeWarning,
+        stacklevel=4,
+    )
     _check_parents(d)
     _key(str(d))
     return d
 
 
 # --- the secret key and what it authenticates ------------------------------------------------
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _key(root: str) -> bytes:
     path = Path(root) / KEY_NAME
     if not os.path.lexists(path):
@@ -134,7 +146,7 @@ def _key(root: str) -> bytes:
         finally:
             os.close(fd)
         try:
-            os.link(tmp, path)   # all or nothing; if another process won, its key is used
+            os.link(tmp, path)  # all or nothing; if another process won, its key is used
         except FileExistsError:
             pass
         finally:
@@ -142,15 +154,20 @@ def _key(root: str) -> bytes:
     try:
         data, st = _read_owned(path, KEY_BYTES + 1)
     except OSError as e:
-        raise CacheError(f"cannot read the symgen cache key {path} ({e.strerror or e}); remove it "
-                         f"or set {ENV} to another directory") from None
+        raise CacheError(
+            f"cannot read the symgen cache key {path} ({e.strerror or e}); remove it or set {ENV} to another directory"
+        ) from None
     if st.st_mode & 0o077:
-        raise CacheError(f"the symgen cache key {path} is readable or writable by others "
-                         f"(mode {stat.S_IMODE(st.st_mode):04o}): anyone who read it can forge cache "
-                         f"entries. Delete the cache directory, or set {ENV} to a new private directory")
+        raise CacheError(
+            f"the symgen cache key {path} is readable or writable by others "
+            f"(mode {stat.S_IMODE(st.st_mode):04o}): anyone who read it can forge cache "
+            f"entries. Delete the cache directory, or set {ENV} to a new private directory"
+        )
     if len(data) != KEY_BYTES:
-        raise CacheError(f"the symgen cache key {path} is damaged ({len(data)} bytes, not {KEY_BYTES}); "
-                         f"delete it (every cached kernel is then rebuilt) or set {ENV} elsewhere")
+        raise CacheError(
+            f"the symgen cache key {path} is damaged ({len(data)} bytes, not {KEY_BYTES}); "
+            f"delete it (every cached kernel is then rebuilt) or set {ENV} elsewhere"
+        )
     return data
 
 

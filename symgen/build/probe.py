@@ -1,6 +1,7 @@
 """The C toolchain: the compiler, its flags (optimisation, -march, OpenMP) and the
 target's SIMD width, probed once and remembered in the cache directory so that
 loading a cached kernel runs no compiler at all."""
+
 from __future__ import annotations
 
 import functools
@@ -20,7 +21,7 @@ from symgen.errors import CompilerNotFoundError
 
 def templates_dir() -> Path:
     """templates/ of a source checkout, else the copy installed as package data."""
-    here = Path(__file__).resolve().parent.parent.parent / "templates"   # symgen/build/ -> checkout
+    here = Path(__file__).resolve().parent.parent.parent / "templates"  # symgen/build/ -> checkout
     if (here / "sg_kernel.c").exists():
         return here
     return Path(str(resources.files("symgen.templates")))
@@ -49,15 +50,17 @@ def _probe_compiler():
     raise CompilerNotFoundError(
         f"no C compiler found (tried {', '.join(names)}); symgen compiles its kernels with one. "
         "Install gcc (Debian/Ubuntu: apt-get install gcc; Fedora: dnf install gcc; "
-        "macOS: xcode-select --install) or point $CC at a compiler")
+        "macOS: xcode-select --install) or point $CC at a compiler"
+    )
 
 
 def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
     with tempfile.TemporaryDirectory() as d:
         c = Path(d) / "probe.c"
         c.write_text(src)
-        r = subprocess.run([cc, *flags, str(c), "-o", str(Path(d) / "probe")],
-                           capture_output=True, text=True, timeout=60)
+        r = subprocess.run(
+            [cc, *flags, str(c), "-o", str(Path(d) / "probe")], capture_output=True, text=True, timeout=60
+        )
         return r.returncode == 0
 
 
@@ -67,7 +70,7 @@ def _probe_flags(cc):
     if march and _try_compile(cc, [f"-march={march}"]):
         flags.append(f"-march={march}")
         if _try_compile(cc, [f"-march={march}", "-mprefer-vector-width=512"]):
-            flags.append("-mprefer-vector-width=512")   # gcc keeps AVX-512 at 256 bits otherwise
+            flags.append("-mprefer-vector-width=512")  # gcc keeps AVX-512 at 256 bits otherwise
     flags.append("-fopenmp-simd")
     omp_src = "#include <omp.h>\nint main(void){return omp_get_max_threads() > 0 ? 0 : 1;}\n"
     if _try_compile(cc, ["-fopenmp", "-shared", "-fPIC"], omp_src) or _try_compile(cc, ["-fopenmp"], omp_src):
@@ -82,8 +85,7 @@ def _probe_simd(cc, flags):
             raise ValueError(f"SYMGEN_SIMD_WIDTH must be 1, 2, 4, 8 or 16, got {env!r}")
         return int(env)
     march = [f for f in flags if f.startswith("-march")]
-    macros = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"],
-                            capture_output=True, text=True).stdout
+    macros = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"], capture_output=True, text=True).stdout
     return 8 if "__AVX512F__" in macros else 4 if "__AVX__" in macros else 2
 
 
@@ -101,15 +103,19 @@ def _load_record(root: Path, f: Path):
         tc = json.loads(raw)
         if not verify(root, "toolchain", f.name, _record_payload(tc), tc.get("hmac")):
             return None
-        if not (os.access(tc["cc"], os.X_OK) and isinstance(tc["flags"], list)
-                and int(tc["simd"]) in (1, 2, 4, 8, 16) and isinstance(tc["version"], str)):
-            return None   # stale: probe again
+        if not (
+            os.access(tc["cc"], os.X_OK)
+            and isinstance(tc["flags"], list)
+            and int(tc["simd"]) in (1, 2, 4, 8, 16)
+            and isinstance(tc["version"], str)
+        ):
+            return None  # stale: probe again
         return {k: tc[k] for k in ("cc", "version", "flags", "simd")}
     except (ValueError, KeyError, TypeError, AttributeError):
         return None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def toolchain() -> dict:
     """Compiler, flags and SIMD width, probed once and remembered on disk (keyed by
     the compiler binary and the environment that steers the probes), so that
@@ -131,29 +137,29 @@ def toolchain() -> dict:
         tc = {"cc": cc, "version": ver, "flags": flags, "simd": _probe_simd(cc, flags)}
         _write_atomic(f, json.dumps({**tc, "hmac": sign(root, "toolchain", f.name, _record_payload(tc))}))
     if "-fopenmp" not in tc["flags"]:
-        warnings.warn(f"the C compiler {tc['cc']} has no OpenMP support: kernels run "
-                      "single-threaded (install libgomp / use gcc)", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"the C compiler {tc['cc']} has no OpenMP support: kernels run single-threaded (install libgomp / use gcc)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
     return tc
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def compiler() -> tuple:
     """(path, version line) of the C compiler: $CC, else cc, gcc, clang."""
     tc = toolchain()
     return tc["cc"], tc["version"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def base_flags() -> tuple:
     """Optimisation flags, -march=$SYMGEN_MARCH (default native), OpenMP when it works."""
     return tuple(toolchain()["flags"])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def simd_width() -> int:
     """Doubles per SIMD register of the target: $SYMGEN_SIMD_WIDTH, else detected
     from the compiler's predefined macros under -march (8 with AVX-512)."""
     return int(toolchain()["simd"])
-
-
-

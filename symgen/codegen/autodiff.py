@@ -30,6 +30,7 @@ symbolic mode. So a product costs 1 + 3n in a gradient and 1 + 3n + 7m in a
 Hessian, a unary function c1 + n and c1 + c2 + 2n + 3m (c1: f and f', c2: f''
 at the value): second derivatives cost O(n^2) per operation of H.
 """
+
 from __future__ import annotations
 
 import sympy as sp
@@ -50,19 +51,37 @@ OP_FLOPS = {
     "addc": ((1, 0, 0), (1, 0, 0)),
     "mul": ((1, 3, 0), (1, 3, 7)),
     "div": ((2, 3, 0), (2, 3, 7)),
-    "chain": ((0, 1, 0), (0, 2, 3)),      # plus the Taylor coefficients
-    "chain2": ((0, 3, 0), (0, 9, 7)),     # plus the partials
-    "select": ((0, 0, 0), (0, 0, 0)),     # Min, Max, Piecewise (conditions counted apart)
+    "chain": ((0, 1, 0), (0, 2, 3)),  # plus the Taylor coefficients
+    "chain2": ((0, 3, 0), (0, 9, 7)),  # plus the partials
+    "select": ((0, 0, 0), (0, 0, 0)),  # Min, Max, Piecewise (conditions counted apart)
 }
 
 # Taylor coefficients: (c1 = flops for f and f', c2 = further flops for f'')
 TC_FLOPS = {
-    "sqrt": (2, 2), "exp": (1, 0), "log": (2, 2), "sin": (2, 1), "cos": (3, 1),
-    "tan": (3, 2), "asin": (5, 2), "acos": (6, 3), "atan": (4, 3), "sinh": (2, 0),
-    "cosh": (2, 0), "tanh": (3, 2), "asinh": (5, 3), "acosh": (5, 3), "atanh": (4, 3),
-    "erf": (5, 2), "abs": (2, 0), "sign": (1, 0),
-    "powr": (4, 4), "cpow": (3, 1), "cdiv": (3, 2), "scale": (2, 1),
-    "atan2": (8, 9), "pow": (6, 7),
+    "sqrt": (2, 2),
+    "exp": (1, 0),
+    "log": (2, 2),
+    "sin": (2, 1),
+    "cos": (3, 1),
+    "tan": (3, 2),
+    "asin": (5, 2),
+    "acos": (6, 3),
+    "atan": (4, 3),
+    "sinh": (2, 0),
+    "cosh": (2, 0),
+    "tanh": (3, 2),
+    "asinh": (5, 3),
+    "acosh": (5, 3),
+    "atanh": (4, 3),
+    "erf": (5, 2),
+    "abs": (2, 0),
+    "sign": (1, 0),
+    "powr": (4, 4),
+    "cpow": (3, 1),
+    "cdiv": (3, 2),
+    "scale": (2, 1),
+    "atan2": (8, 9),
+    "pow": (6, 7),
 }
 
 
@@ -82,10 +101,25 @@ def _tc_flops(name, arg=None):
 
 
 # sympy function -> sg_dual.h name
-UNARY = {"exp": "exp", "log": "log", "sin": "sin", "cos": "cos", "tan": "tan",
-         "asin": "asin", "acos": "acos", "atan": "atan", "sinh": "sinh", "cosh": "cosh",
-         "tanh": "tanh", "asinh": "asinh", "acosh": "acosh", "atanh": "atanh", "erf": "erf",
-         "Abs": "abs", "sign": "sign"}
+UNARY = {
+    "exp": "exp",
+    "log": "log",
+    "sin": "sin",
+    "cos": "cos",
+    "tan": "tan",
+    "asin": "asin",
+    "acos": "acos",
+    "atan": "atan",
+    "sinh": "sinh",
+    "cosh": "cosh",
+    "tanh": "tanh",
+    "asinh": "asinh",
+    "acosh": "acosh",
+    "atanh": "atanh",
+    "erf": "erf",
+    "Abs": "abs",
+    "sign": "sign",
+}
 BINARY = {"atan2": "atan2"}
 SELECT = {"Min": "min", "Max": "max"}
 HANDLED = set(UNARY) | set(BINARY) | set(SELECT) | {"Piecewise"}
@@ -113,8 +147,8 @@ class DualCode:
         self.indent = indent
         self.lines = []
         self.flops = 0
-        self.dual = {}        # Symbol -> C name of a dual value (variables, dual CSE temps)
-        self.value_of = {}    # dual CSE temp -> Symbol "tK.v" (its value, for conditions)
+        self.dual = {}  # Symbol -> C name of a dual value (variables, dual CSE temps)
+        self.value_of = {}  # dual CSE temp -> Symbol "tK.v" (its value, for conditions)
         self._memo = {}
         self._cmemo = {}
         self._isdual = {}
@@ -189,7 +223,7 @@ class DualCode:
         unary = self._unary(e)
         if unary is not None:
             return self._chain(unary)
-        if e.is_Pow:       # dual ^ dual
+        if e.is_Pow:  # dual ^ dual
             a, y = self.dual_of(e.base), self.dual_of(e.exp)
             return self._def(f"{T}_pow(&{a}, &{y})", "chain2", _tc_flops("pow"))
         fname = type(e).__name__
@@ -203,7 +237,7 @@ class DualCode:
             acc = args[0]
             for b in args[1:]:
                 acc = self._def(f"{T}_{f}(&{acc}, &{b})", "select")
-                self.flops += 1          # the comparison, as count_ops counts Min/Max
+                self.flops += 1  # the comparison, as count_ops counts Min/Max
             return acc
         if isinstance(e, sp.Piecewise):
             return self._piecewise(e)
@@ -246,12 +280,13 @@ class DualCode:
         extra = "" if arg is None else f", {arg}"
         if scale is None:
             return self._def(f"{self.T}_{f}(&{a}{extra})", "chain", tc)
-        if f == "cdiv" and arg == "1.0":     # c / x
+        if f == "cdiv" and arg == "1.0":  # c / x
             return self._def(f"{self.T}_cdiv(&{a}, {scale})", "chain", tc)
         c1, c2 = tc
         s1, s2 = TC_FLOPS["scale"]
-        return self._def(f"{self.T}_chain(&{a}, sg_tc_scale(sg_tc_{f}({a}.v{extra}), {scale}))",
-                         "chain", (c1 + s1, c2 + s2))
+        return self._def(
+            f"{self.T}_chain(&{a}, sg_tc_scale(sg_tc_{f}({a}.v{extra}), {scale}))", "chain", (c1 + s1, c2 + s2)
+        )
 
     def _add(self, e):
         consts, plus, minus = [], [], []
@@ -295,7 +330,7 @@ class DualCode:
         for f in num:
             if c != 1 and f not in self._memo and f not in self.dual:
                 unary = self._unary(f)
-                if unary is not None:     # c f(x): one chain rule with scaled coefficients
+                if unary is not None:  # c f(x): one chain rule with scaled coefficients
                     b = self._chain(unary, scale=self.const(c))
                     c = sp.S.One
                 else:
@@ -308,7 +343,7 @@ class DualCode:
             for f in den:
                 b = self.dual_of(f)
                 d = b if d is None else self._def(f"{T}_mul(&{d}, &{b})", "mul")
-            if acc is None:       # c / d: one chain rule, the coefficient absorbed
+            if acc is None:  # c / d: one chain rule, the coefficient absorbed
                 acc, c = self._def(f"{T}_cdiv(&{d}, {self.const(c)})", "chain", _tc_flops("cdiv")), sp.S.One
             else:
                 acc = self._def(f"{T}_div(&{acc}, &{d})", "div")
@@ -344,11 +379,10 @@ class DualCode:
         free = expr.free_symbols
         for k, s in enumerate(variables):
             if s in free:
-                name = "x" + str(s).replace("[", "").replace("]", "")   # q[0] -> xq0
+                name = "x" + str(s).replace("[", "").replace("]", "")  # q[0] -> xq0
                 self.lines.append(f"{self.indent}const {T} {name} = {T}_var({s}, {k});")
                 self.dual[s] = name
-        temps, (reduced,) = sp.cse([expr], symbols=sp.numbered_symbols("t", real=True),
-                                   order="none")
+        temps, (reduced,) = sp.cse([expr], symbols=sp.numbered_symbols("t", real=True), order="none")
         for sym, val in temps:
             name = str(sym)
             if isinstance(val, Boolean):
@@ -360,15 +394,17 @@ class DualCode:
             else:
                 self.lines.append(f"{self.indent}const double {name} = {_printer.doprint(val)};")
                 self.flops += int(sp.count_ops(val))
-        self._name_as(self.dual_of(reduced) if self.is_dual(reduced)
-                      else self._def(f"{T}_const({self.const(reduced)})", "const"), "r")
+        self._name_as(
+            self.dual_of(reduced) if self.is_dual(reduced) else self._def(f"{T}_const({self.const(reduced)})", "const"),
+            "r",
+        )
 
     def _name_as(self, name, target):
         """Give the dual `name` the C name `target`: rename the line that defined it
         when that is the last one (nothing refers to it yet), else copy."""
         head = f"{self.indent}const {self.T} {name} = "
         if name.startswith("u") and self.lines and self.lines[-1].startswith(head):
-            self.lines[-1] = f"{self.indent}const {self.T} {target} = " + self.lines[-1][len(head):]
+            self.lines[-1] = f"{self.indent}const {self.T} {target} = " + self.lines[-1][len(head) :]
             for k, v in list(self._memo.items()):
                 if v == name:
                     self._memo[k] = target
@@ -390,8 +426,7 @@ def part_functions(expr, q, p, tag, hessian=True, full=False):
 
     g = DualCode(expr, q, p, order=1)
     flops["grad"] = g.flops
-    out.append(f"static inline void sg_grad_{tag}({sig},\n"
-               f"    double *restrict dq, double *restrict dp)\n{{\n{unused}")
+    out.append(f"static inline void sg_grad_{tag}({sig},\n    double *restrict dq, double *restrict dp)\n{{\n{unused}")
     out.extend(g.lines)
     out.append("    sg_d1_gradient(&r, dq, dp);\n}\n")
     # No sg_grad_lanes: inside an `omp simd` loop over the rays of a packet gcc
@@ -402,8 +437,10 @@ def part_functions(expr, q, p, tag, hessian=True, full=False):
     if hessian:
         h = DualCode(expr, q, p, order=2, full=full)
         flops["hess"] = h.flops
-        out.append(f"static inline void sg_hess_{tag}({sig},\n"
-                   f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{unused}")
+        out.append(
+            f"static inline void sg_hess_{tag}({sig},\n"
+            f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{unused}"
+        )
         out.extend(h.lines)
         out.append("    sg_d2_hessian(&r, hqq, hqp, hpp);\n}\n")
     return "\n".join(out), flops

@@ -9,6 +9,7 @@ The header defines, for each part of H the scheme needs (0 = H, 1 = HA, 2 = HB):
 Identifiers are symgen's own: q[i], p[i], par[k] and temporaries t0, t1, ...;
 the user's symbol names are replaced before printing and never reach C.
 """
+
 from __future__ import annotations
 
 import re
@@ -16,21 +17,52 @@ import re
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from symgen.codegen import derivatives
-from symgen.codegen import reciprocals
+from symgen.codegen import derivatives, reciprocals
 from symgen.errors import ExpressionTooLargeError, UnsupportedFunctionError
 from symgen.model import hamiltonian
 
 # Functions the C printer and the dual-number header both implement.
 SUPPORTED_FUNCTIONS = {
-    "exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2",
-    "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "Abs", "sign",
-    "Piecewise", "Min", "Max", "erf",
+    "exp",
+    "log",
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "atan2",
+    "sinh",
+    "cosh",
+    "tanh",
+    "asinh",
+    "acosh",
+    "atanh",
+    "Abs",
+    "sign",
+    "Piecewise",
+    "Min",
+    "Max",
+    "erf",
 }
 # sympy operations that occur inside expressions without being functions of H
-_STRUCTURAL = {"Add", "Mul", "Pow", "ExprCondPair", "And", "Or", "Not",
-               "StrictGreaterThan", "StrictLessThan", "GreaterThan", "LessThan",
-               "Equality", "Unequality", "BooleanTrue", "BooleanFalse"}
+_STRUCTURAL = {
+    "Add",
+    "Mul",
+    "Pow",
+    "ExprCondPair",
+    "And",
+    "Or",
+    "Not",
+    "StrictGreaterThan",
+    "StrictLessThan",
+    "GreaterThan",
+    "LessThan",
+    "Equality",
+    "Unequality",
+    "BooleanTrue",
+    "BooleanFalse",
+}
 
 
 def check_supported(expr, what="H"):
@@ -47,13 +79,15 @@ def check_supported(expr, what="H"):
         raise UnsupportedFunctionError(
             f"{what} uses {', '.join(sorted(bad))}, which symgen cannot print to C; "
             f"supported functions: {', '.join(sorted(SUPPORTED_FUNCTIONS))}. "
-            "Rewrite H with these (e.g. sympy's .rewrite) or substitute a numeric value")
+            "Rewrite H with these (e.g. sympy's .rewrite) or substitute a numeric value"
+        )
     nops = sp.count_ops(expr)
     if nops > hamiltonian.MAX_OPS:
         raise ExpressionTooLargeError(
             f"{what} has {nops} operations, more than the limit of {hamiltonian.MAX_OPS}; compiling it "
             "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
-            "or raise symgen.model.hamiltonian.MAX_OPS")
+            "or raise symgen.model.hamiltonian.MAX_OPS"
+        )
 
 
 def c_names(ham):
@@ -83,7 +117,7 @@ class SymgenCPrinter(C99CodePrinter):
             return f"(1.0/sqrt({self._print(b)}))"
         if e.is_Rational and e.q == 2 and abs(e.p) <= 17:
             n = int(e.p) // 2 if e.p > 0 else -((-int(e.p)) // 2)
-            if n < 0:   # b^(-k-1/2) = 1/(b^k sqrt(b))
+            if n < 0:  # b^(-k-1/2) = 1/(b^k sqrt(b))
                 return f"(1.0/({self._print(sp.Pow(b, -n, evaluate=False))}*sqrt({self._print(b)})))"
             return f"({self._print(sp.Pow(b, n, evaluate=False))}*sqrt({self._print(b)}))"
         return super()._print_Pow(expr)
@@ -91,7 +125,7 @@ class SymgenCPrinter(C99CodePrinter):
     def _print_Float(self, expr):
         return repr(float(expr))
 
-    def _print_NumberSymbol(self, expr):   # pi, E, ...: literals, no M_PI macros
+    def _print_NumberSymbol(self, expr):  # pi, E, ...: literals, no M_PI macros
         return repr(float(expr))
 
     _print_Pi = _print_Exp1 = _print_GoldenRatio = _print_EulerGamma = _print_NumberSymbol
@@ -108,16 +142,15 @@ def count_flops(exprs):
 def _body(outputs, indent="    "):
     """CSE-reduced assignments. outputs: list of (c_lvalue or list of lvalues, expr)."""
     defs, exprs = reciprocals.share([e for _, e in outputs], sp.numbered_symbols("r", real=True))
-    temps, reduced = sp.cse([d for _, d in defs] + exprs, symbols=sp.numbered_symbols("t", real=True),
-                            order="none")
-    if defs:   # the reciprocals r_k are assignments too, between the temporaries they use
+    temps, reduced = sp.cse([d for _, d in defs] + exprs, symbols=sp.numbered_symbols("t", real=True), order="none")
+    if defs:  # the reciprocals r_k are assignments too, between the temporaries they use
         temps = reciprocals.ordered(temps + [(w, d) for (w, _), d in zip(defs, reduced)])
-        reduced = reduced[len(defs):]
+        reduced = reduced[len(defs) :]
     lines = [f"{indent}const double {t} = {_printer.doprint(v)};" for t, v in temps]
     for (lhs, _), e in zip(outputs, reduced):
         first, *mirrors = lhs if isinstance(lhs, (list, tuple)) else [lhs]
         lines.append(f"{indent}{first} = {_printer.doprint(e)};")
-        lines += [f"{indent}{m} = {first};" for m in mirrors]   # symmetric Hessian entries
+        lines += [f"{indent}{m} = {first};" for m in mirrors]  # symmetric Hessian entries
     flops = count_flops([v for _, v in temps] + list(reduced))
     return lines, flops
 
@@ -141,8 +174,9 @@ def part_functions(expr, q, p, tag, hessian=True):
     dq, dp = derivatives.gradient(expr, q, p)
     outputs = [(f"dq[{i}]", e) for i, e in enumerate(dq)] + [(f"dp[{i}]", e) for i, e in enumerate(dp)]
     lines, flops["grad"] = _body(outputs)
-    out.append(f"static inline void sg_grad_{tag}({SIGNATURE},\n"
-               f"    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}")
+    out.append(
+        f"static inline void sg_grad_{tag}({SIGNATURE},\n    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}"
+    )
     out.extend(lines)
     out.append("}\n")
     if tag == 0:
@@ -153,14 +187,20 @@ def part_functions(expr, q, p, tag, hessian=True):
         outputs = []
         for i in range(d):
             for j in range(i, d):
-                outputs.append(([f"hqq[{i * d + j}]", f"hqq[{j * d + i}]"] if i != j else f"hqq[{i * d + j}]", hqq[i][j]))
-                outputs.append(([f"hpp[{i * d + j}]", f"hpp[{j * d + i}]"] if i != j else f"hpp[{i * d + j}]", hpp[i][j]))
+                outputs.append(
+                    ([f"hqq[{i * d + j}]", f"hqq[{j * d + i}]"] if i != j else f"hqq[{i * d + j}]", hqq[i][j])
+                )
+                outputs.append(
+                    ([f"hpp[{i * d + j}]", f"hpp[{j * d + i}]"] if i != j else f"hpp[{i * d + j}]", hpp[i][j])
+                )
         for i in range(d):
             for j in range(d):
                 outputs.append((f"hqp[{i * d + j}]", hqp[i][j]))
         lines, flops["hess"] = _body(outputs)
-        out.append(f"static inline void sg_hess_{tag}({SIGNATURE},\n"
-                   f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{UNUSED}")
+        out.append(
+            f"static inline void sg_hess_{tag}({SIGNATURE},\n"
+            f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{UNUSED}"
+        )
         out.extend(lines)
         out.append("}\n")
     return "\n".join(out), flops
@@ -177,37 +217,50 @@ def lanes_function(body_lines):
     vectors per call keep the divider and the FMA pipes busy."""
     body = "\n".join("    " + line for line in body_lines)
     body = _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * nl + l]", body)
-    return ("#define SG_HAVE_GRAD_LANES 1\n"
-            f"static inline void sg_grad_lanes(int nl, {SIGNATURE},\n"
-            "    double *restrict dq, double *restrict dp)\n{\n    (void)par;\n"
-            "#pragma omp simd\n    for (int l = 0; l < nl; l++) {\n" + body + "\n    }\n}\n")
+    return (
+        "#define SG_HAVE_GRAD_LANES 1\n"
+        f"static inline void sg_grad_lanes(int nl, {SIGNATURE},\n"
+        "    double *restrict dq, double *restrict dp)\n{\n    (void)par;\n"
+        "#pragma omp simd\n    for (int l = 0; l < nl; l++) {\n" + body + "\n    }\n}\n"
+    )
 
 
 def dispatchers(tags, hessian=True):
     """sg_H / sg_grad / sg_hess(int part, ...) switching on the generated parts;
     with a constant part the switch folds away after inlining. Without Hessians
     (kernels that only iterate by fixed point) sg_hess returns NaN."""
+
     def switch(ret, call, fill, which=tags):
         cases = "".join(f"    case {t}: {ret}{call.format(t=t)}; {'' if ret else 'return;'}\n" for t in which)
         return f"    switch (part) {{\n{cases}    default: {fill}\n    }}\n"
-    nan = "__builtin_nan(\"\")"
-    src = [f"static inline double sg_H(int part, {SIGNATURE})\n{{\n"
-           + switch("return ", "sg_H_{t}(q, p, par)", f"return {nan};") + "}\n",
-           f"static inline void sg_grad(int part, {SIGNATURE},\n    double *dq, double *dp)\n{{\n"
-           + switch("", "sg_grad_{t}(q, p, par, dq, dp)",
-                    f"for (int i = 0; i < SG_DIM; i++) dq[i] = dp[i] = {nan};") + "}\n",
-           f"static inline void sg_hess(int part, {SIGNATURE},\n    double *hqq, double *hqp, double *hpp)\n{{\n"
-           + switch("", "sg_hess_{t}(q, p, par, hqq, hqp, hpp)",
-                    f"for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = {nan};",
-                    tags if hessian else ()) + "}\n"]
+
+    nan = '__builtin_nan("")'
+    src = [
+        f"static inline double sg_H(int part, {SIGNATURE})\n{{\n"
+        + switch("return ", "sg_H_{t}(q, p, par)", f"return {nan};")
+        + "}\n",
+        f"static inline void sg_grad(int part, {SIGNATURE},\n    double *dq, double *dp)\n{{\n"
+        + switch("", "sg_grad_{t}(q, p, par, dq, dp)", f"for (int i = 0; i < SG_DIM; i++) dq[i] = dp[i] = {nan};")
+        + "}\n",
+        f"static inline void sg_hess(int part, {SIGNATURE},\n    double *hqq, double *hqp, double *hpp)\n{{\n"
+        + switch(
+            "",
+            "sg_hess_{t}(q, p, par, hqq, hqp, hpp)",
+            f"for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = {nan};",
+            tags if hessian else (),
+        )
+        + "}\n",
+    ]
     return "\n".join(src)
 
 
 def header_preamble(ham, mode, parts):
-    return (f"/* Generated by symgen ({mode} mode): {ham.dim} degrees of freedom, "
-            f"{len(ham.params)} parameters, parts {sorted(parts)}.\n"
-            " * Do not edit: regenerate with symgen. */\n#include <math.h>\n"
-            f"#define SG_DIM {ham.dim}\n#define SG_NPAR {max(len(ham.params), 1)}\n")
+    return (
+        f"/* Generated by symgen ({mode} mode): {ham.dim} degrees of freedom, "
+        f"{len(ham.params)} parameters, parts {sorted(parts)}.\n"
+        " * Do not edit: regenerate with symgen. */\n#include <math.h>\n"
+        f"#define SG_DIM {ham.dim}\n#define SG_NPAR {max(len(ham.params), 1)}\n"
+    )
 
 
 def events_function(ham, events):
@@ -221,23 +274,29 @@ def events_function(ham, events):
         if unknown:
             raise UnsupportedFunctionError(
                 f"object {k} uses symbols {', '.join(sorted(map(str, unknown)))} that are not "
-                "coordinates, momenta or parameters of the Hamiltonian")
+                "coordinates, momenta or parameters of the Hamiltonian"
+            )
         check_supported(e, f"object {k}")
         exprs.append(e.xreplace(names))
     lines, _ = _body([(f"g[{k}]", e) for k, e in enumerate(exprs)])
-    src = (f"#define SG_NEVENTS {len(exprs)}\n"
-           f"static inline void sg_events({SIGNATURE}, double *restrict g)\n{{\n{UNUSED}\n"
-           + "\n".join(lines) + "\n}\n")
+    src = (
+        f"#define SG_NEVENTS {len(exprs)}\n"
+        f"static inline void sg_events({SIGNATURE}, double *restrict g)\n{{\n{UNUSED}\n" + "\n".join(lines) + "\n}\n"
+    )
     # gradients of the objects: the rate at which a ray approaches one (event location)
     q = [names[s] for s in ham.q]
     p = [names[s] for s in ham.p]
     cases = []
     for k, e in enumerate(exprs):
         dq, dp = derivatives.gradient(e, q, p)
-        body, _ = _body([(f"gq[{i}]", d) for i, d in enumerate(dq)] + [(f"gp[{i}]", d) for i, d in enumerate(dp)],
-                        indent="        ")
+        body, _ = _body(
+            [(f"gq[{i}]", d) for i, d in enumerate(dq)] + [(f"gp[{i}]", d) for i, d in enumerate(dp)], indent="        "
+        )
         cases.append(f"    case {k}: {{\n" + "\n".join(body) + "\n        return;\n    }\n")
-    src += (f"static inline void sg_event_grad(int k, {SIGNATURE}, double *restrict gq, double *restrict gp)\n"
-            f"{{\n{UNUSED}\n    switch (k) {{\n" + "".join(cases)
-            + "    default: for (int i = 0; i < SG_DIM; i++) gq[i] = gp[i] = __builtin_nan(\"\");\n    }\n}\n")
+    src += (
+        f"static inline void sg_event_grad(int k, {SIGNATURE}, double *restrict gq, double *restrict gp)\n"
+        f"{{\n{UNUSED}\n    switch (k) {{\n"
+        + "".join(cases)
+        + '    default: for (int i = 0; i < SG_DIM; i++) gq[i] = gp[i] = __builtin_nan("");\n    }\n}\n'
+    )
     return src

@@ -1,4 +1,5 @@
 """Symbolic derivatives of H: the gradient and the Hessian blocks Newton needs."""
+
 from __future__ import annotations
 
 import sympy as sp

@@ -7,6 +7,7 @@
 ``generate(ham, scheme, ...)`` runs all three and returns a :class:`Generated`
 artifact; ``symgen.compile`` builds a kernel from it (or from its cached copy), and a
 user can read every intermediate."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -27,13 +28,13 @@ class Generated:
     """The result of every stage of code generation for one kernel."""
 
     hamiltonian: Hamiltonian
-    parts: tuple[int, ...]                 #: 0 = H, 1 = HA, 2 = HB (split schemes)
-    mode: str                              #: "symbolic" or "autodiff"
-    hessian: bool                          #: whether Hessian routines were generated
-    expressions: dict[int, sp.Expr]        #: part -> expression in the C names q[i], p[i], par[k]
-    routines: dict[int, str]               #: part -> C source of its routines
-    source: str                            #: the whole generated header
-    flops: dict[int, dict[str, int]]       #: part -> {"H", "grad", "hess"}: operation counts
+    parts: tuple[int, ...]  #: 0 = H, 1 = HA, 2 = HB (split schemes)
+    mode: str  #: "symbolic" or "autodiff"
+    hessian: bool  #: whether Hessian routines were generated
+    expressions: dict[int, sp.Expr]  #: part -> expression in the C names q[i], p[i], par[k]
+    routines: dict[int, str]  #: part -> C source of its routines
+    source: str  #: the whole generated header
+    flops: dict[int, dict[str, int]]  #: part -> {"H", "grad", "hess"}: operation counts
     events: tuple = field(default_factory=tuple)
 
 
@@ -62,6 +63,7 @@ def routines(ham: Hamiltonian, exprs: dict[int, sp.Expr], mode="symbolic", hessi
             src, fl = cprint.part_functions(e, q, p, tag, hessian=hessian)
         else:
             from symgen.codegen import autodiff
+
             src, fl = autodiff.part_functions(e, q, p, tag, hessian=hessian, full=autodiff.full_layout(ham))
         note = f", Hessian {fl['hess']}" if hessian else ""
         if mode == "autodiff":
@@ -78,6 +80,7 @@ def source(ham: Hamiltonian, routine_src: dict[int, str], mode="symbolic", hessi
     head = cprint.header_preamble(ham, mode, parts) + c_enum()
     if mode == "autodiff":
         from symgen.codegen import autodiff
+
         head += autodiff.layout_define(ham) + '#include "sg_dual.h"\n'
     chunks = [head, *(routine_src[t] for t in parts), cprint.dispatchers(list(parts), hessian=hessian)]
     if events:
@@ -90,6 +93,7 @@ def generate(ham: Hamiltonian, parts=(0,), mode="symbolic", hessian=True, events
     (its parts are used). Returns the :class:`Generated` artifact."""
     if isinstance(parts, str):
         from symgen.integrators.registry import get
+
         parts = get(parts).parts
     if mode not in MODES:
         raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")

@@ -11,6 +11,7 @@ b^(k+1) w. On eq. 11's gradient this turns 7 divisions and a square root into
 2 divisions and a square root. The rounding changes by a few units in the
 last place, not the accuracy.
 """
+
 from __future__ import annotations
 
 import heapq
@@ -43,8 +44,7 @@ def share(exprs, symbols):
     defs = []
     done = set()
     while True:
-        fam = {b: ex for b, ex in _families(exprs + [d for _, d in defs]).items()
-               if len(ex) >= 2 and b not in done}
+        fam = {b: ex for b, ex in _families(exprs + [d for _, d in defs]).items() if len(ex) >= 2 and b not in done}
         if not fam:
             return defs, exprs
         # innermost (smallest) base first: larger bases may contain it
@@ -54,7 +54,7 @@ def share(exprs, symbols):
         half = any(e.q == 2 for e in exps)
         repl = {}
         for e in exps:
-            if half:   # b^e = w^(-2e) for e < 0; b^(k + 1/2) = b^(k + 1) w
+            if half:  # b^e = w^(-2e) for e < 0; b^(k + 1/2) = b^(k + 1) w
                 repl[sp.Pow(base, e)] = w ** int(-2 * e) if e < 0 else base ** int(e + sp.S.Half) * w
             else:
                 repl[sp.Pow(base, e)] = w ** int(-e)

@@ -1,5 +1,6 @@
 """Built-in Hamiltonians: the paper's two scenes and the test problems with
 exact solutions. Each function returns a fresh symgen.Hamiltonian."""
+
 from __future__ import annotations
 
 import sympy as sp
@@ -18,8 +19,7 @@ def harmonic(dim=1, omega=1.0):
 
 def kepler(mu=1.0):
     x, y, px, py, m = sp.symbols("x y px py mu")
-    return Hamiltonian((px**2 + py**2) / 2 - m / sp.sqrt(x**2 + y**2), [x, y], [px, py],
-                       params={m: mu}, name="kepler")
+    return Hamiltonian((px**2 + py**2) / 2 - m / sp.sqrt(x**2 + y**2), [x, y], [px, py], params={m: mu}, name="kepler")
 
 
 def pendulum():
@@ -44,7 +44,7 @@ def optical(dim=2):
     exactly solvable, the test case for the orders of the splitting schemes."""
     q = sp.symbols(f"x0:{dim}")
     p = sp.symbols(f"k0:{dim}")
-    n = 1 + sp.Rational(1, 5) * sp.sin(q[0]) * sp.cos(q[-1]) + q[0]**2 / 10
+    n = 1 + sp.Rational(1, 5) * sp.sin(q[0]) * sp.cos(q[-1]) + q[0] ** 2 / 10
     return Hamiltonian(n * sum(pi**2 for pi in p) / 2, q, p, name="optical")
 
 
@@ -60,13 +60,14 @@ def schwarzschild(rg=1.0, form="paper"):
     r_g = sp.Symbol("r_g")
     r = sp.sqrt(x**2 + y**2 + z**2)
     if form == "compact":
-        H = (px**2 + py**2 + pz**2 - pt**2) / 2 - r_g / (2 * r) * (pt + (x * px + y * py + z * pz) / r)**2
+        H = (px**2 + py**2 + pz**2 - pt**2) / 2 - r_g / (2 * r) * (pt + (x * px + y * py + z * pz) / r) ** 2
     elif form == "paper":
-        H = (-(1 + r_g / r) * pt**2 / 2
-             + ((1 - r_g * x**2 / r**3) * px**2 + (1 - r_g * y**2 / r**3) * py**2
-                + (1 - r_g * z**2 / r**3) * pz**2) / 2
-             - r_g * pt / r**2 * (x * px + y * py + z * pz)
-             - r_g / r**3 * (x * y * px * py + x * z * px * pz + y * z * py * pz))
+        H = (
+            -(1 + r_g / r) * pt**2 / 2
+            + ((1 - r_g * x**2 / r**3) * px**2 + (1 - r_g * y**2 / r**3) * py**2 + (1 - r_g * z**2 / r**3) * pz**2) / 2
+            - r_g * pt / r**2 * (x * px + y * py + z * pz)
+            - r_g / r**3 * (x * y * px * py + x * z * px * pz + y * z * py * pz)
+        )
     else:
         raise InputError(f"form must be 'paper' or 'compact', got {form!r}")
     return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={r_g: rg}, name="schwarzschild")
@@ -78,8 +79,9 @@ def mirage(a=0.85, b=0.3, c=0.03):
     x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")
     A, B, C = sp.symbols("a b c")
     n = A - B * z**3 + C * sp.cos(3 * sp.pi * x)
-    return Hamiltonian(n * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz],
-                       params={A: a, B: b, C: c}, name="mirage")
+    return Hamiltonian(
+        n * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz], params={A: a, B: b, C: c}, name="mirage"
+    )
 
 
 def fisheye(radius=1.0):
@@ -88,9 +90,10 @@ def fisheye(radius=1.0):
     x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")
     R = sp.Symbol("R")
     m = (1 + (x**2 + y**2 + z**2) / R**2) ** 2
-    return Hamiltonian(m * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz],
-                       params={R: radius}, name="fisheye")
+    return Hamiltonian(m * (px**2 + py**2 + pz**2) / 2, [x, y, z], [px, py, pz], params={R: radius}, name="fisheye")
 
 
-BUILTIN = {f.__name__: f for f in (harmonic, kepler, pendulum, henon_heiles, nonseparable_product,
-                                   optical, schwarzschild, mirage, fisheye)}
+BUILTIN = {
+    f.__name__: f
+    for f in (harmonic, kepler, pendulum, henon_heiles, nonseparable_product, optical, schwarzschild, mirage, fisheye)
+}

@@ -1,5 +1,6 @@
 """The Hamiltonian object: validation of the user's sympy expression and the
 structure analysis that decides what code has to be generated."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,7 +21,8 @@ def _as_symbol_list(items, what):
         if not isinstance(s, sp.Symbol):
             raise HamiltonianError(
                 f"{what} must contain sympy Symbols only; {s!r} is a {type(s).__name__}. "
-                "Create them with sympy.symbols(...)")
+                "Create them with sympy.symbols(...)"
+            )
     return items
 
 
@@ -29,16 +31,15 @@ def _free_of_complex(expr, what):
         if atom is sp.nan or atom.is_finite is False:
             raise HamiltonianError(
                 f"{what} contains the non-finite constant {atom}; a Hamiltonian must be finite "
-                "(look for a division by zero or a limit sympy could not take)")
+                "(look for a division by zero or a limit sympy could not take)"
+            )
         if atom.is_Number and abs(float(atom)) == float("inf"):
-            raise HamiltonianError(
-                f"{what} contains the constant {atom}, too large for a double; rescale H")
+            raise HamiltonianError(f"{what} contains the constant {atom}, too large for a double; rescale H")
         if atom.is_real is False or atom == sp.I:
-            raise HamiltonianError(
-                f"{what} contains the complex constant {atom}; a Hamiltonian must be real")
+            raise HamiltonianError(f"{what} contains the complex constant {atom}; a Hamiltonian must be real")
 
 
-MAX_OPS = 20000   # operations in H; beyond this compile times become minutes
+MAX_OPS = 20000  # operations in H; beyond this compile times become minutes
 
 
 def _check_size(expr, what):
@@ -47,21 +48,26 @@ def _check_size(expr, what):
         raise ExpressionTooLargeError(
             f"{what} has {nops} operations, more than the limit of {MAX_OPS}; compiling it "
             "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
-            "or raise symgen.model.hamiltonian.MAX_OPS")
+            "or raise symgen.model.hamiltonian.MAX_OPS"
+        )
 
 
 def _cheap_to_expand(exprs, max_power=16):
     """False if expanding would multiply out a sum raised to a large power
     ((x + p)**10**9 from a scene file would hang sympy.expand)."""
-    return not any(isinstance(a, sp.Pow) and a.base.is_Add and a.exp.is_Integer and abs(a.exp) > max_power
-                   for e in exprs for a in sp.preorder_traversal(e))
+    return not any(
+        isinstance(a, sp.Pow) and a.base.is_Add and a.exp.is_Integer and abs(a.exp) > max_power
+        for e in exprs
+        for a in sp.preorder_traversal(e)
+    )
 
 
 @dataclass(frozen=True)
 class Structure:
     """What the code generator may exploit."""
-    separable: bool          # H = T(p) + V(q)
-    cyclic: tuple            # indices i with dH/dq_i == 0 (p_i is conserved)
+
+    separable: bool  # H = T(p) + V(q)
+    cyclic: tuple  # indices i with dH/dq_i == 0 (p_i is conserved)
     kinetic: sp.Expr | None  # T(p) when separable
     potential: sp.Expr | None
 
@@ -81,7 +87,8 @@ class Hamiltonian:
         if not isinstance(expr, sp.Basic) or not isinstance(expr, sp.Expr):
             raise HamiltonianError(
                 f"H must be a sympy expression, got {type(expr).__name__}; "
-                "build it from sympy Symbols (e.g. sympy.symbols('q p'))")
+                "build it from sympy Symbols (e.g. sympy.symbols('q p'))"
+            )
         if isinstance(expr, (sp.MatrixBase,)) or getattr(expr, "is_Relational", False):
             raise HamiltonianError("H must be a scalar sympy expression")
         self.q = tuple(_as_symbol_list(q, "q"))
@@ -91,7 +98,8 @@ class Hamiltonian:
         if len(self.q) != len(self.p):
             raise HamiltonianError(
                 f"q has {len(self.q)} coordinates but p has {len(self.p)} momenta; "
-                "give exactly one momentum per coordinate")
+                "give exactly one momentum per coordinate"
+            )
         allvars = self.q + self.p
         if len(set(allvars)) != len(allvars):
             dup = sorted({str(s) for s in allvars if allvars.count(s) > 1})
@@ -101,11 +109,12 @@ class Hamiltonian:
             dup = sorted({n for n in names if names.count(n) > 1})
             raise HamiltonianError(
                 f"different symbols share the name {', '.join(dup)} in q and p (e.g. with different "
-                "assumptions); give every coordinate and momentum its own name")
+                "assumptions); give every coordinate and momentum its own name"
+            )
         self.params = self._check_params(params or {})
         self.dim = len(self.q)
         _free_of_complex(expr, "H")
-        _check_size(expr, "H")   # before anything below that can be slow on a huge H
+        _check_size(expr, "H")  # before anything below that can be slow on a huge H
         self.expr = expr
         self._check_free_symbols(expr, "H")
         self.name = str(name)
@@ -124,8 +133,7 @@ class Hamiltonian:
             if not isinstance(sym, sp.Symbol):
                 raise HamiltonianError(f"parameter key {k!r} is not a sympy Symbol or a name")
             if sym in taken or str(sym) in taken_names:
-                raise HamiltonianError(f"parameter {sym} is also a coordinate or momentum; "
-                                       "rename one of them")
+                raise HamiltonianError(f"parameter {sym} is also a coordinate or momentum; rename one of them")
             if str(sym) in {str(s) for s in out}:
                 raise HamiltonianError(f"parameter {sym} is given twice")
             try:
@@ -144,7 +152,8 @@ class Hamiltonian:
             names = ", ".join(sorted(str(s) for s in unknown))
             raise HamiltonianError(
                 f"{what} has free symbols {names} that are neither in q, p nor params; "
-                "declare them as params={symbol: value} or substitute numbers")
+                "declare them as params={symbol: value} or substitute numbers"
+            )
 
     def _check_split(self, split):
         if split is None:
@@ -197,9 +206,11 @@ class Hamiltonian:
         st = self.structure
         if st.separable and st.kinetic != 0 and st.potential != 0:
             return (st.kinetic, st.potential)
-        terms = sp.Add.make_args(sp.expand(self.expr)) \
-            if self.expr.is_polynomial(*self.p) and _cheap_to_expand([self.expr]) \
+        terms = (
+            sp.Add.make_args(sp.expand(self.expr))
+            if self.expr.is_polynomial(*self.p) and _cheap_to_expand([self.expr])
             else sp.Add.make_args(self.expr)
+        )
         ha = [t for t in terms if t.has(self.p[0])]
         hb = [t for t in terms if not t.has(self.p[0])]
         if ha and hb:
@@ -252,5 +263,11 @@ def reduce_cyclic(ham, momenta, keep_name=True):
     params = dict(ham.params)
     params.update({ham.p[i]: float(v) for i, v in momenta.items()})
     split = ham.split
-    return Hamiltonian(ham.expr, [ham.q[i] for i in keep], [ham.p[i] for i in keep],
-                       params=params, split=split, name=ham.name if keep_name else ham.name + "_reduced"), keep
+    return Hamiltonian(
+        ham.expr,
+        [ham.q[i] for i in keep],
+        [ham.p[i] for i in keep],
+        params=params,
+        split=split,
+        name=ham.name if keep_name else ham.name + "_reduced",
+    ), keep

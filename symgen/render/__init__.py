@@ -5,8 +5,8 @@ rays and ray end states into colours and files.
 """
 
 from symgen.files import atomic_write
-from symgen.tracing.camera import Camera, average_samples
 from symgen.render.image import RenderImage, linear_to_srgb, srgb_to_linear
+from symgen.tracing.camera import Camera, average_samples
 from symgen.tracing.shading import STATUS_COLOURS, apply_status_colours, checker
 from symgen.tracing.sky import ImageSky, ProceduralSky, sky_from_spec
 

@@ -32,6 +32,7 @@ arguments; every worker then builds the scene itself.
 Dask is optional (``pip install symgen[dask]``): it is imported inside the
 functions here, never when symgen is imported.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -47,8 +48,15 @@ import numpy as np
 
 from symgen.errors import InputError
 
-__all__ = ["render_distributed", "render_many", "SceneRecipe", "client_for", "connect",
-           "measure_tile_sizes", "worker_info"]
+__all__ = [
+    "render_distributed",
+    "render_many",
+    "SceneRecipe",
+    "client_for",
+    "connect",
+    "measure_tile_sizes",
+    "worker_info",
+]
 
 _DASK_HINT = "install the optional extra: pip install 'symgen[dask]' (dask[distributed])"
 
@@ -56,7 +64,7 @@ _DASK_HINT = "install the optional extra: pip install 'symgen[dask]' (dask[distr
 def _require_distributed():
     try:
         import distributed
-    except ImportError as e:   # pragma: no cover - exercised only without dask
+    except ImportError as e:  # pragma: no cover - exercised only without dask
         raise InputError(f"distributed rendering needs dask: {_DASK_HINT}") from e
     return distributed
 
@@ -73,15 +81,18 @@ class SceneRecipe:
 
     def build(self):
         from symgen.tracing import scenes
+
         if self.name in scenes.BUILTIN:
             return scenes.BUILTIN[self.name](**self.kwargs)
         if self.name.endswith(".toml"):
             if self.kwargs:
                 raise InputError("a scene file recipe takes no keyword arguments")
             from symgen.tracing.scenefile import load_scene
+
             return load_scene(self.name)
-        raise InputError(f"unknown scene {self.name!r}: a recipe names one of "
-                         f"{', '.join(scenes.BUILTIN)} or a .toml scene file")
+        raise InputError(
+            f"unknown scene {self.name!r}: a recipe names one of {', '.join(scenes.BUILTIN)} or a .toml scene file"
+        )
 
     def __repr__(self):
         args = "".join(f", {k}={v!r}" for k, v in self.kwargs.items())
@@ -89,8 +100,8 @@ class SceneRecipe:
 
 
 # --- shipping kernels as source ------------------------------------------------------
-_libraries = {}          # (source hash, defines) -> (path, build info, loaded library), per process
-_rebuilt = []            # descriptions of the kernels rebuilt here (worker_info)
+_libraries = {}  # (source hash, defines) -> (path, build info, loaded library), per process
+_rebuilt = []  # descriptions of the kernels rebuilt here (worker_info)
 _libraries_lock = threading.Lock()
 
 
@@ -104,6 +115,7 @@ def _reduce_kernel(kern):
     source/defines do not reproduce the kernel's cache key (build.py changed in a
     way this module does not know), fall back to regenerating it on the worker."""
     from symgen.build import cache as build
+
     defines = _kernel_defines(kern)
     try:
         same = build.cache_key(kern.source, defines) == kern.build_info.get("key")
@@ -112,12 +124,13 @@ def _reduce_kernel(kern):
     if not same:
         return _regenerate_kernel, (kern.hamiltonian, kern.scheme.name, kern.mode, tuple(kern.events))
     state = {k: v for k, v in vars(kern).items() if k not in ("_lib", "library", "build_info")}
-    state["scheme"] = kern.scheme.name   # Scheme holds lambdas; the name is enough
+    state["scheme"] = kern.scheme.name  # Scheme holds lambdas; the name is enough
     return _rebuild_kernel, (state, defines)
 
 
 def _regenerate_kernel(ham, scheme, mode, events):
     from symgen.runtime.kernel import Kernel
+
     return Kernel(ham, scheme=scheme, mode=mode, events=list(events) or None)
 
 
@@ -127,15 +140,23 @@ def _rebuild_kernel(state, defines):
     unpickled Kernel is its own object: kernels with the same source may belong
     to Hamiltonians with different default parameters (a sweep over rg)."""
     from symgen.build import cache as build
+    from symgen.integrators.registry import get as get_scheme  # (symgen.schemes is also a function's name)
     from symgen.runtime import kernel as kmod
-    from symgen.integrators.registry import get as get_scheme   # (symgen.schemes is also a function's name)
+
     key = (hashlib.sha256(state["source"].encode()).hexdigest(), tuple(defines))
     with _libraries_lock:
         if key not in _libraries:
             path, info = build.build(state["source"], tuple(defines))
             _libraries[key] = (path, dict(info, shipped=True), kmod._ffi.dlopen(str(path)))
-            _rebuilt.append({"library": str(path), "cached": info.get("cached"), "key": info.get("key"),
-                             "scheme": state["scheme"], "seconds": info.get("seconds")})
+            _rebuilt.append(
+                {
+                    "library": str(path),
+                    "cached": info.get("cached"),
+                    "key": info.get("key"),
+                    "scheme": state["scheme"],
+                    "seconds": info.get("seconds"),
+                }
+            )
         path, info, lib = _libraries[key]
     k = kmod.Kernel.__new__(kmod.Kernel)
     k.__dict__.update(state)
@@ -159,6 +180,7 @@ def _dumps(obj):
         class Pickler(cloudpickle.Pickler):
             # the C pickler reads dispatch_table when it is created: a class attribute
             dispatch_table = ChainMap({Kernel: _reduce_kernel}, cloudpickle.Pickler.dispatch_table)
+
         _pickler_class.append(Pickler)
     buf = io.BytesIO()
     _pickler_class[0](buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
@@ -169,6 +191,7 @@ def _tracing_key(kern):
     """The key under which symgen.tracing caches this kernel, so that a worker can
     put the shipped kernel there (None if tracing's cache is not a dict)."""
     from symgen.tracing import trace as tracing
+
     cache = getattr(tracing, "_kernels", None)
     if not isinstance(cache, dict):
         return None
@@ -180,12 +203,13 @@ def _pack(scene, scheme, mode, solver="auto", warm=True):
     (it is needed to ship its source) and, with warm, runs the start rule on one
     ray so that its kernel is built too and errors show up before any task runs."""
     from symgen.tracing import trace as tracing
+
     if isinstance(scene, SceneRecipe):
         recipe, scene = scene, scene.build()
         blob = _dumps(("recipe", recipe, None, None))
     else:
         recipe = None
-    kern, _ = tracing.kernel_for(scene, scheme, mode, solver)   # the one trace() will use
+    kern, _ = tracing.kernel_for(scene, scheme, mode, solver)  # the one trace() will use
     if warm:
         cam = scene.camera
         scene.start(scene, cam.origins(1), cam.directions(rows=[0])[:1])
@@ -196,11 +220,12 @@ def _pack(scene, scheme, mode, solver="auto", warm=True):
             raise InputError(
                 f"scene {scene.name!r} does not pickle ({type(e).__name__}: {e}); "
                 "render a symgen.SceneRecipe(name, **kwargs) instead, "
-                "which every worker builds itself") from e
+                "which every worker builds itself"
+            ) from e
     return hashlib.sha256(blob).hexdigest()[:20], blob, scene
 
 
-_scenes = OrderedDict()   # token -> Scene, per worker process (a few recent ones)
+_scenes = OrderedDict()  # token -> Scene, per worker process (a few recent ones)
 _scenes_lock = threading.Lock()
 _MAX_SCENES = 16
 
@@ -215,6 +240,7 @@ def _worker_scene(token, blob):
         scene = obj.build() if kind == "recipe" else obj
         if kern is not None and key is not None:
             from symgen.tracing import trace as tracing
+
             cache = getattr(tracing, "_kernels", None)
             if isinstance(cache, dict):
                 cache.setdefault(key, kern)
@@ -239,8 +265,19 @@ def worker_info():
 def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver):
     """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
     from symgen.render.tiles import render_rows
-    return render_rows(scene, r0, r1, scheme=scheme, mode=mode, supersample=supersample,
-                       threads=threads, dt=dt, max_steps=max_steps, solver=solver)
+
+    return render_rows(
+        scene,
+        r0,
+        r1,
+        scheme=scheme,
+        mode=mode,
+        supersample=supersample,
+        threads=threads,
+        dt=dt,
+        max_steps=max_steps,
+        solver=solver,
+    )
 
 
 def _tile_task(blob, token, r0, r1, opts):
@@ -249,13 +286,14 @@ def _tile_task(blob, token, r0, r1, opts):
     t1 = time.perf_counter()
     out = _render_rows(scene, r0, r1, **opts)
     out["seconds"] = time.perf_counter() - t0
-    out["setup_seconds"] = t1 - t0   # > 0 on a worker's first tile of a scene: unpickle, load kernels
+    out["setup_seconds"] = t1 - t0  # > 0 on a worker's first tile of a scene: unpickle, load kernels
     out["pid"] = os.getpid()
     return out
 
 
 def _frame_task(blob, token, kwargs):
     from symgen.render.tiles import render_local as render
+
     scene = _worker_scene(token, blob)
     return render(scene, **kwargs)
 
@@ -276,8 +314,19 @@ def _check_supersample(supersample):
         raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
 
 
-def render_distributed(scene, client, scheme=None, mode="symbolic", supersample=1, threads=None,
-                       progress=None, tile_rows=None, dt=None, max_steps=None, solver="auto"):
+def render_distributed(
+    scene,
+    client,
+    scheme=None,
+    mode="symbolic",
+    supersample=1,
+    threads=None,
+    progress=None,
+    tile_rows=None,
+    dt=None,
+    max_steps=None,
+    solver="auto",
+):
     """symgen.render(scene, ..., client=client): the same image, bit for bit, traced
     in bands of tile_rows rows, one Dask task per band (default: about 4 bands per
     worker thread, each of at least 4096 rays). client: a distributed.Client or a
@@ -288,13 +337,22 @@ def render_distributed(scene, client, scheme=None, mode="symbolic", supersample=
     distributed.scheduler.allowed-failures times per tile)."""
     if isinstance(client, str):
         with client_for(client) as c:
-            return render_distributed(scene, c, scheme=scheme, mode=mode, supersample=supersample,
-                                      threads=threads, progress=progress, tile_rows=tile_rows, dt=dt,
-                                      max_steps=max_steps, solver=solver)
+            return render_distributed(
+                scene,
+                c,
+                scheme=scheme,
+                mode=mode,
+                supersample=supersample,
+                threads=threads,
+                progress=progress,
+                tile_rows=tile_rows,
+                dt=dt,
+                max_steps=max_steps,
+                solver=solver,
+            )
     distributed = _require_distributed()
     _check_supersample(supersample)
-    if tile_rows is not None and (isinstance(tile_rows, bool) or not isinstance(tile_rows, int)
-                                  or tile_rows < 1):
+    if tile_rows is not None and (isinstance(tile_rows, bool) or not isinstance(tile_rows, int) or tile_rows < 1):
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     t0 = time.perf_counter()
     token, blob, scene = _pack(scene, scheme, mode, solver)
@@ -303,19 +361,27 @@ def render_distributed(scene, client, scheme=None, mode="symbolic", supersample=
     nthreads = sum(client.nthreads().values()) or 1
     if tile_rows is None:
         tile_rows = _default_tile_rows(h, w, s2, nthreads)
-    opts = {"scheme": scheme, "mode": mode, "supersample": supersample,
-            "threads": 1 if threads is None else threads, "dt": dt, "max_steps": max_steps,
-            "solver": solver}
+    opts = {
+        "scheme": scheme,
+        "mode": mode,
+        "supersample": supersample,
+        "threads": 1 if threads is None else threads,
+        "dt": dt,
+        "max_steps": max_steps,
+        "solver": solver,
+    }
     job = hashlib.sha256((token + repr(sorted(opts.items())) + str(tile_rows)).encode()).hexdigest()[:12]
     payload = client.submit(_payload, blob, key=f"symgen-scene-{token}", pure=False)
     # a copy on every worker before the tiles are placed: a task goes where its inputs
     # are, and with few tiles (not queued by the scheduler) all would go to one worker
     client.replicate([payload])
     bands = [(r0, min(h, r0 + tile_rows)) for r0 in range(0, h, tile_rows)]
-    futures = {client.submit(_tile_task, payload, token, r0, r1, opts, key=f"symgen-tile-{job}-{r0}"):
-               (r0, r1) for r0, r1 in bands}
+    futures = {
+        client.submit(_tile_task, payload, token, r0, r1, opts, key=f"symgen-tile-{job}-{r0}"): (r0, r1)
+        for r0, r1 in bands
+    }
     rgb = np.zeros((h, w, 3))
-    status = np.empty((h, w), dtype=object)   # shared str objects: 8 bytes a pixel
+    status = np.empty((h, w), dtype=object)  # shared str objects: 8 bytes a pixel
     exit_ = np.zeros((h, w, 3))
     energy = np.zeros((h, w))
     evals = np.zeros((h, w), dtype=np.int64)
@@ -339,14 +405,24 @@ def render_distributed(scene, client, scheme=None, mode="symbolic", supersample=
     finally:
         payload.release()
     from symgen.render.image import RenderImage
-    meta = {"scene": scene.name, "scheme": scene.integration(scheme)[0], "mode": mode,
-            "seconds": time.perf_counter() - t0,
-            "width": w, "height": h, "supersample": supersample,
-            "scheduler": getattr(getattr(client, "scheduler", None), "address", None),
-            "tiles": len(bands), "tile_rows": tile_rows, "worker_processes": len(pids),
-            "tile_seconds": sorted(tile_seconds)}
-    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
-                       evaluations=evals, meta=meta)
+
+    meta = {
+        "scene": scene.name,
+        "scheme": scene.integration(scheme)[0],
+        "mode": mode,
+        "seconds": time.perf_counter() - t0,
+        "width": w,
+        "height": h,
+        "supersample": supersample,
+        "scheduler": getattr(getattr(client, "scheduler", None), "address", None),
+        "tiles": len(bands),
+        "tile_rows": tile_rows,
+        "worker_processes": len(pids),
+        "tile_seconds": sorted(tile_seconds),
+    }
+    return RenderImage(
+        rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy, evaluations=evals, meta=meta
+    )
 
 
 def render_many(scenes, client=None, progress=None, **render_kwargs):
@@ -357,6 +433,7 @@ def render_many(scenes, client=None, progress=None, **render_kwargs):
     frame here. Items may be Scenes or SceneRecipes. progress(done_frames,
     total_frames) is called as frames arrive."""
     from symgen.render.tiles import render_local as render
+
     scenes = list(scenes)
     if "client" in render_kwargs:
         raise InputError("render_many takes client= itself, not inside render_kwargs")
@@ -410,10 +487,9 @@ def connect(address):
             n = int(n) if n else (os.cpu_count() or 1)
         except ValueError:
             raise InputError(f"--scheduler local:N needs an integer N, got {address!r}")
-        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                           dashboard_address=None)
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
         client = distributed.Client(cluster)
-        client._symgen_cluster = cluster   # closed with the client by client_for
+        client._symgen_cluster = cluster  # closed with the client by client_for
         return client
     try:
         if address.endswith(".json"):
@@ -441,8 +517,16 @@ def client_for(address):
 
 
 # --- measuring tile sizes -------------------------------------------------------------
-def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_workers=2, repeat=5,
-                       fov_deg=20.0, look_at=(0.0, 0.0, 0.0), scheme=None, out=print):
+def measure_tile_sizes(
+    size=128,
+    tile_rows=(1, 2, 4, 8, 16, 32, 64, 128),
+    n_workers=2,
+    repeat=5,
+    fov_deg=20.0,
+    look_at=(0.0, 0.0, 0.0),
+    scheme=None,
+    out=print,
+):
     """Wall time of a size x size schwarzschild render on a LocalCluster of
     n_workers single-threaded worker processes for each tile size, against one
     local process with threads=1 (and, for reference, with OpenMP on every core).
@@ -451,15 +535,15 @@ def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_work
     checked to be identical to the local one. Prints a markdown table and the
     load average; returns the rows."""
     distributed = _require_distributed()
+    from symgen.render.tiles import render_local as render
     from symgen.tracing import scenes
     from symgen.tracing.camera import Camera
-    from symgen.render.tiles import render_local as render
+
     tile_rows = [t for t in tile_rows if t <= size]
-    cam = Camera(position=(-30, 0, 0), look_at=look_at, up=(0, 0, 1), fov_deg=fov_deg,
-                 width=size, height=size)
+    cam = Camera(position=(-30, 0, 0), look_at=look_at, up=(0, 0, 1), fov_deg=fov_deg, width=size, height=size)
     scene = scenes.schwarzschild(rg=1.0, camera=cam)
     load0 = os.getloadavg()
-    ref = render(scene, scheme=scheme, threads=1)                  # warm: kernels built
+    ref = render(scene, scheme=scheme, threads=1)  # warm: kernels built
     row_cost = ref.evaluations.sum(axis=1)
     best = {}
 
@@ -467,28 +551,38 @@ def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_work
         if name not in best or seconds < best[name][0]:
             best[name] = (seconds, img)
 
-    with distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        render_distributed(scene, client, scheme=scheme, tile_rows=1)   # warm the workers
+    with (
+        distributed.LocalCluster(
+            n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        render_distributed(scene, client, scheme=scheme, tile_rows=1)  # warm the workers
         for _ in range(repeat):
             keep("threads=1", render(scene, scheme=scheme, threads=1).meta["seconds"])
             keep("openmp", render(scene, scheme=scheme).meta["seconds"])
             for tr in tile_rows + [None]:
                 img = render_distributed(scene, client, scheme=scheme, tile_rows=tr)
-                if not all(np.array_equal(getattr(img, f), getattr(ref, f)) for f in
-                           ("rgb", "status", "exit", "energy_error", "evaluations")):
+                if not all(
+                    np.array_equal(getattr(img, f), getattr(ref, f))
+                    for f in ("rgb", "status", "exit", "energy_error", "evaluations")
+                ):
                     raise AssertionError(f"tile_rows={tr}: image differs from the local render")
                 keep(tr, img.meta["seconds"], img)
     load1 = os.getloadavg()
     t_local = best["threads=1"][0]
-    out(f"{size}x{size} schwarzschild, camera (-30, 0, 0) looking at {tuple(look_at)}, "
+    out(
+        f"{size}x{size} schwarzschild, camera (-30, 0, 0) looking at {tuple(look_at)}, "
         f"fov {fov_deg:g} deg, {scheme}: {int(ref.evaluations.sum()):,} evaluations, {ref.counts()}; "
         f"evaluations per row {int(row_cost.min()):,} to {int(row_cost.max()):,}, "
-        f"per pixel {int(ref.evaluations.min()):,} to {int(ref.evaluations.max()):,}")
+        f"per pixel {int(ref.evaluations.min()):,} to {int(ref.evaluations.max()):,}"
+    )
     half = row_cost[: size // 2].sum() / row_cost.sum()
     out(f"the top half of the rows holds {100 * half:.0f}% of the evaluations")
-    out(f"one process, threads=1: {t_local:.2f} s; one process, OpenMP on {os.cpu_count()} cores: "
-        f"{best['openmp'][0]:.2f} s (best of {repeat}, taking turns with the rows below)")
+    out(
+        f"one process, threads=1: {t_local:.2f} s; one process, OpenMP on {os.cpu_count()} cores: "
+        f"{best['openmp'][0]:.2f} s (best of {repeat}, taking turns with the rows below)"
+    )
     out("")
     out("| tile rows | tiles | wall (s) | speed-up vs threads=1 | slowest tile (s) | busy per worker (s) |")
     out("|---:|---:|---:|---:|---:|---|")
@@ -498,26 +592,37 @@ def measure_tile_sizes(size=128, tile_rows=(1, 2, 4, 8, 16, 32, 64, 128), n_work
         per_worker = {}
         for _, _, s, pid in img.meta["tile_seconds"]:
             per_worker[pid] = per_worker.get(pid, 0.0) + s
-        row = {"tile_rows": img.meta["tile_rows"], "default": tr is None, "tiles": img.meta["tiles"],
-               "seconds": wall, "speedup": t_local / wall,
-               "slowest_tile": max(s for _, _, s, _ in img.meta["tile_seconds"]),
-               "busy": sorted(per_worker.values(), reverse=True)}
+        row = {
+            "tile_rows": img.meta["tile_rows"],
+            "default": tr is None,
+            "tiles": img.meta["tiles"],
+            "seconds": wall,
+            "speedup": t_local / wall,
+            "slowest_tile": max(s for _, _, s, _ in img.meta["tile_seconds"]),
+            "busy": sorted(per_worker.values(), reverse=True),
+        }
         rows.append(row)
         label = f"{row['tile_rows']} (default)" if tr is None else str(tr)
-        out(f"| {label} | {row['tiles']} | {wall:.2f} | {row['speedup']:.2f} | {row['slowest_tile']:.2f} | "
-            + " / ".join(f"{b:.2f}" for b in row["busy"]) + " |")
+        out(
+            f"| {label} | {row['tiles']} | {wall:.2f} | {row['speedup']:.2f} | {row['slowest_tile']:.2f} | "
+            + " / ".join(f"{b:.2f}" for b in row["busy"])
+            + " |"
+        )
     out("")
     out(f"load average (1 min) {load0[0]:.2f} before, {load1[0]:.2f} after, on {os.cpu_count()} cores")
     return rows
 
 
-if __name__ == "__main__":   # python -m symgen.render.distributed [SIZE] [REPEAT]
+if __name__ == "__main__":  # python -m symgen.render.distributed [SIZE] [REPEAT]
     import sys
 
     # the functions of the imported module, not of __main__ (which cloudpickle ships by value)
     from symgen.render.distributed import measure_tile_sizes as _measure
+
     # python -m symgen.render.distributed SIZE REPEAT FOV LOOK_AT_Z
-    _measure(size=int(sys.argv[1]) if len(sys.argv) > 1 else 128,
-             repeat=int(sys.argv[2]) if len(sys.argv) > 2 else 5,
-             fov_deg=float(sys.argv[3]) if len(sys.argv) > 3 else 20.0,
-             look_at=(0.0, 0.0, float(sys.argv[4]) if len(sys.argv) > 4 else 0.0))
+    _measure(
+        size=int(sys.argv[1]) if len(sys.argv) > 1 else 128,
+        repeat=int(sys.argv[2]) if len(sys.argv) > 2 else 5,
+        fov_deg=float(sys.argv[3]) if len(sys.argv) > 3 else 20.0,
+        look_at=(0.0, 0.0, float(sys.argv[4]) if len(sys.argv) > 4 else 0.0),
+    )

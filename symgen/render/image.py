@@ -93,7 +93,7 @@ class RenderImage:
 
     # -- construction helpers ---------------------------------------------------------
     @classmethod
-    def empty(cls, height: int, width: int, meta: dict | None = None) -> "RenderImage":
+    def empty(cls, height: int, width: int, meta: dict | None = None) -> RenderImage:
         """Black image, status "" everywhere, exit/energy_error NaN, zero evaluations."""
         return cls(
             rgb=np.zeros((height, width, 3)),
@@ -105,8 +105,9 @@ class RenderImage:
         )
 
     @classmethod
-    def from_flat(cls, height: int, width: int, rgb, status, exit, energy_error, evaluations,
-                  meta: dict | None = None) -> "RenderImage":
+    def from_flat(
+        cls, height: int, width: int, rgb, status, exit, energy_error, evaluations, meta: dict | None = None
+    ) -> RenderImage:
         """Build from per-pixel arrays in row-major order (``(H*W, 3)`` / ``(H*W,)``)."""
         n = height * width
 
@@ -181,8 +182,7 @@ class RenderImage:
         import matplotlib
 
         cmap = matplotlib.colormaps["inferno"].with_extremes(bad=(0.6, 0.6, 0.6))
-        im = ax.imshow(data, cmap=cmap, norm=LogNorm(vmin=vmin, vmax=vmax), interpolation="nearest",
-                       origin="upper")
+        im = ax.imshow(data, cmap=cmap, norm=LogNorm(vmin=vmin, vmax=vmax), interpolation="nearest", origin="upper")
         cbar = fig.colorbar(im, ax=ax)
         cbar.set_label("|H_end - H_start| per pixel (log scale)")
         title = _title("Energy error map", self.meta)
@@ -217,10 +217,10 @@ class RenderImage:
         cbar.set_label("Hamiltonian evaluations per pixel" + (" (log scale)" if log else ""))
         total = int(self.evaluations.sum())
         mean = total / self.evaluations.size
-        ax.set_title(_title("Cost map", self.meta) + f"\ntotal {total:,}, mean {mean:.3g}, max {int(ev.max()):,}",
-                     fontsize=10)
+        ax.set_title(
+            _title("Cost map", self.meta) + f"\ntotal {total:,}, mean {mean:.3g}, max {int(ev.max()):,}", fontsize=10
+        )
         ax.set_xlabel("column")
         ax.set_ylabel("row")
         fig.tight_layout()
         return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
-

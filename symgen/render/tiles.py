@@ -1,5 +1,6 @@
 """The image of a scene in this process, tile by tile: one ray per pixel (or
 supersample^2), traced through the generated kernel, shaded by what it met."""
+
 from __future__ import annotations
 
 import numbers
@@ -8,10 +9,10 @@ import time
 import numpy as np
 
 from symgen.errors import InputError
-from symgen.tracing.camera import average_samples
-from symgen.render.image import RenderImage
-from symgen.tracing.shading import apply_status_colours
 from symgen.outcomes import FAILED
+from symgen.render.image import RenderImage
+from symgen.tracing.camera import average_samples
+from symgen.tracing.shading import apply_status_colours
 
 
 def shade(scene, rays):
@@ -26,17 +27,39 @@ def shade(scene, rays):
     return np.where(failed[:, None], apply_status_colours(rgb, rays.status), rgb)
 
 
-def render_rows(scene, r0, r1, scheme=None, mode="symbolic", supersample=1, threads=None,
-                dt=None, max_steps=None, solver="auto", progress=None):
+def render_rows(
+    scene,
+    r0,
+    r1,
+    scheme=None,
+    mode="symbolic",
+    supersample=1,
+    threads=None,
+    dt=None,
+    max_steps=None,
+    solver="auto",
+    progress=None,
+):
     """Pixel rows r0..r1-1 of the image: {rgb, status, exit, energy_error,
     evaluations} arrays of those rows. One tile of render(), local or on Dask."""
     from symgen.tracing.trace import trace
+
     cam = scene.camera
     w, s2, nr = cam.width, supersample * supersample, r1 - r0
     dirs = cam.directions(supersample=supersample, rows=range(r0, r1))
-    rays = trace(scene, cam.origins(len(dirs)), dirs, scheme=scheme, mode=mode, threads=threads,
-                 progress=progress, dt=dt, max_steps=max_steps, solver=solver)
-    centre = s2 // 2   # the sample nearest the pixel centre (exact for odd supersample)
+    rays = trace(
+        scene,
+        cam.origins(len(dirs)),
+        dirs,
+        scheme=scheme,
+        mode=mode,
+        threads=threads,
+        progress=progress,
+        dt=dt,
+        max_steps=max_steps,
+        solver=solver,
+    )
+    centre = s2 // 2  # the sample nearest the pixel centre (exact for odd supersample)
     return {
         "rgb": average_samples(shade(scene, rays), supersample).reshape(nr, w, 3),
         "status": rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w),
@@ -46,19 +69,29 @@ def render_rows(scene, r0, r1, scheme=None, mode="symbolic", supersample=1, thre
     }
 
 
-def render_local(scene, scheme=None, mode="symbolic", supersample=1, threads=None, progress=None,
-                 tile_rows=None, dt=None, max_steps=None, solver="auto"):
+def render_local(
+    scene,
+    scheme=None,
+    mode="symbolic",
+    supersample=1,
+    threads=None,
+    progress=None,
+    tile_rows=None,
+    dt=None,
+    max_steps=None,
+    solver="auto",
+):
     """render() in this process: the image in tiles of tile_rows rows."""
     if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
         raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
     cam = scene.camera
     h, w, s2 = cam.height, cam.width, supersample * supersample
     if tile_rows is None:
-        tile_rows = max(1, min(h, 500_000 // (w * s2)))   # ~200 MB of per-ray arrays a tile
+        tile_rows = max(1, min(h, 500_000 // (w * s2)))  # ~200 MB of per-ray arrays a tile
     elif isinstance(tile_rows, bool) or not isinstance(tile_rows, numbers.Integral) or tile_rows < 1:
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     rgb = np.zeros((h, w, 3))
-    status = np.empty((h, w), dtype=object)   # shared str objects: 8 bytes a pixel
+    status = np.empty((h, w), dtype=object)  # shared str objects: 8 bytes a pixel
     exit_ = np.zeros((h, w, 3))
     energy = np.zeros((h, w))
     evals = np.zeros((h, w), dtype=np.int64)
@@ -68,13 +101,32 @@ def render_local(scene, scheme=None, mode="symbolic", supersample=1, threads=Non
     for r0 in range(0, h, tile_rows):
         r1 = min(h, r0 + tile_rows)
         cb = (lambda d, n, base=done_before: progress(base + d, total)) if progress else None
-        out = render_rows(scene, r0, r1, scheme=scheme, mode=mode, supersample=supersample,
-                          threads=threads, dt=dt, max_steps=max_steps, solver=solver, progress=cb)
+        out = render_rows(
+            scene,
+            r0,
+            r1,
+            scheme=scheme,
+            mode=mode,
+            supersample=supersample,
+            threads=threads,
+            dt=dt,
+            max_steps=max_steps,
+            solver=solver,
+            progress=cb,
+        )
         rgb[r0:r1], status[r0:r1], exit_[r0:r1] = out["rgb"], out["status"], out["exit"]
         energy[r0:r1], evals[r0:r1] = out["energy_error"], out["evaluations"]
         done_before += (r1 - r0) * w * s2
     seconds = time.perf_counter() - t0
-    meta = {"scene": scene.name, "scheme": scene.integration(scheme)[0], "mode": mode, "seconds": seconds,
-            "width": w, "height": h, "supersample": supersample}
-    return RenderImage(rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy,
-                       evaluations=evals, meta=meta)
+    meta = {
+        "scene": scene.name,
+        "scheme": scene.integration(scheme)[0],
+        "mode": mode,
+        "seconds": seconds,
+        "width": w,
+        "height": h,
+        "supersample": supersample,
+    }
+    return RenderImage(
+        rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy, evaluations=evals, meta=meta
+    )

@@ -1,5 +1,6 @@
 """Checks of the arguments users pass to the kernels: numbers, counts and state
 arrays, each refused with a message naming the argument."""
+
 from __future__ import annotations
 
 import numbers
@@ -45,12 +46,14 @@ def as_states(x, name, dim):
         raise InputError(f"{name} must be an array of real numbers, got {type(x).__name__}")
     if raw.dtype.kind == "c":
         raise InputError(f"{name} must be real, got a complex array")
-    if raw.dtype.kind == "O":   # e.g. sympy Floats: converted one by one; None, text, complex refused
+    if raw.dtype.kind == "O":  # e.g. sympy Floats: converted one by one; None, text, complex refused
         try:
             raw = np.array([_real(v) for v in raw.ravel()], dtype=np.float64).reshape(raw.shape)
         except (TypeError, ValueError):
-            raise InputError(f"{name} must be an array of real numbers; it holds {type(x).__name__} "
-                             "with non-numbers (None, text, ...)")
+            raise InputError(
+                f"{name} must be an array of real numbers; it holds {type(x).__name__} "
+                "with non-numbers (None, text, ...)"
+            )
     elif raw.dtype.kind not in "biuf":
         raise InputError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
     a = np.array(raw, dtype=np.float64, order="C", copy=True)
@@ -75,6 +78,8 @@ def _state_pair(q0, p0, dim):
 
 def _newton_options(newton_tol, newton_maxiter, newton_fixed):
     """(tol, maxiter, fixed) as the C kernels take them; fixed = 0: to convergence."""
-    return (_as_positive_float(newton_tol, "newton_tol"),
-            _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX),
-            0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX))
+    return (
+        _as_positive_float(newton_tol, "newton_tol"),
+        _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX),
+        0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX),
+    )

@@ -1,18 +1,17 @@
 """The compiled-kernel object: integrate batches of trajectories held in numpy arrays."""
-from __future__ import annotations
 
+from __future__ import annotations
 
 import cffi
 import numpy as np
 
 from symgen.build import cache as build
-from symgen.integrators import registry as schemes
 from symgen.codegen.generate import generate
 from symgen.errors import InputError
+from symgen.integrators import registry as schemes
 from symgen.outcomes import status_names
 from symgen.runtime import threads as threads_mod
-from symgen.runtime.checks import (_as_int, _as_positive_float, _newton_options, _state_pair,
-                                   as_states)
+from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
 from symgen.runtime.result import Result
 from symgen.runtime.threads import _run_cancellable
 
@@ -87,19 +86,36 @@ class Kernel:
         if solver not in SOLVERS:
             raise InputError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
         if solver == "newton" and self.scheme.implicit and not self.hessian:
-            raise InputError("this kernel was compiled without Hessians (hessian=False): "
-                             "use solver='fixed_point' or compile with hessian=True")
+            raise InputError(
+                "this kernel was compiled without Hessians (hessian=False): "
+                "use solver='fixed_point' or compile with hessian=True"
+            )
         if solver == "fixed_point" and not self.scheme.name.startswith("gl"):
-            raise InputError(f"solver='fixed_point' is implemented for the Gauss-Legendre schemes "
-                             f"(gl2, gl4, gl6), not {self.scheme.name}")
+            raise InputError(
+                f"solver='fixed_point' is implemented for the Gauss-Legendre schemes "
+                f"(gl2, gl4, gl6), not {self.scheme.name}"
+            )
         return SOLVERS[solver]
 
     def _threads(self, threads):
         return threads_mod.thread_count(threads)
 
     # --- public ------------------------------------------------------------------
-    def integrate(self, q0, p0, dt, steps, params=None, save_every=None, newton_tol=1e-14,
-                  newton_maxiter=50, newton_fixed=None, threads=None, solver="newton", guess=True):
+    def integrate(
+        self,
+        q0,
+        p0,
+        dt,
+        steps,
+        params=None,
+        save_every=None,
+        newton_tol=1e-14,
+        newton_maxiter=50,
+        newton_fixed=None,
+        threads=None,
+        solver="newton",
+        guess=True,
+    ):
         """Integrate every trajectory for `steps` steps of size dt. solver:
         "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only). guess:
         start Gauss-Legendre's iteration from the previous step's collocation
@@ -118,16 +134,43 @@ class Kernel:
         cnt = {k: np.zeros(n, dtype=np.int64) for k in ("grad", "hess", "newton", "steps")}
         status = np.zeros(n, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
-        self._lib.sg_integrate(n, _buf(q), _buf(p), _buf(par), dt, steps, every, tol, maxiter, fixed,
-                               self._solver(solver), int(bool(guess)), self._threads(threads), _buf(qo), _buf(po), _buf(tq), _buf(tp),
-                               c_long(cnt["grad"]), c_long(cnt["hess"]), c_long(cnt["newton"]),
-                               c_long(cnt["steps"]), _ffi.from_buffer("int[]", status))
+        self._lib.sg_integrate(
+            n,
+            _buf(q),
+            _buf(p),
+            _buf(par),
+            dt,
+            steps,
+            every,
+            tol,
+            maxiter,
+            fixed,
+            self._solver(solver),
+            int(bool(guess)),
+            self._threads(threads),
+            _buf(qo),
+            _buf(po),
+            _buf(tq),
+            _buf(tp),
+            c_long(cnt["grad"]),
+            c_long(cnt["hess"]),
+            c_long(cnt["newton"]),
+            c_long(cnt["steps"]),
+            _ffi.from_buffer("int[]", status),
+        )
         st = status_names(status)
         one = (lambda a: a[0]) if single_q else (lambda a: a)
-        res = Result(q=one(qo), p=one(po), evaluations=one(cnt["grad"] + cnt["hess"]),
-                     gradient_evaluations=one(cnt["grad"]), hessian_evaluations=one(cnt["hess"]),
-                     newton_iterations=one(cnt["newton"]), steps=one(cnt["steps"]), status=one(st),
-                     info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt})
+        res = Result(
+            q=one(qo),
+            p=one(po),
+            evaluations=one(cnt["grad"] + cnt["hess"]),
+            gradient_evaluations=one(cnt["grad"]),
+            hessian_evaluations=one(cnt["hess"]),
+            newton_iterations=one(cnt["newton"]),
+            steps=one(cnt["steps"]),
+            status=one(st),
+            info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt},
+        )
         if every:
             res.t = dt * every * np.arange(nsave)
             res.q_traj, res.p_traj = one(tq), one(tp)
@@ -153,13 +196,28 @@ class Kernel:
         n, d = qa.shape
         dq, dp = np.empty((n, d)), np.empty((n, d))
         hs = [np.empty((n, d, d)) for _ in range(3)] if hessian else [None] * 3
-        self._lib.sg_derivatives(part, n, _buf(qa), _buf(pa), _buf(self._params(params)),
-                                 _buf(dq), _buf(dp), *[_buf(h) for h in hs])
+        self._lib.sg_derivatives(
+            part, n, _buf(qa), _buf(pa), _buf(self._params(params)), _buf(dq), _buf(dp), *[_buf(h) for h in hs]
+        )
         return (dq, dp, *hs) if hessian else (dq, dp)
 
-    def trace(self, q0, p0, dt, max_steps, params=None, newton_tol=1e-14, newton_maxiter=50,
-              newton_fixed=None, threads=None, progress=None, solver="newton", packets=None,
-              guess=True, static_chunk=0):
+    def trace(
+        self,
+        q0,
+        p0,
+        dt,
+        max_steps,
+        params=None,
+        newton_tol=1e-14,
+        newton_maxiter=50,
+        newton_fixed=None,
+        threads=None,
+        progress=None,
+        solver="newton",
+        packets=None,
+        guess=True,
+        static_chunk=0,
+    ):
         """Integrate each ray until it meets an object (an event of compile(...,
         events=...)), at most max_steps steps. Returns a Result whose `event` is
         the index of the object met (-1 if none) and status "event" for those.
@@ -184,10 +242,30 @@ class Kernel:
         event = np.zeros(n, dtype=np.int32)
         cancel = np.zeros(1, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
-        args = (n, _buf(q), _buf(p), _buf(par), dt, max_steps, tol, maxiter, fixed,
-                self._solver(solver), int(bool(guess)), self._threads(threads), _buf(qo), _buf(po), c_long(cnt["grad"]), c_long(cnt["hess"]),
-                c_long(cnt["newton"]), c_long(cnt["steps"]), _ffi.from_buffer("int[]", status),
-                _ffi.from_buffer("int[]", event), _ffi.from_buffer("int[]", cancel), c_long(cnt["done"]))
+        args = (
+            n,
+            _buf(q),
+            _buf(p),
+            _buf(par),
+            dt,
+            max_steps,
+            tol,
+            maxiter,
+            fixed,
+            self._solver(solver),
+            int(bool(guess)),
+            self._threads(threads),
+            _buf(qo),
+            _buf(po),
+            c_long(cnt["grad"]),
+            c_long(cnt["hess"]),
+            c_long(cnt["newton"]),
+            c_long(cnt["steps"]),
+            _ffi.from_buffer("int[]", status),
+            _ffi.from_buffer("int[]", event),
+            _ffi.from_buffer("int[]", cancel),
+            c_long(cnt["done"]),
+        )
         can_pack = self.scheme.name.startswith("gl") and solver == "fixed_point"
         if packets and not can_pack:
             raise InputError("packets=True needs a Gauss-Legendre scheme with solver='fixed_point'")
@@ -196,13 +274,19 @@ class Kernel:
             call = lambda: self._lib.sg_trace_packets(*args)
         else:
             call = lambda: self._lib.sg_trace(*args, static_chunk)
-        _run_cancellable(call, cancel,
-                         (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
+        _run_cancellable(call, cancel, (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
         st = status_names(status)
-        return Result(q=qo, p=po, evaluations=cnt["grad"] + cnt["hess"],
-                      gradient_evaluations=cnt["grad"], hessian_evaluations=cnt["hess"],
-                      newton_iterations=cnt["newton"], steps=cnt["steps"], status=st,
-                      info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt, "event": event})
+        return Result(
+            q=qo,
+            p=po,
+            evaluations=cnt["grad"] + cnt["hess"],
+            gradient_evaluations=cnt["grad"],
+            hessian_evaluations=cnt["hess"],
+            newton_iterations=cnt["newton"],
+            steps=cnt["steps"],
+            status=st,
+            info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt, "event": event},
+        )
 
     @property
     def openmp(self):
@@ -220,7 +304,8 @@ def _check_separable(ham, name):
         raise InputError(
             f"scheme {name!r} is explicit and needs a separable H = T(p) + V(q), split as "
             f"(T, V) with both parts nonzero; {ham.name} is not: use gl4 or s4-sym, "
-            f"which work for any H")
+            f"which work for any H"
+        )
 
 
 def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_params=False):
@@ -234,14 +319,18 @@ def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_
     built from exactly that source (its mode, Hessians and objects)."""
     from symgen.codegen.generate import Generated
     from symgen.model.hamiltonian import Hamiltonian
+
     if isinstance(ham, Generated):
         gen = ham
         missing = set(schemes.get(scheme).parts) - set(gen.parts)
         if missing:
-            raise InputError(f"scheme {scheme!r} needs parts {sorted(missing)} of H that this generated "
-                             f"source lacks (it has {list(gen.parts)}): generate(ham, {scheme!r})")
-        return Kernel(gen.hamiltonian, scheme=scheme, mode=gen.mode, events=gen.events,
-                      hessian=gen.hessian, generated=gen)
+            raise InputError(
+                f"scheme {scheme!r} needs parts {sorted(missing)} of H that this generated "
+                f"source lacks (it has {list(gen.parts)}): generate(ham, {scheme!r})"
+            )
+        return Kernel(
+            gen.hamiltonian, scheme=scheme, mode=gen.mode, events=gen.events, hessian=gen.hessian, generated=gen
+        )
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
     if fold_params:

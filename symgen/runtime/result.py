@@ -1,4 +1,5 @@
 """What the kernels return: per-trajectory final states, counts and outcomes."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -10,16 +11,17 @@ import numpy as np
 class Result:
     """What integrate() returns. Arrays are per trajectory; for a single (d,)
     initial state the per-trajectory values are scalars."""
+
     q: np.ndarray
     p: np.ndarray
-    evaluations: np.ndarray        # gradient + Hessian evaluations (see symgen.schemes)
+    evaluations: np.ndarray  # gradient + Hessian evaluations (see symgen.schemes)
     gradient_evaluations: np.ndarray
     hessian_evaluations: np.ndarray
     newton_iterations: np.ndarray  # total over all implicit solves
-    steps: np.ndarray              # steps completed (less than asked when status != ok)
-    status: np.ndarray             # "ok", "newton_failed", "non_finite"
-    t: np.ndarray | None = None    # with save_every: times of the saved states
-    q_traj: np.ndarray | None = None   # (N, len(t), d), or (len(t), d) for one trajectory
+    steps: np.ndarray  # steps completed (less than asked when status != ok)
+    status: np.ndarray  # "ok", "newton_failed", "non_finite"
+    t: np.ndarray | None = None  # with save_every: times of the saved states
+    q_traj: np.ndarray | None = None  # (N, len(t), d), or (len(t), d) for one trajectory
     p_traj: np.ndarray | None = None
     info: dict = field(default_factory=dict)
 

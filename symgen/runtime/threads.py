@@ -1,5 +1,6 @@
 """Threads around the C calls: a kept helper thread per calling thread (so that
 progress and Ctrl-C are handled while a kernel runs) and OpenMP after fork()."""
+
 from __future__ import annotations
 
 import os
@@ -10,7 +11,7 @@ from symgen.runtime.checks import C_INT_MAX, _as_int
 
 _workers = threading.local()
 
-_openmp_started = False   # a kernel ran with more than one thread in this process
+_openmp_started = False  # a kernel ran with more than one thread in this process
 _forked_after_openmp = False
 
 
@@ -35,6 +36,7 @@ def _worker():
     ex = getattr(_workers, "executor", None)
     if ex is None:
         from concurrent.futures import ThreadPoolExecutor
+
         ex = _workers.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="symgen-kernel")
     return ex
 
@@ -43,6 +45,7 @@ def _run_cancellable(call, cancel, poll):
     """Run a long C call in a helper thread (cffi releases the GIL) so that this
     thread can report progress and turn Ctrl-C into the kernel's cancel flag."""
     from concurrent.futures import TimeoutError as FutureTimeout
+
     fut = _worker().submit(call)
     try:
         while True:
@@ -56,7 +59,7 @@ def _run_cancellable(call, cancel, poll):
         cancel[0] = 1
         try:
             fut.result()
-        except BaseException:   # pragma: no cover - the interrupt is what the caller sees
+        except BaseException:  # pragma: no cover - the interrupt is what the caller sees
             pass
         raise
     if poll:
@@ -68,10 +71,13 @@ def thread_count(threads) -> int:
     global _openmp_started
     n = 0 if threads is None else _as_int(threads, "threads", 1, C_INT_MAX)
     if _forked_after_openmp and n != 1:
-        warnings.warn("this process was forked after OpenMP had run in its parent, where "
-                      "OpenMP cannot start threads: symgen's kernels run single-threaded here "
-                      "(use the 'spawn' or 'forkserver' start method for parallel children)",
-                      RuntimeWarning, stacklevel=4)
+        warnings.warn(
+            "this process was forked after OpenMP had run in its parent, where "
+            "OpenMP cannot start threads: symgen's kernels run single-threaded here "
+            "(use the 'spawn' or 'forkserver' start method for parallel children)",
+            RuntimeWarning,
+            stacklevel=4,
+        )
         return 1
     if n != 1:
         _openmp_started = True

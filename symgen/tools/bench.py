@@ -39,6 +39,7 @@ Kernel.trace on the set of rays (the C loop symgen.trace calls, without
 symgen.trace's Python set-up; its results are checked to be identical),
 measured on a batch of copies of the set in the same way.
 """
+
 from __future__ import annotations
 
 import csv
@@ -54,22 +55,34 @@ from pathlib import Path
 
 import numpy as np
 
-from symgen.tools import exact
-from symgen.model import builtin as models
 from symgen.integrators.registry import REGISTRY
+from symgen.model import builtin as models
 from symgen.runtime.kernel import compile as compile_kernel
-from symgen.tracing.trace import trace
+from symgen.tools import exact
 from symgen.tools.exact import nonseparable_product_period, nonseparable_product_state
-
+from symgen.tracing.trace import trace
 
 DEFAULT_OUT = "docs/bench"
 TARGETS = (1e-2, 1e-4, 1e-6, 1e-8, 1e-10)
 
-QUICK = dict(schemes=("euler", "s2", "s4-sym", "gl4", "rk4"), ray_schemes=("gl4", "rk4"),
-             solvers=("newton",), modes=("symbolic",), repeats=3, budget=0.01, max_points=6)
-FULL = dict(schemes=tuple(REGISTRY), ray_schemes=tuple(REGISTRY),
-            solvers=("newton", "fixed_point"), modes=("symbolic", "autodiff"), repeats=7,
-            budget=0.08, max_points=12)
+QUICK = dict(
+    schemes=("euler", "s2", "s4-sym", "gl4", "rk4"),
+    ray_schemes=("gl4", "rk4"),
+    solvers=("newton",),
+    modes=("symbolic",),
+    repeats=3,
+    budget=0.01,
+    max_points=6,
+)
+FULL = dict(
+    schemes=tuple(REGISTRY),
+    ray_schemes=tuple(REGISTRY),
+    solvers=("newton", "fixed_point"),
+    modes=("symbolic", "autodiff"),
+    repeats=7,
+    budget=0.08,
+    max_points=12,
+)
 
 
 # --------------------------------------------------------------------------
@@ -79,6 +92,7 @@ FULL = dict(schemes=tuple(REGISTRY), ray_schemes=tuple(REGISTRY),
 # --------------------------------------------------------------------------
 # problems
 # --------------------------------------------------------------------------
+
 
 @dataclass
 class Series:
@@ -99,6 +113,7 @@ class Series:
 class OdeProblem:
     """One trajectory over [0, T]; error = max-norm of (q, p) - exact at T.
     The sweep is over the number of steps N = n0, 2 n0, 4 n0, ... (dt = T/N)."""
+
     name: str
     title: str
     ham: object
@@ -109,17 +124,18 @@ class OdeProblem:
     p_ref: np.ndarray
     n0: int
     reference: str
-    model: str = ""               # name in symgen.models.BUILTIN
+    model: str = ""  # name in symgen.models.BUILTIN
     kind: str = "ode"
     error_label: str = "max |error| of (q, p) at t = T"
 
     def sweep(self, k):
-        return self.n0 * 2 ** k
+        return self.n0 * 2**k
 
 
 @dataclass
 class RayProblem:
     """A set of rays traced to their objects; the sweep is over dt = dt0, dt0/2, ..."""
+
     name: str
     title: str
     scene: object
@@ -127,13 +143,13 @@ class RayProblem:
     directions: np.ndarray
     dt0: float
     reference: str
-    error: object = None          # callable(rays) -> (error, mismatched rays)
+    error: object = None  # callable(rays) -> (error, mismatched rays)
     kind: str = "rays"
     error_label: str = ""
     info: dict = field(default_factory=dict)
 
     def sweep(self, k):
-        return self.dt0 / 2 ** k
+        return self.dt0 / 2**k
 
 
 def _kepler(e, n0):
@@ -141,8 +157,19 @@ def _kepler(e, n0):
     q0, p0 = exact.kepler_initial(e)
     T = 2 * math.pi
     qr, pr = exact.kepler_state(q0, p0, T)
-    return OdeProblem(f"kepler-e{e}", f"Kepler, e = {e}, one period", H, q0, p0, T, qr, pr, n0,
-                      "exact: Kepler's equation (symgen.exact.kepler_state)", model="kepler")
+    return OdeProblem(
+        f"kepler-e{e}",
+        f"Kepler, e = {e}, one period",
+        H,
+        q0,
+        p0,
+        T,
+        qr,
+        pr,
+        n0,
+        "exact: Kepler's equation (symgen.exact.kepler_state)",
+        model="kepler",
+    )
 
 
 def _pendulum(k=0.999):
@@ -150,9 +177,19 @@ def _pendulum(k=0.999):
     q0, p0 = exact.pendulum_initial(k)
     T = exact.pendulum_period(k)
     qr, pr = exact.pendulum_state(q0, p0, T)
-    return OdeProblem(f"pendulum-k{k}", f"pendulum near the separatrix, k = {k} (H = {2 * k * k - 1:.4f}), "
-                      "one period", H, np.array([q0]), np.array([p0]), T, np.array([qr]), np.array([pr]), 32,
-                      "exact: Jacobi elliptic functions (symgen.exact.pendulum_state)", model="pendulum")
+    return OdeProblem(
+        f"pendulum-k{k}",
+        f"pendulum near the separatrix, k = {k} (H = {2 * k * k - 1:.4f}), one period",
+        H,
+        np.array([q0]),
+        np.array([p0]),
+        T,
+        np.array([qr]),
+        np.array([pr]),
+        32,
+        "exact: Jacobi elliptic functions (symgen.exact.pendulum_state)",
+        model="pendulum",
+    )
 
 
 def _nonseparable():
@@ -160,10 +197,19 @@ def _nonseparable():
     q0, p0 = 0.0, 2.0
     T = nonseparable_product_period(q0, p0)
     qr, pr = nonseparable_product_state(q0, p0, T)
-    return OdeProblem("nonseparable", "H = (q^2+1)(p^2+1)/2 from (0, 2), one period", H, np.array([q0]),
-                      np.array([p0]), T, np.array([float(qr)]), np.array([float(pr)]), 16,
-                      "exact: mapped to a pendulum (symgen.tools.exact.nonseparable_product_state)",
-                      model="nonseparable_product")
+    return OdeProblem(
+        "nonseparable",
+        "H = (q^2+1)(p^2+1)/2 from (0, 2), one period",
+        H,
+        np.array([q0]),
+        np.array([p0]),
+        T,
+        np.array([float(qr)]),
+        np.array([float(pr)]),
+        16,
+        "exact: mapped to a pendulum (symgen.tools.exact.nonseparable_product_state)",
+        model="nonseparable_product",
+    )
 
 
 def impact_rays(scene, b, planes):
@@ -175,7 +221,7 @@ def impact_rays(scene, b, planes):
     b = np.asarray(b, dtype=float)
     origins = np.repeat(cam[None], len(b), axis=0)
     lo, hi = np.zeros(len(b)), np.full(len(b), np.pi / 2)
-    for _ in range(60):   # L/E grows with the angle from the axis: bisection
+    for _ in range(60):  # L/E grows with the angle from the axis: bisection
         mid = (lo + hi) / 2
         d = np.stack([np.cos(mid), np.sin(mid), 0 * mid], 1)
         q, p = scene.start(scene, origins, d)
@@ -205,6 +251,7 @@ def wrap(a):
 
 def _schwarzschild(rg=1.0):
     from symgen.tracing import scenes
+
     sc = scenes.schwarzschild(rg=rg)
     bc = exact.critical_impact_parameter(rg)
     b = bc * np.array([1.05, 1.1, 1.3, 1.6, 2.0, 3.0, 5.0, 9.0])
@@ -221,14 +268,23 @@ def _schwarzschild(rg=1.0):
         got = orbit_angle(origins, d, rays.position)
         return float(np.max(np.abs(wrap(got - swept)))), 0
 
-    return RayProblem("schwarzschild-rays", "black hole (eq. 11): 8 rays, b = 1.05 .. 9 b_c, to the sky at r = 1000",
-                      sc, origins, d, 0.64, "exact: orbit integral (symgen.exact.schwarzschild_sweep)",
-                      error=error, error_label="max |exit azimuth - exact| (rad)",
-                      info={"b_over_bc": (L / bc).tolist(), "swept": swept.tolist()})
+    return RayProblem(
+        "schwarzschild-rays",
+        "black hole (eq. 11): 8 rays, b = 1.05 .. 9 b_c, to the sky at r = 1000",
+        sc,
+        origins,
+        d,
+        0.64,
+        "exact: orbit integral (symgen.exact.schwarzschild_sweep)",
+        error=error,
+        error_label="max |exit azimuth - exact| (rad)",
+        info={"b_over_bc": (L / bc).tolist(), "swept": swept.tolist()},
+    )
 
 
 def _mirage(quick=False):
     from symgen.tracing import scenes
+
     sc = scenes.mirage()
     cam = sc.camera
     # rows 120-160 of the default camera look below the horizon (row 116.6) yet
@@ -252,11 +308,18 @@ def _mirage(quick=False):
             return math.nan, bad
         return float(np.max(np.linalg.norm(rays.position - pos, axis=1))), 0
 
-    return RayProblem("mirage-rays", "mirage (eq. 12-13): 12 rays, 8 of them in the mirage band, to pavement or sky",
-                      sc, origins, d, 0.4,
-                      f"gl6 at dt = {dt_ref} (its own error, against gl6 at dt = {2 * dt_ref}: {ref_err:.1e})",
-                      error=error, error_label="max |end point - reference|",
-                      info={"reference_error": ref_err, "statuses": list(map(str, status))})
+    return RayProblem(
+        "mirage-rays",
+        "mirage (eq. 12-13): 12 rays, 8 of them in the mirage band, to pavement or sky",
+        sc,
+        origins,
+        d,
+        0.4,
+        f"gl6 at dt = {dt_ref} (its own error, against gl6 at dt = {2 * dt_ref}: {ref_err:.1e})",
+        error=error,
+        error_label="max |end point - reference|",
+        info={"reference_error": ref_err, "statuses": list(map(str, status))},
+    )
 
 
 PROBLEMS = {
@@ -273,6 +336,7 @@ PROBLEMS = {
 # measuring
 # --------------------------------------------------------------------------
 
+
 def batch_size(t_single, target=2e-3, cap=256):
     """How many identical copies make one timed call last about `target` seconds."""
     return int(min(cap, max(1, math.ceil(target / max(t_single, 1e-9)))))
@@ -284,7 +348,7 @@ def autodiff_available(ham=None):
         k = compile_kernel(ham or models.harmonic(), "gl4", mode="autodiff")
         k.integrate([0.5] * k.dim, [0.1] * k.dim, dt=0.1, steps=2)
         return True, ""
-    except Exception as e:   # the mode is written elsewhere: any failure means "not available"
+    except Exception as e:  # the mode is written elsewhere: any failure means "not available"
         return False, f"{type(e).__name__}: {e}"
 
 
@@ -301,12 +365,14 @@ class _Kernels:
     def scene(self, problem, scheme, mode):
         try:
             from symgen.tracing.trace import scene_kernel
+
             return scene_kernel(problem.scene, scheme, mode)
-        except ImportError:   # pragma: no cover - the same kernel through the public API
+        except ImportError:  # pragma: no cover - the same kernel through the public API
             key = (problem.name, scheme, mode)
             if key not in self.cache:
-                self.cache[key] = compile_kernel(problem.scene.traced, scheme=scheme, mode=mode,
-                                                 events=[o.expr for o in problem.scene.objects])
+                self.cache[key] = compile_kernel(
+                    problem.scene.traced, scheme=scheme, mode=mode, events=[o.expr for o in problem.scene.objects]
+                )
             return self.cache[key]
 
 
@@ -329,10 +395,23 @@ def measure_ode(problem, series, n, kernels, repeats, threads=1):
     err = float(np.max(np.abs(np.r_[r.q - problem.q_ref, r.p - problem.p_ref]))) if ok else math.nan
     batch = batch_size(t1)
     qb, pb = np.tile(problem.q0, (batch, 1)), np.tile(problem.p0, (batch, 1))
-    row = dict(problem=problem.name, scheme=series.scheme, solver=series.solver, mode=series.mode,
-               series=series.label, sweep="steps", steps=int(n), dt=dt, error=err, seconds=t1,
-               batch=batch, evaluations=int(r.evaluations),
-               newton_iterations=int(r.newton_iterations), status=str(r.status), mismatched=0 if ok else 1)
+    row = dict(
+        problem=problem.name,
+        scheme=series.scheme,
+        solver=series.solver,
+        mode=series.mode,
+        series=series.label,
+        sweep="steps",
+        steps=int(n),
+        dt=dt,
+        error=err,
+        seconds=t1,
+        batch=batch,
+        evaluations=int(r.evaluations),
+        newton_iterations=int(r.newton_iterations),
+        status=str(r.status),
+        mismatched=0 if ok else 1,
+    )
     return _finish(row, lambda: k.integrate(qb, pb, **kw), repeats)
 
 
@@ -375,8 +454,17 @@ def measure_rays(problem, series, dt, kernels, repeats, threads=1):
     """One point of a ray sweep: symgen.trace at this dt, and the time of the C loop."""
     sc = problem.scene
     solver = series.solver if REGISTRY[series.scheme].implicit else "newton"
-    rays = trace(sc, problem.origins, problem.directions, scheme=series.scheme, mode=series.mode,
-                        dt=dt, max_steps=10**7, threads=threads, solver=solver)
+    rays = trace(
+        sc,
+        problem.origins,
+        problem.directions,
+        scheme=series.scheme,
+        mode=series.mode,
+        dt=dt,
+        max_steps=10**7,
+        threads=threads,
+        solver=solver,
+    )
     err, bad = problem.error(rays)
     k = kernels.scene(problem, series.scheme, series.mode)
     dirs = problem.directions / np.linalg.norm(problem.directions, axis=1, keepdims=True)
@@ -389,11 +477,25 @@ def measure_rays(problem, series, dt, kernels, repeats, threads=1):
     same = np.array_equal(first.q, rays.q)
     batch = batch_size(t1)
     qb, pb = np.tile(q0, (batch, 1)), np.tile(p0, (batch, 1))
-    row = dict(problem=problem.name, scheme=series.scheme, solver=series.solver, mode=series.mode,
-               series=series.label, sweep="dt", steps=int(np.sum(rays.steps)), dt=dt, error=err, seconds=t1,
-               batch=batch, rays=len(rays.status), evaluations=int(np.sum(rays.evaluations)),
-               newton_iterations=int(np.sum(rays.newton_iterations)), status=_status_summary(rays.status),
-               mismatched=bad, timed_equals_trace=bool(same))
+    row = dict(
+        problem=problem.name,
+        scheme=series.scheme,
+        solver=series.solver,
+        mode=series.mode,
+        series=series.label,
+        sweep="dt",
+        steps=int(np.sum(rays.steps)),
+        dt=dt,
+        error=err,
+        seconds=t1,
+        batch=batch,
+        rays=len(rays.status),
+        evaluations=int(np.sum(rays.evaluations)),
+        newton_iterations=int(np.sum(rays.newton_iterations)),
+        status=_status_summary(rays.status),
+        mismatched=bad,
+        timed_equals_trace=bool(same),
+    )
     return _finish(row, lambda: k.trace(qb, pb, **kw), repeats)
 
 
@@ -409,9 +511,11 @@ def sweep(problem, series, kernels, cfg, log=None):
         row = measure(problem, series, problem.sweep(k), kernels, repeats=0)
         rows.append(row)
         if log:
-            log(f"  {problem.name:18s} {series.key:22s} {row['sweep']}={problem.sweep(k):<10.4g} "
+            log(
+                f"  {problem.name:18s} {series.key:22s} {row['sweep']}={problem.sweep(k):<10.4g} "
                 f"error {row['error']:.2e}  (first run {row['seconds'] * 1e3:9.3f} ms)  "
-                f"{row['evaluations']} evals  {row['status']}")
+                f"{row['evaluations']} evals  {row['status']}"
+            )
         e = row["error"]
         prev = [r["error"] for r in rows[:-1] if np.isfinite(r["error"])]
         if np.isfinite(e) and (e < 1e-12 or (e < 1e-9 and prev and e > 0.5 * prev[-1])):
@@ -427,6 +531,7 @@ def _ham(problem):
 
 def series_for(problem, cfg, modes):
     from symgen.tools.cost import applicable
+
     schemes = cfg["ray_schemes"] if problem.kind == "rays" else cfg["schemes"]
     schemes = [s for s in schemes if applicable(s, _ham(problem))[0]]
     out = []
@@ -441,6 +546,7 @@ def series_for(problem, cfg, modes):
 # --------------------------------------------------------------------------
 # summaries, files, plots
 # --------------------------------------------------------------------------
+
 
 def cheapest(rows, target, by="seconds"):
     """For each problem and mode: the measured point with error <= target and the
@@ -464,13 +570,17 @@ def summary_rows(rows, targets=TARGETS):
             for t in targets:
                 line = dict(problem=prob, mode=mode, target=t)
                 for by in ("seconds", "evaluations"):
-                    b = cheapest([r for r in rows if r["problem"] == prob and r["mode"] == mode], t, by).get((prob, mode))
+                    b = cheapest([r for r in rows if r["problem"] == prob and r["mode"] == mode], t, by).get(
+                        (prob, mode)
+                    )
                     line[f"cheapest_by_{by}"] = b["series"] if b else ""
                     line[f"{by}"] = b[by] if b else math.nan
                     line[f"error_by_{by}"] = b["error"] if b else math.nan
                 # the cheapest point of each family at this target (by time)
-                for fam, members in (("gauss", ("gl2", "gl4", "gl6", "gl8")),
-                                     ("split", ("euler", "s2", "s4", "s4-9", "s2-sym", "s4-sym"))):
+                for fam, members in (
+                    ("gauss", ("gl2", "gl4", "gl6", "gl8")),
+                    ("split", ("euler", "s2", "s4", "s4-9", "s2-sym", "s4-sym")),
+                ):
                     sub = [r for r in rows if r["problem"] == prob and r["mode"] == mode and r["scheme"] in members]
                     for by in ("seconds", "evaluations"):
                         b = cheapest(sub, t, by).get((prob, mode))
@@ -503,10 +613,12 @@ def paper_table(rows, mode="symbolic", targets=TARGETS):
     out = []
     for prob in dict.fromkeys(r["problem"] for r in rows):
         sub = [r for r in rows if r["problem"] == prob and r["mode"] == mode]
-        out += [f"**{prob}** ({mode}): cheapest measured point with error <= target, "
-                "as series: time per run / evaluations", "",
-                "| error <= | " + " | ".join(FAMILIES[f][0] for f in fams) + " |",
-                "|---|" + "---|" * len(fams)]
+        out += [
+            f"**{prob}** ({mode}): cheapest measured point with error <= target, as series: time per run / evaluations",
+            "",
+            "| error <= | " + " | ".join(FAMILIES[f][0] for f in fams) + " |",
+            "|---|" + "---|" * len(fams),
+        ]
         for t in targets:
             cells = []
             for f in fams:
@@ -527,8 +639,28 @@ def _ms(sec):
     return f"{sec * 1e3:.3g} ms" if sec >= 1e-4 else f"{sec * 1e6:.3g} us"
 
 
-COLUMNS = ["problem", "scheme", "solver", "mode", "series", "sweep", "steps", "dt", "error", "seconds",
-           "seconds_min", "cpu_seconds", "repeats", "batch", "rays", "evaluations", "newton_iterations", "status", "mismatched", "timed_equals_trace"]
+COLUMNS = [
+    "problem",
+    "scheme",
+    "solver",
+    "mode",
+    "series",
+    "sweep",
+    "steps",
+    "dt",
+    "error",
+    "seconds",
+    "seconds_min",
+    "cpu_seconds",
+    "repeats",
+    "batch",
+    "rays",
+    "evaluations",
+    "newton_iterations",
+    "status",
+    "mismatched",
+    "timed_equals_trace",
+]
 
 
 def write_csv(path, rows, columns=None):
@@ -540,21 +672,51 @@ def write_csv(path, rows, columns=None):
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
 
 
-_COLORS = {"euler": "#7f7f7f", "s2": "#bcbd22", "s4": "#ff7f0e", "s4-9": "#8c564b", "s2-sym": "#17becf",
-           "s4-sym": "#1f77b4", "gl2": "#e377c2", "gl4": "#d62728", "gl6": "#9467bd", "gl8": "#8c564b", "rk4": "#2ca02c",
-           "sv": "#aec7e8", "yoshida4": "#98df8a", "bm4": "#ffbb78", "yoshida6": "#c5b0d5", "kl6": "#000000"}
-_MARKERS = {"euler": ".", "s2": "v", "s4": "^", "s4-9": "<", "s2-sym": ">", "s4-sym": "s",
-            "gl2": "p", "gl4": "o", "gl6": "D", "gl8": "d", "rk4": "x", "sv": "1", "yoshida4": "2", "bm4": "3",
-            "yoshida6": "4", "kl6": "+"}
+_COLORS = {
+    "euler": "#7f7f7f",
+    "s2": "#bcbd22",
+    "s4": "#ff7f0e",
+    "s4-9": "#8c564b",
+    "s2-sym": "#17becf",
+    "s4-sym": "#1f77b4",
+    "gl2": "#e377c2",
+    "gl4": "#d62728",
+    "gl6": "#9467bd",
+    "gl8": "#8c564b",
+    "rk4": "#2ca02c",
+    "sv": "#aec7e8",
+    "yoshida4": "#98df8a",
+    "bm4": "#ffbb78",
+    "yoshida6": "#c5b0d5",
+    "kl6": "#000000",
+}
+_MARKERS = {
+    "euler": ".",
+    "s2": "v",
+    "s4": "^",
+    "s4-9": "<",
+    "s2-sym": ">",
+    "s4-sym": "s",
+    "gl2": "p",
+    "gl4": "o",
+    "gl6": "D",
+    "gl8": "d",
+    "rk4": "x",
+    "sv": "1",
+    "yoshida4": "2",
+    "bm4": "3",
+    "yoshida6": "4",
+    "kl6": "+",
+}
 
 
 def plot_problem(path, problem_rows, title, error_label):
     """error against time and against evaluations, log-log, one line per
     series; a third panel: error against time in autodiff mode, when measured."""
     from matplotlib.figure import Figure
+
     modes = list(dict.fromkeys(r["mode"] for r in problem_rows))
-    panels = [("seconds", "symbolic"), ("evaluations", "symbolic")] + \
-             [("seconds", m) for m in modes if m != "symbolic"]
+    panels = [("seconds", "symbolic"), ("evaluations", "symbolic")] + [("seconds", m) for m in modes if m != "symbolic"]
     fig = Figure(figsize=(5.2 * len(panels), 4.6), layout="constrained")
     axes = fig.subplots(1, len(panels), sharey=True)
     for ax, (x, mode) in zip(np.atleast_1d(axes), panels):
@@ -565,11 +727,22 @@ def plot_problem(path, problem_rows, title, error_label):
                 continue
             scheme = pts[0]["scheme"]
             fp = pts[0]["solver"] == "fixed_point"
-            ax.loglog([r[x] for r in pts], [r["error"] for r in pts], label=label, color=_COLORS.get(scheme),
-                      marker=_MARKERS.get(scheme, "o"), markersize=4, linewidth=1.3,
-                      linestyle="--" if fp else "-", markerfacecolor="none" if fp else None)
-        ax.set_xlabel("wall time per run (s), threads=1" if x == "seconds" else
-                      "Hamiltonian evaluations (gradient or Hessian at a point)")
+            ax.loglog(
+                [r[x] for r in pts],
+                [r["error"] for r in pts],
+                label=label,
+                color=_COLORS.get(scheme),
+                marker=_MARKERS.get(scheme, "o"),
+                markersize=4,
+                linewidth=1.3,
+                linestyle="--" if fp else "-",
+                markerfacecolor="none" if fp else None,
+            )
+        ax.set_xlabel(
+            "wall time per run (s), threads=1"
+            if x == "seconds"
+            else "Hamiltonian evaluations (gradient or Hessian at a point)"
+        )
         ax.set_title(f"{mode}: error vs {'time' if x == 'seconds' else 'evaluations'}", fontsize=10)
         ax.grid(True, which="major", alpha=0.35)
         ax.grid(True, which="minor", alpha=0.1)
@@ -592,6 +765,7 @@ def machine_info():
         pass
     try:
         from symgen.build import cache as build
+
         info["compiler"] = build.compiler()[1]
         info["flags"] = " ".join(build.base_flags())
     except Exception:
@@ -603,18 +777,20 @@ def machine_info():
 # the run
 # --------------------------------------------------------------------------
 
+
 def _prebuild(jobs, tasks, log):
     """Compile the kernels in `jobs` worker processes first (the compiler runs
     in parallel; the disk cache then serves the measuring process)."""
     if jobs <= 1 or not tasks:
         return
     from concurrent.futures import ProcessPoolExecutor
+
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=jobs) as ex:
         for f in [ex.submit(_build_one, *t) for t in tasks]:
             try:
                 f.result()
-            except Exception as e:   # the measuring process reports it properly
+            except Exception as e:  # the measuring process reports it properly
                 if log:
                     log(f"  prebuild: {type(e).__name__}: {e}")
     if log:
@@ -626,6 +802,7 @@ def _build_one(kind, name, scheme, mode):
         compile_kernel(models.BUILTIN[name](), scheme=scheme, mode=mode)
     else:
         from symgen.tracing import scenes
+
         sc = scenes.BUILTIN[name]()
         compile_kernel(sc.traced, scheme=scheme, mode=mode, events=[o.expr for o in sc.objects])
 
@@ -636,8 +813,9 @@ def _build_spec(problem, series):
     return ("scene", problem.scene.name, series.scheme, series.mode)
 
 
-def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, repeats=None,
-        jobs=2, plots=True, log=print):
+def run(
+    quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, repeats=None, jobs=2, plots=True, log=print
+):
     """Measure, write out/bench.csv, out/summary.csv, out/meta.json and one PNG per
     problem; return (rows, summary, meta)."""
     cfg = dict(QUICK if quick else FULL)
@@ -651,8 +829,14 @@ def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, r
         raise ValueError(f"unknown problems {unknown}; available: {', '.join(PROBLEMS)}")
     modes = list(modes or cfg["modes"])
     t_start = time.perf_counter()
-    meta = dict(quick=quick, config={k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
-                machine=machine_info(), load_average_start=_loadavg(), problems={}, modes_skipped={})
+    meta = dict(
+        quick=quick,
+        config={k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
+        machine=machine_info(),
+        load_average_start=_loadavg(),
+        problems={},
+        modes_skipped={},
+    )
     if "autodiff" in modes:
         ok, why = autodiff_available()
         if not ok:
@@ -665,14 +849,21 @@ def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, r
     for name in wanted:
         prob = probs[name] = PROBLEMS[name](quick)
         from symgen.tools.cost import applicable
+
         allowed = cfg["ray_schemes"] if prob.kind == "rays" else cfg["schemes"]
         meta["problems"][name] = dict(
-            title=prob.title, reference=prob.reference, kind=prob.kind,
+            title=prob.title,
+            reference=prob.reference,
+            kind=prob.kind,
             error=prob.error_label or OdeProblem.error_label,
             not_applicable={s: applicable(s, _ham(prob))[1] for s in allowed if not applicable(s, _ham(prob))[0]},
-            **({"T": prob.T, "q0": np.atleast_1d(prob.q0).tolist(), "p0": np.atleast_1d(prob.p0).tolist()}
-               if prob.kind == "ode" else {}),
-            **getattr(prob, "info", {}))
+            **(
+                {"T": prob.T, "q0": np.atleast_1d(prob.q0).tolist(), "p0": np.atleast_1d(prob.p0).tolist()}
+                if prob.kind == "ode"
+                else {}
+            ),
+            **getattr(prob, "info", {}),
+        )
     tasks = list(dict.fromkeys(_build_spec(p, s) for p in probs.values() for s in series_for(p, cfg, modes)))
     _prebuild(jobs, tasks, log)
     t_built = time.perf_counter()
@@ -687,8 +878,7 @@ def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, r
         t0 = time.perf_counter()
         time_rounds(prows, cfg["repeats"])
         if log:
-            log(f"  timed {len(prows)} points in {cfg['repeats']} interleaved rounds: "
-                f"{time.perf_counter() - t0:.1f} s")
+            log(f"  timed {len(prows)} points in {cfg['repeats']} interleaved rounds: {time.perf_counter() - t0:.1f} s")
         rows.extend(prows)
     meta["seconds_total"] = time.perf_counter() - t_start
     meta["seconds_until_compiled"] = t_built - t_start
@@ -702,13 +892,18 @@ def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, r
         (outdir / "meta.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
         (outdir / "tables.md").write_text(
             "<!-- written by symgen bench; rows of bench.csv with error <= target, cheapest by time and by "
-            "evaluations -->\n\n" + "\n".join(paper_table(rows, m) for m in modes) + "\n")
+            "evaluations -->\n\n" + "\n".join(paper_table(rows, m) for m in modes) + "\n"
+        )
         if plots:
             for name in wanted:
                 pr = [r for r in rows if r["problem"] == name]
                 info = meta["problems"][name]
-                plot_problem(outdir / f"{name}.png", pr, f"{name}: {info['title']}\nreference: {info['reference']}",
-                             info["error"])
+                plot_problem(
+                    outdir / f"{name}.png",
+                    pr,
+                    f"{name}: {info['title']}\nreference: {info['reference']}",
+                    info["error"],
+                )
     if log:
         log(format_summary(summary))
         log(f"total {meta['seconds_total']:.1f} s")
@@ -718,13 +913,15 @@ def run(quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, r
 def _loadavg():
     try:
         return list(os.getloadavg())
-    except OSError:   # pragma: no cover
+    except OSError:  # pragma: no cover
         return None
 
 
 def format_summary(summary):
-    lines = ["cheapest measured point reaching each error (symbolic mode unless marked):",
-             f"{'problem':20s} {'mode':9s} {'error <=':>9s}  {'by time':24s} {'by evaluations':24s}"]
+    lines = [
+        "cheapest measured point reaching each error (symbolic mode unless marked):",
+        f"{'problem':20s} {'mode':9s} {'error <=':>9s}  {'by time':24s} {'by evaluations':24s}",
+    ]
     for s in summary:
         t = f"{s['cheapest_by_seconds']} {s['seconds'] * 1e3:.3g} ms" if s["cheapest_by_seconds"] else "-"
         e = f"{s['cheapest_by_evaluations']} {s['evaluations']:.4g}" if s["cheapest_by_evaluations"] else "-"
@@ -736,11 +933,15 @@ def format_summary(summary):
 # command line
 # --------------------------------------------------------------------------
 
+
 def add_bench_parser(subparsers):
     """Register `symgen bench` on an argparse subparsers object."""
-    b = subparsers.add_parser("bench", help="work-precision benchmarks: CSV and PNG plots",
-                              description="Error against wall time and against Hamiltonian evaluations "
-                                          "for every scheme on problems with exact or independent references.")
+    b = subparsers.add_parser(
+        "bench",
+        help="work-precision benchmarks: CSV and PNG plots",
+        description="Error against wall time and against Hamiltonian evaluations "
+        "for every scheme on problems with exact or independent references.",
+    )
     b.add_argument("--quick", action="store_true", help="a small smoke run (about a minute)")
     b.add_argument("--out", default=DEFAULT_OUT, help=f"output directory (default {DEFAULT_OUT})")
     b.add_argument("--problems", nargs="+", choices=list(PROBLEMS), help="default: all")
@@ -754,14 +955,23 @@ def add_bench_parser(subparsers):
 
 
 def cmd_bench(args):
-    run(quick=args.quick, out=args.out, problems=args.problems, schemes=args.schemes, modes=args.modes,
-        repeats=args.repeats, jobs=args.jobs, plots=not args.no_plots)
+    run(
+        quick=args.quick,
+        out=args.out,
+        problems=args.problems,
+        schemes=args.schemes,
+        modes=args.modes,
+        repeats=args.repeats,
+        jobs=args.jobs,
+        plots=not args.no_plots,
+    )
     print(f"wrote {args.out}/bench.csv, summary.csv, meta.json" + ("" if args.no_plots else " and *.png"))
     return 0
 
 
 def main(argv=None):
     import argparse
+
     ap = argparse.ArgumentParser(prog="python -m symgen.bench")
     sub = ap.add_subparsers(dest="command")
     p = add_bench_parser(sub)

@@ -34,6 +34,7 @@ with the starting guess the run itself would have had (Gauss-Legendre
 extrapolates the previous step), so it is the run's own per-step count up to
 the Newton tolerance.
 """
+
 from __future__ import annotations
 
 import csv
@@ -50,8 +51,13 @@ from symgen.runtime.kernel import compile as compile_kernel
 from symgen.tracing.trace import trace
 
 # The paper's section 4.3, in its own units (None: the paper gives no formula).
-PAPER_COST = {"euler": lambda n: 2 * n, "s2": lambda n: 6 * n, "s4": lambda n: 18 * n,
-              "s4-9": lambda n: 54 * n, "gl4": lambda n: 8 * n + 4}
+PAPER_COST = {
+    "euler": lambda n: 2 * n,
+    "s2": lambda n: 6 * n,
+    "s4": lambda n: 18 * n,
+    "s4-9": lambda n: 54 * n,
+    "gl4": lambda n: 8 * n + 4,
+}
 PAPER_FORMULA = {"euler": "2n", "s2": "6n", "s4": "18n", "s4-9": "54n (9 x 6n)", "gl4": "8n+4"}
 
 
@@ -73,6 +79,7 @@ def paper_units(scheme):
 @dataclass
 class Case:
     """What the report integrates: N trajectories of one Hamiltonian."""
+
     name: str
     ham: object
     q0: np.ndarray
@@ -80,7 +87,7 @@ class Case:
     dt: float
     steps: int
     params: dict | None = None
-    exact: object = None            # callable(t) -> (q (N, d), p (N, d)), or None
+    exact: object = None  # callable(t) -> (q (N, d), p (N, d)), or None
     reference: str = ""
     info: dict = field(default_factory=dict)
 
@@ -91,7 +98,7 @@ class CostReport:
     rows: list
     mismatches: list
     fixed: tuple
-    skipped: dict = field(default_factory=dict)   # scheme -> why it was not run
+    skipped: dict = field(default_factory=dict)  # scheme -> why it was not run
 
     def text(self):
         return format_report(self)
@@ -101,12 +108,24 @@ class CostReport:
 
     def to_dict(self):
         c = self.case
-        return {"case": {"name": c.name, "hamiltonian": str(c.ham.expr), "q0": c.q0.tolist(), "p0": c.p0.tolist(),
-                         "dt": c.dt, "steps": c.steps, "trajectories": int(c.q0.shape[0]),
-                         "reference": c.reference, **c.info},
-                "counting": "one evaluation = the gradient or the Hessian of H (or HA, HB) at one point; "
-                            "paper units: Gauss-Legendre x 2 (dH/dq and dH/dp counted apart)",
-                "rows": self.rows, "mismatches": self.mismatches, "skipped": self.skipped}
+        return {
+            "case": {
+                "name": c.name,
+                "hamiltonian": str(c.ham.expr),
+                "q0": c.q0.tolist(),
+                "p0": c.p0.tolist(),
+                "dt": c.dt,
+                "steps": c.steps,
+                "trajectories": int(c.q0.shape[0]),
+                "reference": c.reference,
+                **c.info,
+            },
+            "counting": "one evaluation = the gradient or the Hessian of H (or HA, HB) at one point; "
+            "paper units: Gauss-Legendre x 2 (dH/dq and dH/dp counted apart)",
+            "rows": self.rows,
+            "mismatches": self.mismatches,
+            "skipped": self.skipped,
+        }
 
     def save(self, path):
         """Write CSV (one row per scheme and mode) or JSON, by the file's suffix."""
@@ -139,33 +158,66 @@ def _json_default(o):
 # what to integrate
 # --------------------------------------------------------------------------
 
+
 def _model_case(name):
-    from symgen.tools import exact
     from symgen.model import builtin as models
+    from symgen.tools import exact
     from symgen.tools.exact import nonseparable_product_period, nonseparable_product_state
+
     if name == "harmonic":
         H = models.harmonic()
         q0, p0 = np.array([[1.0]]), np.array([[0.5]])
-        return Case(name, H, q0, p0, 0.01, 1000, exact=lambda t: exact.harmonic(q0, p0, t),
-                    reference="exact (harmonic oscillator)")
+        return Case(
+            name,
+            H,
+            q0,
+            p0,
+            0.01,
+            1000,
+            exact=lambda t: exact.harmonic(q0, p0, t),
+            reference="exact (harmonic oscillator)",
+        )
     if name == "kepler":
         q0, p0 = exact.kepler_initial(0.6)
         T = 2 * math.pi
-        return Case("kepler e=0.6", models.kepler(), q0[None], p0[None], T / 500, 500,
-                    exact=lambda t: tuple(a[None] for a in exact.kepler_state(q0, p0, t)),
-                    reference="exact (Kepler's equation)", info={"T": T})
+        return Case(
+            "kepler e=0.6",
+            models.kepler(),
+            q0[None],
+            p0[None],
+            T / 500,
+            500,
+            exact=lambda t: tuple(a[None] for a in exact.kepler_state(q0, p0, t)),
+            reference="exact (Kepler's equation)",
+            info={"T": T},
+        )
     if name == "pendulum":
         q0, p0 = exact.pendulum_initial(0.9)
         T = exact.pendulum_period(0.9)
-        return Case("pendulum k=0.9", models.pendulum(), np.array([[q0]]), np.array([[p0]]), T / 500, 500,
-                    exact=lambda t: tuple(np.array([[a]]) for a in exact.pendulum_state(q0, p0, t)),
-                    reference="exact (Jacobi elliptic functions)", info={"T": T})
+        return Case(
+            "pendulum k=0.9",
+            models.pendulum(),
+            np.array([[q0]]),
+            np.array([[p0]]),
+            T / 500,
+            500,
+            exact=lambda t: tuple(np.array([[a]]) for a in exact.pendulum_state(q0, p0, t)),
+            reference="exact (Jacobi elliptic functions)",
+            info={"T": T},
+        )
     if name == "nonseparable_product":
         T = nonseparable_product_period(0.0, 2.0)
-        return Case(name, models.nonseparable_product(), np.array([[0.0]]), np.array([[2.0]]), T / 500, 500,
-                    exact=lambda t: tuple(np.array([[float(a)]]) for a in nonseparable_product_state(0.0, 2.0, t)),
-                    reference="exact (mapped to a pendulum, symgen.tools.exact.nonseparable_product_state)",
-                    info={"T": T})
+        return Case(
+            name,
+            models.nonseparable_product(),
+            np.array([[0.0]]),
+            np.array([[2.0]]),
+            T / 500,
+            500,
+            exact=lambda t: tuple(np.array([[float(a)]]) for a in nonseparable_product_state(0.0, 2.0, t)),
+            reference="exact (mapped to a pendulum, symgen.tools.exact.nonseparable_product_state)",
+            info={"T": T},
+        )
     if name in ("henon_heiles", "optical"):
         H = models.BUILTIN[name]()
         return Case(name, H, np.array([[0.3, 0.2]]), np.array([[0.5, -0.4]]), 0.01, 500)
@@ -193,17 +245,29 @@ def _scene_case(scene, steps=None, rays=8):
     # every scheme at gl4's step (the paper's scheme): the scene's own step may be
     # that of a high-order scheme (the black hole: gl8 at 0.75), far too long for the rest
     dt = scene.integration("gl4")[1]
-    return Case(scene.name, scene.traced, q0, p0, dt, n, reference="gl6 with dt/8",
-                info={"rays": int(len(d)), "pixels": [p for p, f in zip(pix, free) if f],
-                      "outcomes": list(map(str, traced.status[free]))})
+    return Case(
+        scene.name,
+        scene.traced,
+        q0,
+        p0,
+        dt,
+        n,
+        reference="gl6 with dt/8",
+        info={
+            "rays": int(len(d)),
+            "pixels": [p for p, f in zip(pix, free) if f],
+            "outcomes": list(map(str, traced.status[free])),
+        },
+    )
 
 
 def resolve(target, q0=None, p0=None, dt=None, steps=None, params=None):
     """A Case from a Hamiltonian (with q0, p0), a Scene, a built-in scene or
     model name, or a path to a .toml scene file."""
     from symgen.model import builtin as models
-    from symgen.tracing import scenes
     from symgen.model.hamiltonian import Hamiltonian
+    from symgen.tracing import scenes
+
     if isinstance(target, Hamiltonian):
         if q0 is None or p0 is None:
             raise ValueError("a Hamiltonian needs initial states q0 and p0")
@@ -214,19 +278,22 @@ def resolve(target, q0=None, p0=None, dt=None, steps=None, params=None):
         case = _scene_case(target, steps)
     elif isinstance(target, (str, Path)) and str(target).endswith(".toml"):
         from symgen.tracing.scenefile import load_scene
+
         case = _scene_case(load_scene(target), steps)
     elif isinstance(target, str) and target in scenes.BUILTIN:
         case = _scene_case(scenes.BUILTIN[target](), steps)
     elif isinstance(target, str) and target in models.BUILTIN:
         case = _model_case(target)
     else:
-        raise ValueError(f"unknown target {target!r}: a symgen.Hamiltonian, a Scene, a built-in scene "
-                         f"({', '.join(scenes.BUILTIN)}), a model ({', '.join(models.BUILTIN)}) or a .toml file")
+        raise ValueError(
+            f"unknown target {target!r}: a symgen.Hamiltonian, a Scene, a built-in scene "
+            f"({', '.join(scenes.BUILTIN)}), a model ({', '.join(models.BUILTIN)}) or a .toml file"
+        )
     if q0 is not None and not isinstance(target, Hamiltonian):
         case.q0 = np.atleast_2d(np.asarray(q0, dtype=float))
         case.p0 = np.atleast_2d(np.asarray(p0 if p0 is not None else case.p0, dtype=float))
         case.exact, case.reference = None, ""
-    if dt is not None or steps is not None:   # exact(t) takes any end time
+    if dt is not None or steps is not None:  # exact(t) takes any end time
         case.dt = float(dt or case.dt)
         case.steps = int(steps or case.steps)
     if params is not None:
@@ -239,6 +306,7 @@ def resolve(target, q0=None, p0=None, dt=None, steps=None, params=None):
 # --------------------------------------------------------------------------
 # measuring
 # --------------------------------------------------------------------------
+
 
 def _reference(case, kernels):
     if case.exact is not None:
@@ -256,8 +324,9 @@ def _fixed_counts(case, s, mode, kernel, fixed, threads, row, flags):
     k_steps = min(case.steps, 50)
     tag = f"{s.name} [{mode}]"
     for n in fixed:
-        r = kernel.integrate(case.q0, case.p0, dt=case.dt, steps=k_steps, newton_fixed=n,
-                             params=case.params, threads=threads)
+        r = kernel.integrate(
+            case.q0, case.p0, dt=case.dt, steps=k_steps, newton_fixed=n, params=case.params, threads=threads
+        )
         ok = r.status == "ok"
         if not np.any(ok):
             row[f"evals_n{n}"] = math.nan
@@ -276,8 +345,9 @@ def _fixed_counts(case, s, mode, kernel, fixed, threads, row, flags):
             good = good and bool(np.all(it == n * s.newton_solves))
         row[f"check_n{n}"] = "ok" if good else "MISMATCH"
         if not good:
-            flags.append(f"{tag} newton_fixed={n}: measured {value:g} evaluations per step, "
-                         f"formula {s.cost_formula} = {want}")
+            flags.append(
+                f"{tag} newton_fixed={n}: measured {value:g} evaluations per step, formula {s.cost_formula} = {want}"
+            )
         if s.name in PAPER_COST:
             pu = value * paper_units(s.name)
             pw = PAPER_COST[s.name](n)
@@ -285,16 +355,24 @@ def _fixed_counts(case, s, mode, kernel, fixed, threads, row, flags):
             row[f"paper_n{n}"] = pw
             row[f"paper_check_n{n}"] = "ok" if pu == pw else "MISMATCH"
             if pu != pw:
-                flags.append(f"{tag} newton_fixed={n}: {pu:g} in the paper's units, "
-                             f"paper {PAPER_FORMULA[s.name]} = {pw}")
+                flags.append(
+                    f"{tag} newton_fixed={n}: {pu:g} in the paper's units, paper {PAPER_FORMULA[s.name]} = {pw}"
+                )
 
 
 def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, ref):
     from symgen.tools.timing import timed
+
     s = REGISTRY[scheme]
     n_traj = case.q0.shape[0]
-    row = dict(scheme=scheme, mode=mode, formula=s.cost_formula, paper_formula=PAPER_FORMULA.get(scheme, ""),
-               implicit=s.implicit, solves_per_step=s.newton_solves)
+    row = dict(
+        scheme=scheme,
+        mode=mode,
+        formula=s.cost_formula,
+        paper_formula=PAPER_FORMULA.get(scheme, ""),
+        implicit=s.implicit,
+        solves_per_step=s.newton_solves,
+    )
     flags = []
     _fixed_counts(case, s, mode, kernel, fixed, threads, row, flags)
     # --- iterating to convergence ------------------------------------------------------
@@ -312,8 +390,8 @@ def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, re
         # per step: every state X_k of the run once for one step and once for two;
         # step 1 costs one(X_0) (the run starts cold too), step k + 1 >= 2 costs
         # two(X_{k-1}) - one(X_{k-1}) (started from the guess step k left)
-        Xq = np.concatenate([run.q_traj[i, :done[i]] for i in range(n_traj)])
-        Xp = np.concatenate([run.p_traj[i, :done[i]] for i in range(n_traj)])
+        Xq = np.concatenate([run.q_traj[i, : done[i]] for i in range(n_traj)])
+        Xp = np.concatenate([run.p_traj[i, : done[i]] for i in range(n_traj)])
         if len(Xq):
             one = kernel.integrate(Xq, Xp, steps=1, **kw)
             two = kernel.integrate(Xq, Xp, steps=2, **kw)
@@ -322,7 +400,7 @@ def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, re
                 m = int(done[i])
                 if m:
                     if one.status[off] == "ok":
-                        per.append(one.newton_iterations[off:off + 1])
+                        per.append(one.newton_iterations[off : off + 1])
                     sl = slice(off, off + m - 1)
                     good = (one.status[sl] == "ok") & (two.status[sl] == "ok")
                     per.append((two.newton_iterations[sl] - one.newton_iterations[sl])[good])
@@ -360,9 +438,22 @@ def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, re
     return row, flags
 
 
-def cost_report(target, q0=None, p0=None, dt=None, steps=None, schemes=None, modes=("symbolic",),
-                params=None, fixed=(1, 2, 3, 4), newton_tol=1e-14, repeats=5, threads=1, strict=False,
-                log=None):
+def cost_report(
+    target,
+    q0=None,
+    p0=None,
+    dt=None,
+    steps=None,
+    schemes=None,
+    modes=("symbolic",),
+    params=None,
+    fixed=(1, 2, 3, 4),
+    newton_tol=1e-14,
+    repeats=5,
+    threads=1,
+    strict=False,
+    log=None,
+):
     """The cost counter report for a Hamiltonian (with q0, p0 of shape (d,) or
     (N, d)), a Scene, a built-in scene or model name, or a .toml scene file.
     Returns a CostReport (.rows, .mismatches, .text(), .save(path)). With
@@ -402,6 +493,7 @@ def cost_report(target, q0=None, p0=None, dt=None, steps=None, schemes=None, mod
 # text
 # --------------------------------------------------------------------------
 
+
 def _fmt(v, spec=""):
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
         return "-"
@@ -413,13 +505,15 @@ def format_report(rep):
     ns = rep.fixed
     nn = " ".join(f"{'n=' + str(n):>5s}" for n in ns)
     w = max([7] + [len(r["scheme"]) for r in rep.rows])
-    lines = [f"symgen cost: {c.name}   H = {c.ham.expr}",
-             f"{c.q0.shape[0]} trajectories, dt = {c.dt:.6g}, {c.steps} steps; error against: {c.reference}",
-             "unit: one evaluation = the gradient or the Hessian of H (or of HA, HB) at one point. The paper "
-             "counts dH/dq and dH/dp",
-             "apart for Gauss-Legendre (not for Euler): its units are 2x symgen's there.",
-             "",
-             "Evaluations per step with newton_fixed = n, as counted by the kernels:"]
+    lines = [
+        f"symgen cost: {c.name}   H = {c.ham.expr}",
+        f"{c.q0.shape[0]} trajectories, dt = {c.dt:.6g}, {c.steps} steps; error against: {c.reference}",
+        "unit: one evaluation = the gradient or the Hessian of H (or of HA, HB) at one point. The paper "
+        "counts dH/dq and dH/dp",
+        "apart for Gauss-Legendre (not for Euler): its units are 2x symgen's there.",
+        "",
+        "Evaluations per step with newton_fixed = n, as counted by the kernels:",
+    ]
     head = f"{'scheme':{w}s} {'mode':9s} {'symgen':7s} {nn} {'check':8s} | {'paper':13s} {nn}  check"
     lines += [head, "-" * len(head)]
     for r in rep.rows:
@@ -430,33 +524,49 @@ def format_report(rep):
             pchk = "ok" if all(r.get(f"paper_check_n{n}") == "ok" for n in ns) else "MISMATCH"
         else:
             pu, pchk = " ".join(f"{'':>5s}" for _ in ns), "(not in the paper)"
-        lines.append(f"{r['scheme']:{w}s} {r['mode']:9s} {r['formula']:7s} {ev} {chk:8s} | "
-                     f"{r['paper_formula'] or '-':13s} {pu}  {pchk}")
-    lines += ["(paper columns: symgen's count in the paper's units, checked against the paper's formula)", "",
-              "Iterating Newton to convergence (newton_tol):"]
-    head = (f"{'scheme':{w}s} {'mode':9s} {'mean':>6s} {'std':>6s} {'min':>5s} {'max':>5s} {'solves':>6s} "
-            f"{'evals':>7s} {'us/step':>8s} {'error':>9s} {'energy err':>10s}  status")
+        lines.append(
+            f"{r['scheme']:{w}s} {r['mode']:9s} {r['formula']:7s} {ev} {chk:8s} | "
+            f"{r['paper_formula'] or '-':13s} {pu}  {pchk}"
+        )
+    lines += [
+        "(paper columns: symgen's count in the paper's units, checked against the paper's formula)",
+        "",
+        "Iterating Newton to convergence (newton_tol):",
+    ]
+    head = (
+        f"{'scheme':{w}s} {'mode':9s} {'mean':>6s} {'std':>6s} {'min':>5s} {'max':>5s} {'solves':>6s} "
+        f"{'evals':>7s} {'us/step':>8s} {'error':>9s} {'energy err':>10s}  status"
+    )
     lines += [f"{'':{w + 10}s} {'Newton iterations/solve':^25s} {'/step':>6s} {'/step':>7s}", head, "-" * len(head)]
     for r in rep.rows:
         if r["implicit"]:
-            it = (f"{_fmt(r.get('newton_mean'), '6.3f'):>6s} {_fmt(r.get('newton_std'), '6.3f'):>6s} "
-                  f"{_fmt(r.get('newton_min'), '5.2f'):>5s} {_fmt(r.get('newton_max'), '5.2f'):>5s}")
+            it = (
+                f"{_fmt(r.get('newton_mean'), '6.3f'):>6s} {_fmt(r.get('newton_std'), '6.3f'):>6s} "
+                f"{_fmt(r.get('newton_min'), '5.2f'):>5s} {_fmt(r.get('newton_max'), '5.2f'):>5s}"
+            )
         else:
             it = f"{'explicit':^25s}"
-        lines.append(f"{r['scheme']:{w}s} {r['mode']:9s} {it} {r['solves_per_step']:6d} "
-                     f"{_fmt(r.get('evals_per_step'), '7.2f'):>7s} {_fmt(r.get('us_per_step'), '8.3f'):>8s} "
-                     f"{_fmt(r.get('error'), '9.2e'):>9s} {_fmt(r.get('energy_error'), '10.2e'):>10s}  "
-                     f"{r.get('status', '')}")
-    lines += ["(mean: over every solve of the run; std, min, max: over the steps, of the mean per solve in a "
-              "step; times: median of repeats, threads=1)", ""]
+        lines.append(
+            f"{r['scheme']:{w}s} {r['mode']:9s} {it} {r['solves_per_step']:6d} "
+            f"{_fmt(r.get('evals_per_step'), '7.2f'):>7s} {_fmt(r.get('us_per_step'), '8.3f'):>8s} "
+            f"{_fmt(r.get('error'), '9.2e'):>9s} {_fmt(r.get('energy_error'), '10.2e'):>10s}  "
+            f"{r.get('status', '')}"
+        )
+    lines += [
+        "(mean: over every solve of the run; std, min, max: over the steps, of the mean per solve in a "
+        "step; times: median of repeats, threads=1)",
+        "",
+    ]
     for name, why in rep.skipped.items():
         lines.append(f"not run: {name} ({why})")
     if rep.mismatches:
         lines.append("MISMATCH between the counted evaluations and the formulas:")
         lines += ["  " + m for m in rep.mismatches]
     else:
-        lines.append(f"All counts equal their formulas for n = {', '.join(map(str, ns))}: symgen's everywhere, "
-                     "and the paper's (in its units) where it gives one.")
+        lines.append(
+            f"All counts equal their formulas for n = {', '.join(map(str, ns))}: symgen's everywhere, "
+            "and the paper's (in its units) where it gives one."
+        )
     return "\n".join(lines)
 
 
@@ -464,8 +574,10 @@ def format_report(rep):
 # command line
 # --------------------------------------------------------------------------
 
+
 def _param(text):
     import argparse
+
     if "=" not in text:
         raise argparse.ArgumentTypeError(f"parameters look like name=value, got {text!r}")
     k, v = text.split("=", 1)
@@ -478,13 +590,19 @@ def _param(text):
 def add_cost_parser(subparsers):
     """Register `symgen cost` on an argparse subparsers object (symgen.cli.main)."""
     c = subparsers.add_parser(
-        "cost", help="the cost counter report: the paper's formulas against the counted evaluations",
+        "cost",
+        help="the cost counter report: the paper's formulas against the counted evaluations",
         description="For each scheme and mode: evaluations per step with newton_fixed = 1..4 against the "
-                    "formulas (symgen's and the paper's), Newton iterations to convergence, time per step "
-                    "and the error reached. Exit status 3 when a count differs from its formula.")
-    c.add_argument("target", nargs="?", help="a built-in scene (schwarzschild, mirage, fisheye), a model "
-                   "(kepler, pendulum, harmonic, nonseparable_product, henon_heiles, optical) or a .toml "
-                   "scene file; omit it with --hamiltonian")
+        "formulas (symgen's and the paper's), Newton iterations to convergence, time per step "
+        "and the error reached. Exit status 3 when a count differs from its formula.",
+    )
+    c.add_argument(
+        "target",
+        nargs="?",
+        help="a built-in scene (schwarzschild, mirage, fisheye), a model "
+        "(kepler, pendulum, harmonic, nonseparable_product, henon_heiles, optical) or a .toml "
+        "scene file; omit it with --hamiltonian",
+    )
     c.add_argument("--hamiltonian", metavar="EXPR", help="your H, e.g. 'p^2/2 - cos(q)' (with --q, --p, --q0, --p0)")
     c.add_argument("--q", nargs="+", metavar="NAME", help="coordinate names of --hamiltonian")
     c.add_argument("--p", nargs="+", metavar="NAME", help="momentum names of --hamiltonian")
@@ -504,25 +622,41 @@ def add_cost_parser(subparsers):
 def cmd_cost(args):
     """`symgen cost`: print the report; 3 if a count differs from its formula."""
     import sympy as sp
+
     from symgen.errors import InputError
     from symgen.model.hamiltonian import Hamiltonian
+
     if args.out and Path(args.out).suffix.lower() not in (".csv", ".json"):
         raise InputError(f"--out must end in .csv or .json, got {args.out}")
     if args.hamiltonian:
         if not (args.q and args.p and args.q0 and args.p0):
             raise InputError("--hamiltonian needs --q, --p, --q0 and --p0")
         from symgen.tracing.scenefile import parse_expression
+
         names = list(args.q) + list(args.p) + [k for k, _ in args.param]
         syms = {n: sp.Symbol(n) for n in names}
-        target = Hamiltonian(parse_expression(args.hamiltonian, syms), [syms[n] for n in args.q],
-                             [syms[n] for n in args.p], params={syms[k]: v for k, v in args.param}, name="H")
+        target = Hamiltonian(
+            parse_expression(args.hamiltonian, syms),
+            [syms[n] for n in args.q],
+            [syms[n] for n in args.p],
+            params={syms[k]: v for k, v in args.param},
+            name="H",
+        )
     elif args.target:
         target = args.target
     else:
         raise InputError("give a target (a scene, a model or a .toml file) or --hamiltonian")
     try:
-        rep = cost_report(target, q0=args.q0, p0=args.p0, dt=args.dt, steps=args.steps, schemes=args.schemes,
-                          modes=args.modes, repeats=args.repeats)
+        rep = cost_report(
+            target,
+            q0=args.q0,
+            p0=args.p0,
+            dt=args.dt,
+            steps=args.steps,
+            schemes=args.schemes,
+            modes=args.modes,
+            repeats=args.repeats,
+        )
     except ValueError as e:
         raise InputError(str(e))
     print(rep.text())
@@ -535,7 +669,9 @@ def main(argv=None):
     """python -m symgen.report ... (the same as `symgen cost ...`)."""
     import argparse
     import sys
+
     from symgen.errors import SymgenError
+
     ap = argparse.ArgumentParser(prog="python -m symgen.report")
     sub = ap.add_subparsers(dest="command")
     p = add_cost_parser(sub)
@@ -549,4 +685,5 @@ def main(argv=None):
 
 if __name__ == "__main__":
     import sys
+
     sys.exit(main())

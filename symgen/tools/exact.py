@@ -47,6 +47,7 @@ _DPS = 30
 # input validation helpers
 # --------------------------------------------------------------------------
 
+
 def _finite_array(x, name):
     try:
         a = np.asarray(x, dtype=float)
@@ -90,6 +91,7 @@ def _times(t):
 # 1. harmonic oscillator
 # --------------------------------------------------------------------------
 
+
 def harmonic(q0, p0, t, omega=1.0):
     """Exact flow of H = p^2/2 + omega^2 q^2/2, componentwise, broadcasting.
 
@@ -106,8 +108,8 @@ def harmonic(q0, p0, t, omega=1.0):
         np.broadcast_shapes(q0.shape, p0.shape, t.shape, w.shape)
     except ValueError:
         raise ValueError(
-            f"shapes do not broadcast: q0 {q0.shape}, p0 {p0.shape}, "
-            f"t {t.shape}, omega {w.shape}") from None
+            f"shapes do not broadcast: q0 {q0.shape}, p0 {p0.shape}, t {t.shape}, omega {w.shape}"
+        ) from None
     c = np.cos(w * t)
     s = np.sin(w * t)
     s_over_w = t * np.sinc(w * t / np.pi)  # = sin(w t)/w, finite at w = 0
@@ -119,6 +121,7 @@ def harmonic(q0, p0, t, omega=1.0):
 # --------------------------------------------------------------------------
 # 2. Kepler problem
 # --------------------------------------------------------------------------
+
 
 def kepler_initial(e, mu=1.0):
     """Pericentre start of the orbit with eccentricity e and semi-major axis 1.
@@ -170,8 +173,7 @@ def solve_kepler(M, e, max_iter=100):
     # equation is ill-conditioned in E, but the residual must still be tiny.
     resid = np.abs(E - e * np.sin(E) - Ma)
     if np.any(resid > 1e-14 * (1.0 + Ma)):
-        raise RuntimeError(
-            f"Kepler solver residual {resid.max():.3e} too large (e={e})")
+        raise RuntimeError(f"Kepler solver residual {resid.max():.3e} too large (e={e})")
     return sign * E + 2 * np.pi * turns
 
 
@@ -198,14 +200,14 @@ def kepler_state(q0, p0, t, mu=1.0):
         r0 = mpmath.sqrt(x * x + y * y)
         if r0 == 0:
             raise ValueError("q0 must not be the origin (singularity)")
-        h = x * py - y * px                      # angular momentum
+        h = x * py - y * px  # angular momentum
         energy = (px * px + py * py) / 2 - mu_ / r0
         if not energy < 0:
             raise ValueError(f"orbit is not bound: energy {float(energy)} >= 0")
         if h == 0:
             raise ValueError("zero angular momentum: radial (collision) orbit")
-        a = -mu_ / (2 * energy)                  # semi-major axis
-        n = mpmath.sqrt(mu_ / a**3)              # mean motion
+        a = -mu_ / (2 * energy)  # semi-major axis
+        n = mpmath.sqrt(mu_ / a**3)  # mean motion
         ecosE0 = 1 - r0 / a
         esinE0 = (x * px + y * py) / mpmath.sqrt(mu_ * a)  # r dr/dt / sqrt(mu a)
         e = mpmath.sqrt(ecosE0**2 + esinE0**2)
@@ -241,6 +243,7 @@ def kepler_state(q0, p0, t, mu=1.0):
 # --------------------------------------------------------------------------
 # 3. pendulum
 # --------------------------------------------------------------------------
+
 
 def _check_modulus(k):
     k = _finite_scalar(k, "k")
@@ -285,8 +288,7 @@ def pendulum_state(q0, p0, t):
         c0 = mpmath.mpf(p0) / 2
         m = s0 * s0 + c0 * c0
         if not m < 1:
-            raise ValueError(
-                f"not librating: energy {p0 * p0 / 2 - math.cos(q0)} >= 1")
+            raise ValueError(f"not librating: energy {p0 * p0 / 2 - math.cos(q0)} >= 1")
         if m == 0:  # resting at the bottom
             qs = np.full(t.shape, q0)
             ps = np.zeros(t.shape)
@@ -314,6 +316,7 @@ def pendulum_state(q0, p0, t):
 # --------------------------------------------------------------------------
 # 4. Schwarzschild light rays
 # --------------------------------------------------------------------------
+
 
 def _rg(rg):
     rg = _finite_scalar(rg, "rg")
@@ -356,7 +359,8 @@ def _check_not_captured(b, rg):
     if np.any(b <= bc):
         raise ValueError(
             f"b must exceed the critical impact parameter b_c = {bc} "
-            f"(ray is captured or orbits the photon sphere), got {b}")
+            f"(ray is captured or orbits the photon sphere), got {b}"
+        )
 
 
 def schwarzschild_periapsis(b, rg):
@@ -407,8 +411,7 @@ def schwarzschild_deflection(b, rg):
     b = _impact(b)
     _check_not_captured(b, rg)
     with mpmath.workdps(_DPS):
-        out = np.vectorize(
-            lambda bi: float(2 * _half_sweep_mp(bi, rg, math.inf) - mpmath.pi))(b)
+        out = np.vectorize(lambda bi: float(2 * _half_sweep_mp(bi, rg, math.inf) - mpmath.pi))(b)
     return out[()]
 
 
@@ -434,9 +437,7 @@ def schwarzschild_sweep(b, rg, r_start, r_end):
     rp = schwarzschild_periapsis(b, rg)
     # allow rounding-level undershoot so callers can pass r = r_p itself
     if np.any(rs < rp * (1 - 1e-14)) or np.any(re < rp * (1 - 1e-14)):
-        raise ValueError(
-            f"r_start and r_end must be >= periapsis radius {rp}, "
-            f"got {rs}, {re}")
+        raise ValueError(f"r_start and r_end must be >= periapsis radius {rp}, got {rs}, {re}")
 
     def one(bi, r0, r1):
         return float(_half_sweep_mp(bi, rg, r0) + _half_sweep_mp(bi, rg, r1))
@@ -449,6 +450,7 @@ def schwarzschild_sweep(b, rg, r_start, r_end):
 # --------------------------------------------------------------------------
 # 5. Maxwell's fish-eye
 # --------------------------------------------------------------------------
+
 
 def fisheye_circle(x0, d, R):
     """Ray circle of the fish-eye n = n0/(1 + (r/R)^2) through x0 with tangent d.
@@ -475,10 +477,11 @@ def fisheye_circle(x0, d, R):
     if r2 == 0.0 or np.linalg.norm(cross) <= 1e-12 * math.sqrt(r2):
         raise ValueError(
             "x0 is the origin or d is parallel to x0: the ray is a straight "
-            "line through the origin, not a finite circle")
+            "line through the origin, not a finite circle"
+        )
     normal = cross / np.linalg.norm(cross)
-    w = -(R * R / r2) * x0 - x0          # from x0 to the conjugate point
-    nu = w - (w @ d) * d                 # in-plane, perpendicular to d
+    w = -(R * R / r2) * x0 - x0  # from x0 to the conjugate point
+    nu = w - (w @ d) * d  # in-plane, perpendicular to d
     nu /= np.linalg.norm(nu)
     rho = (w @ w) / (2.0 * (nu @ w))
     return x0 + rho * nu, float(rho), normal
@@ -497,7 +500,7 @@ def fisheye_distance_to_circle(points, centre, radius, normal):
         raise ValueError("normal must be non-zero")
     n = n / nn
     v = pts - c
-    h = v @ n                                   # out-of-plane offset
+    h = v @ n  # out-of-plane offset
     in_plane = np.linalg.norm(v - h[..., None] * n, axis=-1)
     return np.hypot(h, in_plane - rho)
 

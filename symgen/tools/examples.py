@@ -1,5 +1,6 @@
 """The generated C of the built-in models, kept in generated/ so that a change
 in code generation shows up in review (tests/test_pipeline.py fails when stale)."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,4 +1,5 @@
 """Timing of repeated calls for the benchmarks and the cost report."""
+
 from __future__ import annotations
 
 import math

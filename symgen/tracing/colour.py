@@ -1,4 +1,5 @@
 """sRGB encoding of linear colours (the sky and the images share it)."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,40 +1,71 @@
 """Scenes from TOML files. Expressions are strings parsed by a small
 whitelisting translator of Python's own syntax tree into sympy: nothing in a
 scene file is ever evaluated as Python (no eval, no sympify of strings)."""
+
 from __future__ import annotations
 
 import ast
 import operator
-import tomllib
 from pathlib import Path
 
 import sympy as sp
+import tomllib
 
 from symgen.errors import InputError
 from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
 
-FUNCTIONS = {name: getattr(sp, name) for name in (
-    "sqrt", "exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
-    "tanh", "asinh", "acosh", "atanh", "Abs", "sign", "Min", "Max", "erf")}
+FUNCTIONS = {
+    name: getattr(sp, name)
+    for name in (
+        "sqrt",
+        "exp",
+        "log",
+        "sin",
+        "cos",
+        "tan",
+        "asin",
+        "acos",
+        "atan",
+        "atan2",
+        "sinh",
+        "cosh",
+        "tanh",
+        "asinh",
+        "acosh",
+        "atanh",
+        "Abs",
+        "sign",
+        "Min",
+        "Max",
+        "erf",
+    )
+}
 FUNCTIONS.update({"abs": sp.Abs, "min": sp.Min, "max": sp.Max})
 CONSTANTS = {"pi": sp.pi, "E": sp.E}
-_BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-           ast.Div: operator.truediv, ast.Pow: operator.pow}
+_BINOPS = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+}
 MAX_LENGTH = 20000
 MAX_FILE_BYTES = 1_000_000
-MAX_POWER_BITS = 4096   # a numeric power b**e with |e| log2|b| beyond this is refused (9**9**9)
+MAX_POWER_BITS = 4096  # a numeric power b**e with |e| log2|b| beyond this is refused (9**9**9)
 
 
 def _power(base, exp, text):
     if isinstance(base, sp.Number) and isinstance(exp, sp.Number) and base not in (0, 1, -1):
         import math
+
         try:
             bits = abs(float(exp)) * abs(math.log2(abs(float(base))))
         except (OverflowError, ValueError, TypeError):
             bits = float("inf")
         if not bits <= MAX_POWER_BITS:
-            raise InputError(f"the number {base}**{exp} in {text!r} is too large to compute; "
-                             "write the value as a float")
+            raise InputError(
+                f"the number {base}**{exp} in {text!r} is too large to compute; write the value as a float"
+            )
     return base**exp
 
 
@@ -55,16 +86,14 @@ def parse_expression(text, symbols):
     def conv(node):
         if isinstance(node, ast.Expression):
             return conv(node.body)
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
-                and not isinstance(node.value, bool):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
             return sp.Integer(node.value) if isinstance(node.value, int) else sp.Float(node.value)
         if isinstance(node, ast.Name):
             if node.id in symbols:
                 return symbols[node.id]
             if node.id in CONSTANTS:
                 return CONSTANTS[node.id]
-            raise InputError(f"unknown name {node.id!r} in {text!r}; declare it as a coordinate, "
-                             "momentum or parameter")
+            raise InputError(f"unknown name {node.id!r} in {text!r}; declare it as a coordinate, momentum or parameter")
         if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
             return _power(conv(node.left), conv(node.right), text)
         if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
@@ -75,8 +104,9 @@ def parse_expression(text, symbols):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and not node.keywords:
             f = FUNCTIONS.get(node.func.id)
             if f is None:
-                raise InputError(f"function {node.func.id!r} is not allowed in scene files; "
-                                 f"allowed: {', '.join(sorted(FUNCTIONS))}")
+                raise InputError(
+                    f"function {node.func.id!r} is not allowed in scene files; allowed: {', '.join(sorted(FUNCTIONS))}"
+                )
             args = [conv(a) for a in node.args]
             try:
                 return f(*args)
@@ -90,7 +120,8 @@ def parse_expression(text, symbols):
         raise InputError(f"expression {text[:60]!r}... is nested too deeply; split it up")
     from symgen.errors import HamiltonianError
     from symgen.model.hamiltonian import _free_of_complex
-    try:   # 1/0, 1e400, sqrt(-1): refuse here, with the text, for objects as well as H
+
+    try:  # 1/0, 1e400, sqrt(-1): refuse here, with the text, for objects as well as H
         _free_of_complex(expr, f"expression {text!r}")
     except HamiltonianError as e:
         raise InputError(str(e))
@@ -110,10 +141,13 @@ def _get(table, key, kind, where, default=None, required=True):
 
 def _number(table, key, default, where, integer=False):
     v = table.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int if integer else (int, float)) \
-            or not (abs(v) < float("inf")) or v <= 0:
-        raise InputError(f"{where}: '{key}' must be a positive {'integer' if integer else 'number'}, "
-                         f"got {v!r}")
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, int if integer else (int, float))
+        or not (abs(v) < float("inf"))
+        or v <= 0
+    ):
+        raise InputError(f"{where}: '{key}' must be a positive {'integer' if integer else 'number'}, got {v!r}")
     return v if integer else float(v)
 
 
@@ -121,6 +155,7 @@ def load_scene(path):
     """Build a Scene from a TOML file (format: README, "Scene files")."""
     from symgen.tracing import scenes
     from symgen.tracing.camera import Camera
+
     path = Path(path)
     try:
         if path.stat().st_size > MAX_FILE_BYTES:
@@ -143,9 +178,13 @@ def load_scene(path):
     if len(set(names)) != len(names):
         raise InputError("[hamiltonian]: a name is used twice among q, p and params")
     symbols = {n: sp.Symbol(n) for n in names}
-    H = Hamiltonian(parse_expression(_get(hm, "H", str, "[hamiltonian]"), symbols),
-                    [symbols[n] for n in qn], [symbols[n] for n in pn],
-                    params={symbols[k]: v for k, v in params.items()}, name=data.get("name", path.stem))
+    H = Hamiltonian(
+        parse_expression(_get(hm, "H", str, "[hamiltonian]"), symbols),
+        [symbols[n] for n in qn],
+        [symbols[n] for n in pn],
+        params={symbols[k]: v for k, v in params.items()},
+        name=data.get("name", path.stem),
+    )
     cam = _get(data, "camera", dict, str(path))
     try:
         camera = Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in cam.items()})
@@ -187,12 +226,21 @@ def load_scene(path):
             fn = shades[shade]
         else:
             raise InputError(f"{where}: shade must be 'sky', 'checker' or 'black'")
-        objects.append(scenes.SceneObject(_get(obj, "name", str, where),
-                                          parse_expression(_get(obj, "g", str, where), tsym), fn))
-    return scenes.Scene(data.get("name", path.stem), data.get("description", str(path)), H, traced,
-                        camera, objects, start, dt=_number(integ, "dt", 0.01, "[integration]"),
-                        max_steps=_number(integ, "max_steps", 20000, "[integration]", integer=True),
-                        sky=data.get("sky"),
-                        sky_lookup=integ.get("sky_lookup", "direction"),
-                        scheme=_get(integ, "scheme", str, "[integration]", default="gl4", required=False),
-                        newton_tol=_number(integ, "newton_tol", 1e-14, "[integration]"))
+        objects.append(
+            scenes.SceneObject(_get(obj, "name", str, where), parse_expression(_get(obj, "g", str, where), tsym), fn)
+        )
+    return scenes.Scene(
+        data.get("name", path.stem),
+        data.get("description", str(path)),
+        H,
+        traced,
+        camera,
+        objects,
+        start,
+        dt=_number(integ, "dt", 0.01, "[integration]"),
+        max_steps=_number(integ, "max_steps", 20000, "[integration]", integer=True),
+        sky=data.get("sky"),
+        sky_lookup=integ.get("sky_lookup", "direction"),
+        scheme=_get(integ, "scheme", str, "[integration]", default="gl4", required=False),
+        newton_tol=_number(integ, "newton_tol", 1e-14, "[integration]"),
+    )

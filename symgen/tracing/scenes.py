@@ -1,23 +1,24 @@
 """Scenes: a Hamiltonian, a camera, how a ray starts from a pixel, the objects a
 ray can meet and what each shows. Built in: the paper's black hole (eq. 11)
 and mirage (eq. 12-13), and Maxwell's fish-eye lens."""
+
 from __future__ import annotations
 
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 import sympy as sp
 
-from symgen.model import builtin as models
 from symgen.errors import InputError
+from symgen.integrators.registry import get as get_scheme
+from symgen.model import builtin as models
 from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
+from symgen.outcomes import FAILED
 from symgen.tracing.camera import Camera
 from symgen.tracing.shading import checker
 from symgen.tracing.sky import sky_from_spec
-from symgen.integrators.registry import get as get_scheme
-from symgen.outcomes import FAILED
 
 
 @dataclass
@@ -25,6 +26,7 @@ class SceneObject:
     """A stop condition g(q) (> 0 on the side where rays are free) and its look.
     Rays that end on it get the status `name`. shade(scene, positions, directions)
     gives linear RGB (N, 3); None shades black."""
+
     name: str
     expr: sp.Expr
     shade: Callable | None = None
@@ -47,6 +49,7 @@ class Scene:
     sky_lookup    "position": the sky is a sphere, looked up by where the ray
                   ends; "direction": looked up by the ray's final direction
     """
+
     name: str
     description: str
     hamiltonian: Hamiltonian
@@ -87,12 +90,11 @@ class Scene:
             get_scheme(name)
             if not (_finite(f"scene dt for {name}", dt) > 0):
                 raise InputError(f"scene dt for {name} must be finite and > 0, got {dt}")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, numbers.Integral) \
-                or self.max_steps < 1:
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, numbers.Integral) or self.max_steps < 1:
             raise InputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
         try:
             self.sky = sky_from_spec(self.sky)
-        except (ValueError, TypeError, OSError) as e:   # InputError is a ValueError: kept as is
+        except (ValueError, TypeError, OSError) as e:  # InputError is a ValueError: kept as is
             raise e if isinstance(e, InputError) else InputError(f"sky: {e}") from e
 
     def integration(self, scheme=None):
@@ -122,6 +124,7 @@ def _camera(camera, default):
 
 def _replace(scene, **kw):
     import dataclasses
+
     return dataclasses.replace(scene, **kw)
 
 
@@ -144,6 +147,7 @@ def shade_sky(scene, positions, directions):
 def shade_checker(size):
     def shade(scene, positions, directions):
         return checker(positions, size=size)
+
     return shade
 
 
@@ -159,8 +163,9 @@ def shade_globe(centre, cells=12):
         lat = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
         k = np.floor(lon / (2 * np.pi) * 2 * cells).astype(int) + np.floor(lat / np.pi * cells).astype(int)
         rgb = pal[k & 1].copy()
-        rgb[np.abs(lat) < np.pi / (4 * cells)] = (0.8, 0.1, 0.1)   # the equator
+        rgb[np.abs(lat) < np.pi / (4 * cells)] = (0.8, 0.1, 0.1)  # the equator
         return rgb
+
     return shade
 
 
@@ -170,6 +175,7 @@ def _null_start_quadratic(full, time_index, orientation):
     along the given spatial direction, with dt/dlambda of the given sign
     (-1: traced into the past, as a camera sees), normalised to |p_t| = 1."""
     from symgen.runtime.kernel import Kernel
+
     kern = {}
 
     def start(scene, origins, directions):
@@ -203,6 +209,7 @@ def _null_start_quadratic(full, time_index, orientation):
         p = np.einsum("nij,nj->ni", metric, k)
         p /= np.abs(p[:, [time_index]])
         return q, p
+
     return start
 
 
@@ -223,8 +230,9 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     gets dt = 0.3, gl4 dt = 0.04."""
     if not (_finite("rg", rg) >= 0):
         raise InputError(f"rg must be finite and >= 0, got {rg}")
-    camera = _camera(camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
-                                            fov_deg=60, width=400, height=400))
+    camera = _camera(
+        camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=60, width=400, height=400)
+    )
     r_cam = float(np.linalg.norm(camera.position))
     if not (_finite("sky_radius", sky_radius) > r_cam):
         raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance {r_cam:.6g}")
@@ -237,7 +245,7 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     reduced, _ = reduce_cyclic(full, {3: 1.0})
     x, y, z = reduced.q
     r = sp.sqrt(x**2 + y**2 + z**2)
-    g = r**2 / (r + 3 * reduced.param_symbols()[0])   # r_g is the first parameter
+    g = r**2 / (r + 3 * reduced.param_symbols()[0])  # r_g is the first parameter
     traced = time_transformed(reduced, g)
 
     def start(scene, origins, directions):
@@ -247,10 +255,24 @@ def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max
     objects = [SceneObject("sky", sky_radius - r, shade_sky)]
     if rg > 0:
         objects.append(SceneObject("captured", r - rg, None))
-    return Scene("schwarzschild", "black hole, paper eq. 11 (Kerr-Schild coordinates)", full, traced,
-                 camera, objects, start, dt=0.75 if dt is None else dt, max_steps=max_steps, sky=sky,
-                 sky_lookup="position", time_transform=g, info={"rg": rg, "sky_radius": sky_radius},
-                 scheme="gl8", newton_tol=1e-9, dt_by_scheme={"gl4": 0.04, "gl6": 0.3})
+    return Scene(
+        "schwarzschild",
+        "black hole, paper eq. 11 (Kerr-Schild coordinates)",
+        full,
+        traced,
+        camera,
+        objects,
+        start,
+        dt=0.75 if dt is None else dt,
+        max_steps=max_steps,
+        sky=sky,
+        sky_lookup="position",
+        time_transform=g,
+        info={"rg": rg, "sky_radius": sky_radius},
+        scheme="gl8",
+        newton_tol=1e-9,
+        dt_by_scheme={"gl4": 0.04, "gl6": 0.3},
+    )
 
 
 # --- the mirage ------------------------------------------------------------------
@@ -259,6 +281,7 @@ def _optical_start(ham):
     the length that makes the initial speed |dx/dl| one (H is homogeneous in
     p, so the length only rescales time; unit speed makes dt a length)."""
     from symgen.runtime.kernel import Kernel
+
     kern = {}
 
     def start(scene, origins, directions):
@@ -270,11 +293,21 @@ def _optical_start(ham):
         if not np.all(np.isfinite(speed) & (speed > 0)):
             raise InputError("the medium has zero or non-finite index at the camera")
         return origins.copy(), d / speed
+
     return start
 
 
-def mirage(camera=None, ground=-0.3, temperature=0.3, ripple=0.03, sky_radius=30.0, sky_height=1.0,
-           sky=None, dt=None, max_steps=20000):
+def mirage(
+    camera=None,
+    ground=-0.3,
+    temperature=0.3,
+    ripple=0.03,
+    sky_radius=30.0,
+    sky_height=1.0,
+    sky=None,
+    dt=None,
+    max_steps=20000,
+):
     """The paper's mirage on a hot stone pavement, eq. 12-13: camera at the
     origin, the checkered pavement at z = ground < 0, n = 0.85 - b z^3 +
     c cos(3 pi x) with b = temperature, c = ripple. Rays slightly below the horizon turn
@@ -288,22 +321,39 @@ def mirage(camera=None, ground=-0.3, temperature=0.3, ripple=0.03, sky_radius=30
         _finite(name, v)
     if not (_finite("sky_radius", sky_radius) > 0):
         raise InputError(f"sky_radius must be > 0, got {sky_radius}")
-    camera = _camera(camera, lambda: Camera(position=(0, 0, 0), look_at=(10, 0, -0.6), up=(0, 0, 1),
-                                            fov_deg=40, width=400, height=300))
+    camera = _camera(
+        camera,
+        lambda: Camera(position=(0, 0, 0), look_at=(10, 0, -0.6), up=(0, 0, 1), fov_deg=40, width=400, height=300),
+    )
     if camera.position[2] <= ground:
         raise InputError("the camera is below the ground plane")
     if not (camera.position[2] < sky_height and np.hypot(*camera.position[:2]) < sky_radius):
-        raise InputError(f"the camera must be inside the sky (below z = sky_height = {sky_height}, "
-                         f"within sky_radius = {sky_radius} of the z axis)")
+        raise InputError(
+            f"the camera must be inside the sky (below z = sky_height = {sky_height}, "
+            f"within sky_radius = {sky_radius} of the z axis)"
+        )
     H = models.mirage(b=temperature, c=ripple)
     x, y, z = H.q
     if temperature > 0 and not sky_height < (0.85 / temperature) ** (1 / 3):
         raise InputError(f"sky_height {sky_height} is where n = 0.85 - b z^3 <= 0; lower it")
-    objects = [SceneObject("ground", z - ground, shade_checker(0.5)),
-               SceneObject("sky", sp.Min(sky_height - z, sky_radius - sp.sqrt(x**2 + y**2)), shade_sky)]
-    return Scene("mirage", "mirage over a hot pavement, paper eq. 12-13", H, H, camera, objects,
-                 _optical_start(H), dt=0.1 if dt is None else dt, max_steps=max_steps, sky=sky,
-                 sky_lookup="direction", info={"ground": ground, "temperature": temperature})
+    objects = [
+        SceneObject("ground", z - ground, shade_checker(0.5)),
+        SceneObject("sky", sp.Min(sky_height - z, sky_radius - sp.sqrt(x**2 + y**2)), shade_sky),
+    ]
+    return Scene(
+        "mirage",
+        "mirage over a hot pavement, paper eq. 12-13",
+        H,
+        H,
+        camera,
+        objects,
+        _optical_start(H),
+        dt=0.1 if dt is None else dt,
+        max_steps=max_steps,
+        sky=sky,
+        sky_lookup="direction",
+        info={"ground": ground, "temperature": temperature},
+    )
 
 
 # --- Maxwell's fish-eye ----------------------------------------------------------
@@ -315,25 +365,39 @@ def fisheye(camera=None, radius=1.0, ball=0.15, sky_radius=6.0, sky=None, dt=Non
     for name, v in (("radius", radius), ("ball", ball)):
         if not (_finite(name, v) > 0):
             raise InputError(f"{name} must be > 0, got {v}")
-    camera = _camera(camera, lambda: Camera(position=(-2, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1),
-                                            fov_deg=90, width=300, height=300))
+    camera = _camera(
+        camera, lambda: Camera(position=(-2, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=90, width=300, height=300)
+    )
     x0 = np.array(camera.position, dtype=float)
     if np.linalg.norm(x0) == 0:
         raise InputError("the fish-eye camera must not sit at the lens centre")
     if not (_finite("sky_radius", sky_radius) > np.linalg.norm(x0)):
-        raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance "
-                         f"{np.linalg.norm(x0):.6g} from the lens centre")
-    c = -radius**2 * x0 / np.dot(x0, x0)
+        raise InputError(
+            f"sky_radius ({sky_radius}) must exceed the camera's distance {np.linalg.norm(x0):.6g} from the lens centre"
+        )
+    c = -(radius**2) * x0 / np.dot(x0, x0)
     if not np.linalg.norm(x0 - c) > ball:
         raise InputError(f"the camera is inside the ball (radius {ball}) at the conjugate point {c.tolist()}")
     H = models.fisheye(radius)
     x, y, z = H.q
-    objects = [SceneObject("ball", sp.sqrt((x - c[0])**2 + (y - c[1])**2 + (z - c[2])**2) - ball,
-                           shade_globe(c)),
-               SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky)]
-    return Scene("fisheye", "Maxwell's fish-eye lens: rays are exact circles", H, H, camera, objects,
-                 _optical_start(H), dt=0.01 if dt is None else dt, max_steps=max_steps, sky=sky,
-                 sky_lookup="direction", info={"radius": radius, "conjugate": c.tolist()})
+    objects = [
+        SceneObject("ball", sp.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - ball, shade_globe(c)),
+        SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky),
+    ]
+    return Scene(
+        "fisheye",
+        "Maxwell's fish-eye lens: rays are exact circles",
+        H,
+        H,
+        camera,
+        objects,
+        _optical_start(H),
+        dt=0.01 if dt is None else dt,
+        max_steps=max_steps,
+        sky=sky,
+        sky_lookup="direction",
+        info={"radius": radius, "conjugate": c.tolist()},
+    )
 
 
 BUILTIN = {"schwarzschild": schwarzschild, "mirage": mirage, "fisheye": fisheye}

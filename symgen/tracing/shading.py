@@ -11,15 +11,14 @@ __all__ = ["checker", "STATUS_COLOURS", "apply_status_colours"]
 # Distinctive flat colours for rays that did not reach the sky or the ground, so that
 # failures are visible in the image rather than silently painted as sky.
 STATUS_COLOURS: dict[str, tuple[float, float, float]] = {
-    "captured": (0.0, 0.0, 0.0),        # fell into the black hole
-    "max_steps": (1.0, 0.0, 1.0),       # magenta: step budget exhausted
-    "newton_failed": (1.0, 0.0, 0.0),   # red: implicit-step iteration did not converge
-    "non_finite": (1.0, 1.0, 0.0),      # yellow: NaN/inf appeared
+    "captured": (0.0, 0.0, 0.0),  # fell into the black hole
+    "max_steps": (1.0, 0.0, 1.0),  # magenta: step budget exhausted
+    "newton_failed": (1.0, 0.0, 0.0),  # red: implicit-step iteration did not converge
+    "non_finite": (1.0, 1.0, 0.0),  # yellow: NaN/inf appeared
 }
 
 
-def checker(points, size: float = 1.0,
-            colours=((0.85, 0.8, 0.7), (0.25, 0.22, 0.2))) -> np.ndarray:
+def checker(points, size: float = 1.0, colours=((0.85, 0.8, 0.7), (0.25, 0.22, 0.2))) -> np.ndarray:
     """Colours (N, 3) of a checkered ground plane at ``points`` (N, 3) (uses x and y).
 
     Square ``(floor(x/size), floor(y/size))`` gets ``colours[0]`` when the sum of the
@@ -35,7 +34,7 @@ def checker(points, size: float = 1.0,
     if p.ndim != 2 or p.shape[1] not in (2, 3):
         raise ValueError(f"points must have shape (N, 3), got {p.shape}")
     xy = p[:, :2] / float(size)
-    ok = np.all(np.isfinite(xy), axis=1) & np.all(np.abs(xy) < 2.0 ** 62, axis=1)
+    ok = np.all(np.isfinite(xy), axis=1) & np.all(np.abs(xy) < 2.0**62, axis=1)
     cells = np.zeros(xy.shape, dtype=np.int64)
     cells[ok] = np.floor(xy[ok]).astype(np.int64)
     parity = (cells[:, 0] + cells[:, 1]) & 1

@@ -32,9 +32,12 @@ AXIS_COLOURS = {
     "-z": (1.00, 0.80, 0.10),  # amber (south pole)
 }
 _AXES = {
-    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0),
-    "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
-    "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
+    "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "-z": (0.0, 0.0, -1.0),
 }
 
 
@@ -82,10 +85,20 @@ class ProceduralSky:
       Milky Way.
     """
 
-    def __init__(self, grid_deg: float = 15, stars: int = 4000, seed: int = 1, *,
-                 line_width_deg: float = 0.12, star_radius_deg: float = 0.22):
-        if isinstance(grid_deg, bool) or not isinstance(grid_deg, numbers.Real) or not (
-                math.isfinite(grid_deg) and 0 < grid_deg <= 90):
+    def __init__(
+        self,
+        grid_deg: float = 15,
+        stars: int = 4000,
+        seed: int = 1,
+        *,
+        line_width_deg: float = 0.12,
+        star_radius_deg: float = 0.22,
+    ):
+        if (
+            isinstance(grid_deg, bool)
+            or not isinstance(grid_deg, numbers.Real)
+            or not (math.isfinite(grid_deg) and 0 < grid_deg <= 90)
+        ):
             raise ValueError(f"grid_deg must be a number in (0, 90], got {grid_deg!r}")
         if isinstance(stars, bool) or not isinstance(stars, numbers.Integral) or not 0 <= stars <= 10_000_000:
             raise ValueError(f"stars must be an int in 0..10000000, got {stars!r}")
@@ -135,7 +148,7 @@ class ProceduralSky:
         beta = -math.pi / 4 + (cj + 0.2 + 0.6 * ij[:, 1]) * cell
         pos = self._face_to_dir(face, np.tan(alpha), np.tan(beta))
         u = rng.random(ncell)
-        brightness = 0.06 + 0.94 * u ** 5  # many faint stars, few bright ones
+        brightness = 0.06 + 0.94 * u**5  # many faint stars, few bright ones
         radius = self._star_r_max * (0.45 + 0.55 * brightness)
         t = rng.random(ncell)
         blue = np.array([0.70, 0.80, 1.00])
@@ -211,7 +224,8 @@ class ProceduralSky:
         for name, a in _AXES.items():
             ang = np.arccos(np.clip(d @ np.asarray(a), -1.0, 1.0))
             ring = _smoothstep(math.radians(1.6), math.radians(1.9), ang) * (
-                1 - _smoothstep(math.radians(2.8), math.radians(3.1), ang))
+                1 - _smoothstep(math.radians(2.8), math.radians(3.1), ang)
+            )
             dot = 1 - _smoothstep(math.radians(0.6), math.radians(0.9), ang)
             halo = 1 - _smoothstep(math.radians(3.1), math.radians(3.6), ang)
             rgb = rgb * (1 - 0.7 * halo[:, None])  # dark rim so the marker stands out
@@ -258,7 +272,7 @@ class ProceduralSky:
         chord = np.linalg.norm(d - sd, axis=1)  # = 2 sin(angle/2) ~ angle
         r = self._star_radius[idx]
         t = np.clip(1.0 - (chord / r) ** 2, 0.0, None)
-        return (t ** 3)[:, None] * self._star_rgb[idx]
+        return (t**3)[:, None] * self._star_rgb[idx]
 
 
 class ImageSky:

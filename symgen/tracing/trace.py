@@ -1,4 +1,5 @@
 """Tracing rays through a scene with the generated kernels."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -6,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from symgen.integrators.registry import get as get_scheme
 from symgen.errors import InputError
+from symgen.integrators.registry import get as get_scheme
 from symgen.runtime.kernel import Kernel
 
 _kernels = {}
@@ -18,11 +19,19 @@ def scene_kernel(scene, scheme, mode, hessian=True):
     built once per process (and cached on disk across processes)."""
     # sympy expressions hash structurally (and the hash is cached on them):
     # keying by them, not by their srepr, keeps a repeated trace() cheap
-    key = (scene.traced.expr, tuple(scene.traced.q), tuple(scene.traced.p),
-           tuple(o.expr for o in scene.objects), scheme, mode, hessian)
+    key = (
+        scene.traced.expr,
+        tuple(scene.traced.q),
+        tuple(scene.traced.p),
+        tuple(o.expr for o in scene.objects),
+        scheme,
+        mode,
+        hessian,
+    )
     if key not in _kernels:
-        _kernels[key] = Kernel(scene.traced, scheme=scheme, mode=mode,
-                               events=[o.expr for o in scene.objects], hessian=hessian)
+        _kernels[key] = Kernel(
+            scene.traced, scheme=scheme, mode=mode, events=[o.expr for o in scene.objects], hessian=hessian
+        )
     return _kernels[key]
 
 
@@ -42,8 +51,11 @@ _energies = {}
 def _energy_function(scene):
     """Physical H on the traced state (numpy), for the per-ray energy drift;
     lambdified once per Hamiltonian and parameter set."""
-    key = (scene.hamiltonian.expr, scene.traced.expr,
-           tuple(sorted((str(s), v) for s, v in scene.traced.params.items())))
+    key = (
+        scene.hamiltonian.expr,
+        scene.traced.expr,
+        tuple(sorted((str(s), v) for s, v in scene.traced.params.items())),
+    )
     if key not in _energies:
         _energies[key] = _make_energy_function(scene)
     return _energies[key]
@@ -57,12 +69,13 @@ def _make_energy_function(scene):
     subs = {s: v for s, v in ham.params.items()}
     args = list(ham.q) + list(ham.p)
     missing = expr.free_symbols - set(args) - set(subs)
-    if missing:   # cyclic coordinates (not in H) and their fixed momenta
+    if missing:  # cyclic coordinates (not in H) and their fixed momenta
         expr = expr.subs({s: ham.params.get(s, 0.0) for s in missing})
     f = sp.lambdify(args, expr.subs(subs), modules="numpy")
 
     def energy(q, p):
         return np.broadcast_to(np.asarray(f(*q.T, *p.T), dtype=float), (q.shape[0],))
+
     return energy
 
 
@@ -71,6 +84,7 @@ class Rays:
     """Per ray: status ("sky", "captured", an object's name, "max_steps",
     "newton_failed", "non_finite"), where it ended (position, the spatial
     coordinates), its final direction of motion, state and costs."""
+
     status: np.ndarray
     position: np.ndarray
     direction: np.ndarray
@@ -96,8 +110,20 @@ def _as_rays(a, name):
     return a
 
 
-def trace(scene, origins, directions, scheme=None, mode="symbolic", dt=None, max_steps=None,
-          threads=None, progress=None, newton_tol=None, newton_maxiter=50, solver="auto"):
+def trace(
+    scene,
+    origins,
+    directions,
+    scheme=None,
+    mode="symbolic",
+    dt=None,
+    max_steps=None,
+    threads=None,
+    progress=None,
+    newton_tol=None,
+    newton_maxiter=50,
+    solver="auto",
+):
     """Trace rays from origins (N, 3) along directions (N, 3) (normalised here).
     scheme, dt, newton_tol: None takes the scene's (Scene.integration).
     solver "auto": fixed-point iteration for the Gauss-Legendre schemes (about 3x
@@ -117,22 +143,38 @@ def trace(scene, origins, directions, scheme=None, mode="symbolic", dt=None, max
     k, solver = kernel_for(scene, scheme, mode, solver)
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
-    res = k.trace(q0, p0, dt=scene_dt if dt is None else dt,
-                  max_steps=scene.max_steps if max_steps is None else max_steps,
-                  params={str(s): v for s, v in scene.traced.params.items()},
-                  threads=threads, progress=progress, newton_tol=scene_tol if newton_tol is None else newton_tol,
-                  newton_maxiter=newton_maxiter, solver=solver)
+    res = k.trace(
+        q0,
+        p0,
+        dt=scene_dt if dt is None else dt,
+        max_steps=scene.max_steps if max_steps is None else max_steps,
+        params={str(s): v for s, v in scene.traced.params.items()},
+        threads=threads,
+        progress=progress,
+        newton_tol=scene_tol if newton_tol is None else newton_tol,
+        newton_maxiter=newton_maxiter,
+        solver=solver,
+    )
     names = np.array([o.name for o in scene.objects] + ["?"])
     ev = res.info["event"]
     status = np.where(res.status == "event", names[np.where(ev >= 0, ev, len(names) - 1)], res.status)
     energy = _energy_function(scene)
     err = np.abs(energy(res.q, res.p) - energy(q0, p0))
     sp_idx = list(scene.spatial)
-    _, dp = k.derivatives(res.q, res.p, params={str(s): v for s, v in scene.traced.params.items()},
-                          hessian=False)   # dx/ds = dK/dp
+    _, dp = k.derivatives(
+        res.q, res.p, params={str(s): v for s, v in scene.traced.params.items()}, hessian=False
+    )  # dx/ds = dK/dp
     vel = dp[:, sp_idx]
     with np.errstate(invalid="ignore", divide="ignore"):
         direction = vel / np.linalg.norm(vel, axis=1, keepdims=True)
-    return Rays(status=status, position=res.q[:, sp_idx], direction=direction, q=res.q, p=res.p,
-                evaluations=res.evaluations, newton_iterations=res.newton_iterations,
-                steps=res.steps, energy_error=err)
+    return Rays(
+        status=status,
+        position=res.q[:, sp_idx],
+        direction=direction,
+        q=res.q,
+        p=res.p,
+        evaluations=res.evaluations,
+        newton_iterations=res.newton_iterations,
+        steps=res.steps,
+        energy_error=err,
+    )
