@@ -101,8 +101,8 @@ sys.path.insert(0, str(HERE.parent))
 
 import symgen  # noqa: E402
 from symgen import scenes  # noqa: E402
-from symgen.tools import bench, exact
-from symgen.tracing import trace as tracing
+from symgen.tools import bench, exact  # noqa: E402
+from symgen.tracing import trace as tracing  # noqa: E402
 
 RG = 1.0
 CAM = np.array([-30.0, 0.0, 0.0])
@@ -937,7 +937,7 @@ def main(argv=None):
             res["skipped"]["c-rk4"] = msg
 
     # warm-up: compile/load every kernel once
-    for name, spec in peers.items():
+    for spec in peers.values():
         if "setter" in spec:
             spec["setter"](spec["start"])
         spec["peer"].trace(rays, threads=1, idx=np.arange(min(4, n)))
@@ -1197,7 +1197,7 @@ def main(argv=None):
         "gflops": peak / 1e9,
         "assumption": f"{fpc_from}; clock: {clock_from}",
     }
-    for name, out in P.items():
+    for out in P.values():
         if out.get("flops_per_ray"):
             for th in (1, 2):
                 if out.get(f"rays_per_second_{th}t"):

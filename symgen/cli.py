@@ -13,7 +13,7 @@ def _size(text):
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"size must look like 400x300, got {text!r}")
+        raise argparse.ArgumentTypeError(f"size must look like 400x300, got {text!r}") from None
     if w < 1 or h < 1:
         raise argparse.ArgumentTypeError("size must be positive")
     return w, h

@@ -40,7 +40,7 @@ def _total_sweep(scene, kernel, origins, dirs, rays, dt):
     for i in range(len(origins)):
         n = int(rays.steps[i])
         r = kernel.integrate(q0[i], p0[i], dt=dt, steps=n - 1, save_every=1, solver="fixed_point")
-        rep = lambda a: np.repeat(a[i : i + 1], n, axis=0)
+        rep = lambda a, i=i, n=n: np.repeat(a[i : i + 1], n, axis=0)
         phi = np.unwrap(bench.orbit_angle(rep(origins), rep(dirs), r.q_traj))
         end = bench.orbit_angle(origins[i : i + 1], dirs[i : i + 1], rays.position[i : i + 1])[0]
         out.append(phi[-1] + bench.wrap(end - phi[-1]))

@@ -26,7 +26,7 @@ def test_readme_has_the_two_examples():
 
 def test_readme_integration_example(tmp_path, monkeypatch):
     ns = _run(BLOCKS[0], tmp_path, monkeypatch)
-    res, k = ns["res"], ns["k"]
+    res = ns["res"]
     assert list(res.status) == ["ok", "ok"]
     # gl4 with Newton to convergence: 4n + 2 evaluations per step, n >= 2 iterations
     assert np.all(res.evaluations >= 1000 * 10)

@@ -299,6 +299,8 @@ def test_scene_traces_eq11_written_compactly():
     x, y, z = sc.traced.q
     r = sp.sqrt(x**2 + y**2 + z**2)
     g = sc.time_transform
+    rg = next(s for s in g.free_symbols if s.name == "r_g")
+    assert sp.simplify(g - r**2 / (r + 3 * rg)) == 0  # the step control of the docs
     reduced_paper, _ = reduce_cyclic(paper, {3: 1.0})
     k_paper = scenes.time_transformed(reduced_paper, g)
     fl_compact = generate(sc.traced, hessian=False).flops

@@ -263,7 +263,7 @@ def get(name) -> Scheme:
     try:
         return REGISTRY[name]
     except (KeyError, TypeError):
-        raise InputError(f"unknown scheme {name!r}; available: {', '.join(REGISTRY)}")
+        raise InputError(f"unknown scheme {name!r}; available: {', '.join(REGISTRY)}") from None
 
 
 def schemes():

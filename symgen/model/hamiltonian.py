@@ -16,7 +16,7 @@ def _as_symbol_list(items, what):
     try:
         items = list(items)
     except TypeError:
-        raise HamiltonianError(f"{what} must be a list of sympy Symbols, got {type(items).__name__}")
+        raise HamiltonianError(f"{what} must be a list of sympy Symbols, got {type(items).__name__}") from None
     for s in items:
         if not isinstance(s, sp.Symbol):
             raise HamiltonianError(
@@ -139,7 +139,7 @@ class Hamiltonian:
             try:
                 val = float(v)
             except (TypeError, ValueError):
-                raise HamiltonianError(f"parameter {sym} has non-numeric value {v!r}")
+                raise HamiltonianError(f"parameter {sym} has non-numeric value {v!r}") from None
             if val != val or val in (float("inf"), float("-inf")):
                 raise HamiltonianError(f"parameter {sym} has non-finite value {v!r}")
             out[sym] = val
@@ -161,7 +161,7 @@ class Hamiltonian:
         try:
             ha, hb = split
         except (TypeError, ValueError):
-            raise HamiltonianError("split must be a pair [HA, HB]")
+            raise HamiltonianError("split must be a pair [HA, HB]") from None
         ha, hb = sp.sympify(ha), sp.sympify(hb)
         for part, nm in ((ha, "split HA"), (hb, "split HB")):
             _free_of_complex(part, nm)
@@ -242,7 +242,7 @@ class Hamiltonian:
             try:
                 vals[sym] = float(v)
             except (TypeError, ValueError):
-                raise InputError(f"parameter {k} must be a real number, got {v!r}")
+                raise InputError(f"parameter {k} must be a real number, got {v!r}") from None
             if vals[sym] != vals[sym] or abs(vals[sym]) == float("inf"):
                 raise InputError(f"parameter {k} has non-finite value {v!r}; give a finite number")
         return [vals[s] for s in self.params]

@@ -486,7 +486,7 @@ def connect(address):
         try:
             n = int(n) if n else (os.cpu_count() or 1)
         except ValueError:
-            raise InputError(f"--scheduler local:N needs an integer N, got {address!r}")
+            raise InputError(f"--scheduler local:N needs an integer N, got {address!r}") from None
         cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
         client = distributed.Client(cluster)
         client._symgen_cluster = cluster  # closed with the client by client_for

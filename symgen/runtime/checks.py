@@ -32,7 +32,7 @@ def _as_positive_float(value, name):
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}")
+        raise InputError(f"{name} must be a number, got {value!r}") from None
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"{name} must be finite and > 0, got {value!r}")
     return v
@@ -43,7 +43,7 @@ def as_states(x, name, dim):
     try:
         raw = np.asarray(x)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be an array of real numbers, got {type(x).__name__}")
+        raise InputError(f"{name} must be an array of real numbers, got {type(x).__name__}") from None
     if raw.dtype.kind == "c":
         raise InputError(f"{name} must be real, got a complex array")
     if raw.dtype.kind == "O":  # e.g. sympy Floats: converted one by one; None, text, complex refused
@@ -53,7 +53,7 @@ def as_states(x, name, dim):
             raise InputError(
                 f"{name} must be an array of real numbers; it holds {type(x).__name__} "
                 "with non-numbers (None, text, ...)"
-            )
+            ) from None
     elif raw.dtype.kind not in "biuf":
         raise InputError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
     a = np.array(raw, dtype=np.float64, order="C", copy=True)

@@ -584,7 +584,7 @@ def _param(text):
     try:
         return k.strip(), float(v)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"parameter {k} has non-numeric value {v!r}")
+        raise argparse.ArgumentTypeError(f"parameter {k} has non-numeric value {v!r}") from None
 
 
 def add_cost_parser(subparsers):
@@ -658,7 +658,7 @@ def cmd_cost(args):
             repeats=args.repeats,
         )
     except ValueError as e:
-        raise InputError(str(e))
+        raise InputError(str(e)) from e
     print(rep.text())
     if args.out:
         print(f"wrote {rep.save(args.out)}")

@@ -79,9 +79,9 @@ def parse_expression(text, symbols):
     try:
         tree = ast.parse(text.replace("^", "**"), mode="eval")
     except SyntaxError as e:
-        raise InputError(f"cannot parse expression {text!r}: {e.msg}")
+        raise InputError(f"cannot parse expression {text!r}: {e.msg}") from e
     except (RecursionError, MemoryError):
-        raise InputError(f"expression {text[:60]!r}... is nested too deeply to parse; split it up")
+        raise InputError(f"expression {text[:60]!r}... is nested too deeply to parse; split it up") from None
 
     def conv(node):
         if isinstance(node, ast.Expression):
@@ -111,20 +111,20 @@ def parse_expression(text, symbols):
             try:
                 return f(*args)
             except (TypeError, ValueError) as e:
-                raise InputError(f"bad call {node.func.id}(...) in {text!r}: {e}")
+                raise InputError(f"bad call {node.func.id}(...) in {text!r}: {e}") from e
         raise InputError(f"{type(node).__name__} is not allowed in scene expressions ({text!r})")
 
     try:
         expr = conv(tree)
     except RecursionError:
-        raise InputError(f"expression {text[:60]!r}... is nested too deeply; split it up")
+        raise InputError(f"expression {text[:60]!r}... is nested too deeply; split it up") from None
     from symgen.errors import HamiltonianError
     from symgen.model.hamiltonian import _free_of_complex
 
     try:  # 1/0, 1e400, sqrt(-1): refuse here, with the text, for objects as well as H
         _free_of_complex(expr, f"expression {text!r}")
     except HamiltonianError as e:
-        raise InputError(str(e))
+        raise InputError(str(e)) from e
     return expr
 
 
@@ -162,11 +162,11 @@ def load_scene(path):
             raise InputError(f"scene file {path} is larger than {MAX_FILE_BYTES} bytes")
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise InputError(f"scene file {path} does not exist")
+        raise InputError(f"scene file {path} does not exist") from None
     except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read scene file {path}: {e}")
+        raise InputError(f"cannot read scene file {path}: {e}") from e
     except tomllib.TOMLDecodeError as e:
-        raise InputError(f"{path}: not valid TOML: {e}")
+        raise InputError(f"{path}: not valid TOML: {e}") from e
     hm = _get(data, "hamiltonian", dict, str(path))
     qn = _get(hm, "q", list, "[hamiltonian]")
     pn = _get(hm, "p", list, "[hamiltonian]")
@@ -189,10 +189,10 @@ def load_scene(path):
     try:
         camera = Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in cam.items()})
     except TypeError as e:
-        raise InputError(f"[camera]: {e}")
+        raise InputError(f"[camera]: {e}") from e
     integ = _get(data, "integration", dict, str(path), default={}, required=False)
     start_rule = integ.get("start", "optical")
-    traced, spatial = H, list(range(3))
+    traced = H
     if start_rule == "optical":
         start = scenes._optical_start(H)
         if H.dim != 3:

@@ -100,7 +100,7 @@ def _as_rays(a, name):
     try:
         a = np.array(a, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be an (N, 3) array of numbers")
+        raise InputError(f"{name} must be an (N, 3) array of numbers") from None
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != 3:
