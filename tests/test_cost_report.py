@@ -214,6 +214,7 @@ def test_bench_run_writes_csv_summary_and_plots(tmp_path):
         repeats=1,
         jobs=1,
         log=None,
+        budget=1.0,  # points stop at round-off or max_points, not at the machine's load
     )
     for f in ("bench.csv", "summary.csv", "meta.json", "kepler-e0.6.png", "nonseparable.png"):
         assert (tmp_path / f).stat().st_size > 100, f

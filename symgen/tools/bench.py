@@ -814,11 +814,23 @@ def _build_spec(problem, series):
 
 
 def run(
-    quick=False, out=DEFAULT_OUT, problems=None, schemes=None, modes=None, repeats=None, jobs=2, plots=True, log=print
+    quick=False,
+    out=DEFAULT_OUT,
+    problems=None,
+    schemes=None,
+    modes=None,
+    repeats=None,
+    jobs=2,
+    plots=True,
+    log=print,
+    budget=None,
 ):
     """Measure, write out/bench.csv, out/summary.csv, out/meta.json and one PNG per
-    problem; return (rows, summary, meta)."""
+    problem; return (rows, summary, meta). budget: seconds of one call after which a
+    sweep stops refining (default: the quick or full configuration's)."""
     cfg = dict(QUICK if quick else FULL)
+    if budget is not None:
+        cfg["budget"] = float(budget)
     if schemes:
         cfg["schemes"] = cfg["ray_schemes"] = tuple(schemes)
     if repeats:
