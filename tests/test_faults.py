@@ -3,6 +3,8 @@ failing build, numerical failures (every trajectory and pixel ends with an
 outcome), Ctrl-C during a render, and a huge render in bounded memory."""
 
 import os
+import pty
+import select
 import shutil
 import signal
 import subprocess
@@ -407,24 +409,41 @@ def test_ctrl_c_stops_a_render_quickly_and_leaves_no_file(tmp_path):
     (tmp_path / "pre.png").unlink()
     work = tmp_path / "out"
     work.mkdir()
-    # 500x500 takes ~8 s here, so the signal lands mid-render (the brief's 300x300 takes ~3 s)
+    # stderr on a terminal, so that the progress bar shows when tracing has begun: the
+    # signal must land mid-render, not during the imports (which a loaded machine slows)
+    master, slave = pty.openpty()
     proc = subprocess.Popen(
-        cmd + ["--size", "500x500", "-o", "OUT.png"],
+        [*cmd[:-1], "--size", "800x800", "-o", "OUT.png"],
         cwd=work,
         env=env,
         stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        stderr=slave,
         text=True,
     )
-    time.sleep(2.0)
-    assert proc.poll() is None, "the render finished before the signal"
+    os.close(slave)
+    seen = b""
+    deadline = time.monotonic() + 120
+    while b"rays" not in seen and time.monotonic() < deadline and proc.poll() is None:
+        if select.select([master], [], [], 0.5)[0]:
+            seen += os.read(master, 4096)
+    assert b"rays" in seen and proc.poll() is None, ("the render did not start, or finished first", seen)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     try:
-        out, err = proc.communicate(timeout=10)
+        out, _ = proc.communicate(timeout=10)
     finally:
         proc.kill()
     elapsed = time.monotonic() - t0
+    while select.select([master], [], [], 0.1)[0]:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # the terminal closed with the process
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(master)
+    err = seen.decode(errors="replace")
     assert proc.returncode == 130, (out, err)
     assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
     assert "interrupted" in err and "Traceback" not in err
