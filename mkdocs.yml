@@ -66,6 +66,7 @@ nav:
       - Command line: guide/cli.md
       - Rendering on a cluster (Dask): guide/dask.md
       - Errors, outcomes and the cache: guide/errors-and-outcomes.md
+      - Security and robustness: security.md
   - Reference:
       - Python API: reference/api.md
   - Explanation:
