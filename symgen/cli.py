@@ -3,10 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import difflib
+import logging
+import os
+import shutil
 import sys
+import textwrap
 import time
 
-from symgen.errors import SymgenError
+from symgen._version import __version__
+from symgen.errors import InputError, SymgenError
+
+# what to try when pixels fail, by outcome (the summary line of `symgen render`)
+FAILURE_HINTS = {
+    "newton_failed": "try a smaller --dt",
+    "non_finite": "try a smaller --dt",
+    "max_steps": "the rays ran out of steps: try a larger --dt or raise the scene's max_steps",
+    "cancelled": "the render was interrupted",
+}
 
 
 def _size(text):
@@ -20,36 +34,79 @@ def _size(text):
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr, redrawn at most ten times a second."""
+    """A one-line progress bar on stderr, redrawn at most ten times a second.
+
+    The time left is estimated from the rays traced since the first call (tracing
+    starts then: code generation and compilation come before it and are not
+    counted), and only once 2% of the rays are done: the first rays finish out of
+    order with the expensive ones still running."""
 
     def __init__(self, stream=sys.stderr, width=40):
-        self.stream, self.width, self.t0, self.last = stream, width, time.perf_counter(), 0.0
+        self.stream, self.width, self.last = stream, width, 0.0
+        self.t0 = self.done0 = None
+
+    def eta(self, done, total, now):
+        """Seconds left, or None while there is too little to go on."""
+        if self.t0 is None or done - self.done0 < 0.02 * total or now <= self.t0:
+            return None
+        rate = (done - self.done0) / (now - self.t0)
+        return (total - done) / rate
 
     def __call__(self, done, total):
         now = time.perf_counter()
+        if self.t0 is None:
+            self.t0, self.done0 = now, done
         if now - self.last < 0.1 and done < total:
             return
         self.last = now
         frac = done / total if total else 1.0
         bar = "#" * int(frac * self.width)
-        eta = (now - self.t0) * (1 - frac) / frac if frac > 0 else float("nan")
-        self.stream.write(f"\r[{bar:<{self.width}}] {100 * frac:5.1f}%  {done}/{total} rays  eta {eta:5.1f} s ")
+        eta = self.eta(done, total, now)
+        left = f"eta {eta:5.1f} s" if eta is not None else "eta     ? s"
+        self.stream.write(f"\r[{bar:<{self.width}}] {100 * frac:5.1f}%  {done}/{total} rays  {left} ")
         if done >= total:
             self.stream.write("\n")
         self.stream.flush()
 
 
-def cmd_render(args):
-    from symgen.render.render import render
-    from symgen.tracing import scenes as scn
-    from symgen.tracing.camera import Camera
+def _is_path(name):
+    """A scene argument that names a file rather than a built-in scene."""
+    return name.endswith(".toml") or "/" in name or os.sep in name or os.path.exists(name)
 
-    if args.scene in scn.BUILTIN:
-        scene = scn.BUILTIN[args.scene](**({"sky": args.sky} if args.sky else {}))
-    else:
+
+def load_scene_arg(name, sky=None):
+    """The scene `symgen render NAME` means: a built-in scene, or a .toml scene file."""
+    from symgen.tracing import scenes as scn
+
+    if name in scn.BUILTIN:
+        return scn.BUILTIN[name](**({"sky": sky} if sky else {}))
+    if _is_path(name):
         from symgen.tracing.scenefile import load_scene
 
-        scene = load_scene(args.scene)
+        return load_scene(name)
+    close = difflib.get_close_matches(name, list(scn.BUILTIN), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise InputError(
+        f"unknown scene {name!r}{hint}: the built-in scenes are {', '.join(scn.BUILTIN)} "
+        "(symgen scenes describes them); a scene file is a path ending in .toml"
+    )
+
+
+def failure_summary(counts, total):
+    """One line about the pixels that failed, or None if none did."""
+    failed = {k: v for k, v in counts.items() if k in FAILURE_HINTS and v}
+    if not failed:
+        return None
+    (worst, n), *others = sorted(failed.items(), key=lambda kv: -kv[1])
+    more = "".join(f", {v} {k}" for k, v in others)
+    return f"{n} of {total} pixels {worst}{more}; {FAILURE_HINTS[worst]}"
+
+
+def cmd_render(args):
+    from symgen.render.render import render
+    from symgen.tracing.camera import Camera
+
+    scene = load_scene_arg(args.scene, args.sky)
     if args.size:
         c = scene.camera
         scene = scene.with_camera(Camera(c.position, c.look_at, c.up, c.fov_deg, *args.size))
@@ -65,6 +122,8 @@ def cmd_render(args):
             threads=args.threads,
             progress=bar,
             client=client,
+            dt=args.dt,
+            newton_tol=args.newton_tol,
         )
     img.save(args.output)
     print(
@@ -77,13 +136,19 @@ def cmd_render(args):
     if args.cost_map:
         img.save_cost_map(args.cost_map)
         print(f"{args.cost_map}: cost map (Hamiltonian evaluations per pixel)")
+    summary = failure_summary(img.counts(), img.width * img.height)
+    if summary:
+        print(f"symgen: {summary}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_scenes(args):
     from symgen.tracing import scenes as scn
 
+    width = max(60, shutil.get_terminal_size((100, 24)).columns - 1)
     for name, text in scn.describe():
-        print(f"{name:14s} {text}")
+        print(textwrap.fill(text, width, initial_indent=f"{name:14s} ", subsequent_indent=" " * 15))
 
 
 def cmd_generate(args):
@@ -110,6 +175,16 @@ def cmd_cache(args):
         print(f"removed {build.cache_clear()} kernels")
 
 
+def _stderr_messages():
+    logger = logging.getLogger("symgen")
+    if not any(getattr(h, "_symgen_cli", False) for h in logger.handlers):
+        h = logging.StreamHandler(sys.stderr)
+        h.setFormatter(logging.Formatter("%(message)s"))
+        h._symgen_cli = True
+        logger.addHandler(h)
+    logger.setLevel(logging.INFO)
+
+
 def main(argv=None):
     """The symgen command; returns its exit code (130 after Ctrl-C, at any moment)."""
     try:
@@ -121,15 +196,18 @@ def main(argv=None):
 
 def _main(argv):
     ap = argparse.ArgumentParser(prog="symgen", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"symgen {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render", help="render a built-in scene or a scene file (.toml)")
-    r.add_argument("scene", help="schwarzschild, mirage, fisheye, or a path to a .toml scene")
+    r.add_argument("scene", help="a built-in scene (symgen scenes lists them) or the path of a .toml scene file")
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT (default: the scene's camera)")
     r.add_argument("--scheme", default=None, help="integrator (default: the scene's own)")
     r.add_argument("--mode", default="symbolic", choices=["symbolic", "autodiff"])
     r.add_argument("--supersample", type=int, default=1)
     r.add_argument("--threads", type=int)
+    r.add_argument("--dt", type=float, help="the integrator's step (default: the scene's, for its scheme)")
+    r.add_argument("--newton-tol", type=float, help="tolerance of the implicit solve (default: the scene's)")
     r.add_argument("--sky", help="equirectangular sky image (default: procedural)")
     r.add_argument("-o", "--output", default="render.png")
     r.add_argument("--error-map", help="also write the energy error map (paper Fig. 6) here")
@@ -151,7 +229,7 @@ def _main(argv):
     g.add_argument("--modes", nargs="+", default=["symbolic", "autodiff"])
     g.set_defaults(func=cmd_generate)
 
-    f = sub.add_parser("figures", help="render the README's pictures (paper Fig. 2, 3, 4, 6)")
+    f = sub.add_parser("figures", help="render the documentation's pictures (paper Fig. 2, 3, 4, 6)")
     f.add_argument("--out", default="docs")
     f.add_argument("--size", type=int, default=400)
     f.set_defaults(func=cmd_figures)
@@ -167,6 +245,8 @@ def _main(argv):
     add_bench_parser(sub)
 
     args = ap.parse_args(argv)
+    if not getattr(args, "quiet", False):  # code generation and compilation take seconds: say so
+        _stderr_messages()
     try:
         code = args.func(args)
     except SymgenError as e:

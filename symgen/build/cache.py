@@ -149,6 +149,8 @@ def build(generated: str, defines: tuple) -> tuple:
         main = entry / "kernel.c"
         main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
         cc, _ = compiler()
+        # the first run of a kernel waits for the compiler (seconds): say so (the CLI shows INFO)
+        log.info("symgen: compiling the kernel with %s (once: later runs load it from the cache)", Path(cc).name)
         tmp = _tmp_path(entry / LIBNAME)
         cmd = [
             cc,
@@ -177,7 +179,7 @@ def build(generated: str, defines: tuple) -> tuple:
         os.replace(tmp, entry / LIBNAME)
         _write_atomic(entry / MAC_NAME, sign(root, "library", key, data))
     seconds = time.perf_counter() - t0
-    log.info("symgen: jit-compiled %s in %.2f s", key, seconds)
+    log.info("symgen: compiled in %.1f s (cache entry %s)", seconds, key)
     return entry / LIBNAME, {"cached": False, "seconds": seconds, "key": key}
 
 

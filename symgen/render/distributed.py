@@ -262,7 +262,7 @@ def worker_info():
 
 
 # --- one tile -----------------------------------------------------------------------
-def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver):
+def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver, newton_tol=None):
     """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
     from symgen.render.tiles import render_rows
 
@@ -276,6 +276,7 @@ def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_step
         threads=threads,
         dt=dt,
         max_steps=max_steps,
+        newton_tol=newton_tol,
         solver=solver,
     )
 
@@ -326,6 +327,7 @@ def render_distributed(
     dt=None,
     max_steps=None,
     solver="auto",
+    newton_tol=None,
 ):
     """symgen.render(scene, ..., client=client): the same image, bit for bit, traced
     in bands of tile_rows rows, one Dask task per band (default: about 4 bands per
@@ -348,6 +350,7 @@ def render_distributed(
                 tile_rows=tile_rows,
                 dt=dt,
                 max_steps=max_steps,
+                newton_tol=newton_tol,
                 solver=solver,
             )
     distributed = _require_distributed()
@@ -369,6 +372,7 @@ def render_distributed(
         "dt": dt,
         "max_steps": max_steps,
         "solver": solver,
+        "newton_tol": newton_tol,
     }
     job = hashlib.sha256((token + repr(sorted(opts.items())) + str(tile_rows)).encode()).hexdigest()[:12]
     payload = client.submit(_payload, blob, key=f"symgen-scene-{token}", pure=False)

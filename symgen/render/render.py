@@ -18,14 +18,15 @@ def render(
     max_steps=None,
     client=None,
     solver="auto",
+    newton_tol=None,
 ):
     """Render scene's camera view. Returns a RenderImage with per-pixel rgb,
     status, exit (where the centre sample ended), energy_error and evaluations
     (summed over a pixel's samples). tile_rows: rows per kernel call (bounds
     memory for huge images). progress(done_rays, total_rays) is called while
     rendering. client: a Dask client or scheduler address (symgen[dask]): the
-    rows are traced in tiles of tile_rows rows, one task per tile. scheme, dt:
-    None takes the scene's (Scene.integration)."""
+    rows are traced in tiles of tile_rows rows, one task per tile. scheme, dt,
+    newton_tol: None takes the scene's (Scene.integration)."""
     if client is not None:  # tiles on a Dask cluster (the optional extra symgen[dask])
         return render_distributed(
             scene,
@@ -38,6 +39,7 @@ def render(
             tile_rows=tile_rows,
             dt=dt,
             max_steps=max_steps,
+            newton_tol=newton_tol,
             solver=solver,
         )
     return render_local(
@@ -50,5 +52,6 @@ def render(
         tile_rows=tile_rows,
         dt=dt,
         max_steps=max_steps,
+        newton_tol=newton_tol,
         solver=solver,
     )

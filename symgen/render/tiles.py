@@ -39,6 +39,7 @@ def render_rows(
     max_steps=None,
     solver="auto",
     progress=None,
+    newton_tol=None,
 ):
     """Pixel rows r0..r1-1 of the image: {rgb, status, exit, energy_error,
     evaluations} arrays of those rows. One tile of render(), local or on Dask."""
@@ -57,6 +58,7 @@ def render_rows(
         progress=progress,
         dt=dt,
         max_steps=max_steps,
+        newton_tol=newton_tol,
         solver=solver,
     )
     centre = s2 // 2  # the sample nearest the pixel centre (exact for odd supersample)
@@ -80,6 +82,7 @@ def render_local(
     dt=None,
     max_steps=None,
     solver="auto",
+    newton_tol=None,
 ):
     """render() in this process: the image in tiles of tile_rows rows."""
     if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
@@ -111,6 +114,7 @@ def render_local(
             threads=threads,
             dt=dt,
             max_steps=max_steps,
+            newton_tol=newton_tol,
             solver=solver,
             progress=cb,
         )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import cffi
 import numpy as np
 
@@ -14,6 +16,8 @@ from symgen.runtime import threads as threads_mod
 from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
 from symgen.runtime.result import Result
 from symgen.runtime.threads import _run_cancellable
+
+log = logging.getLogger("symgen")
 
 CDEF = """
 int sg_dim(void);
@@ -68,6 +72,7 @@ class Kernel:
         key = build.source_key(ham, self.scheme.parts, mode, self.events) + ("" if self.hessian else "-nohess")
         cached = (generated.source, generated.flops) if generated is not None else build.load_source(key)
         if cached is None:
+            log.info("symgen: generating C for %s (%s, %s mode) with sympy", ham.name, self.scheme.name, mode)
             gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.events)
             source, flops = gen.source, gen.flops
             build.store_source(key, source, flops)

@@ -9,7 +9,10 @@ import operator
 from pathlib import Path
 
 import sympy as sp
-import tomllib
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser as the tomli package (a dependency there)
+    import tomli as tomllib
 
 from symgen.errors import InputError
 from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic

@@ -403,6 +403,11 @@ def fisheye(camera=None, radius=1.0, ball=0.15, sky_radius=6.0, sky=None, dt=Non
 BUILTIN = {"schwarzschild": schwarzschild, "mirage": mirage, "fisheye": fisheye}
 
 
-def describe():
-    """[(name, one-line description)] of the built-in scenes."""
-    return [(name, (f.__doc__ or "").strip().splitlines()[0]) for name, f in BUILTIN.items()]
+def describe() -> list[tuple[str, str]]:
+    """[(name, description)] of the built-in scenes: the first paragraph of each
+    scene function's docstring, in full, on one line."""
+    out = []
+    for name, f in BUILTIN.items():
+        first = (f.__doc__ or "").strip().split("\n\n")[0]
+        out.append((name, " ".join(first.split())))
+    return out
