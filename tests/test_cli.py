@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import with_size
 
 import symgen
 from symgen import cli, models
@@ -45,11 +46,6 @@ def test_a_missing_scene_file_is_named_as_a_file(capsys, tmp_path):
     assert f"scene file {path} does not exist" in err and "unknown scene" not in err
 
 
-def _small(scene, n=6):
-    c = scene.camera
-    return scene.with_camera(symgen.Camera(c.position, c.look_at, c.up, c.fov_deg, n, n))
-
-
 def test_failed_pixels_give_a_summary_and_exit_1(capsys, tmp_path):
     # a step far too long for the implicit solve: every ray fails, none is painted as sky
     out = tmp_path / "bh.png"
@@ -65,7 +61,7 @@ def test_dt_and_newton_tol_reach_the_integrator(capsys, tmp_path):
         ["render", "schwarzschild", "--size", "6x6", "--dt", "0.5", "--newton-tol", "1e-12", "-q", "-o", str(out)]
     )
     assert code == 0, capsys.readouterr().err
-    sc = _small(scenes.schwarzschild())
+    sc = with_size(scenes.schwarzschild(), 6)
     ref = symgen.render(sc, dt=0.5, newton_tol=1e-12)
     default = symgen.render(sc)
     from PIL import Image

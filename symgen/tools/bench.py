@@ -342,16 +342,6 @@ def batch_size(t_single, target=2e-3, cap=256):
     return int(min(cap, max(1, math.ceil(target / max(t_single, 1e-9)))))
 
 
-def autodiff_available(ham=None):
-    """(True, "") if compile_kernel(H, mode="autodiff") works here, else (False, reason)."""
-    try:
-        k = compile_kernel(ham or models.harmonic(), "gl4", mode="autodiff")
-        k.integrate([0.5] * k.dim, [0.1] * k.dim, dt=0.1, steps=2)
-        return True, ""
-    except Exception as e:  # the mode is written elsewhere: any failure means "not available"
-        return False, f"{type(e).__name__}: {e}"
-
-
 class _Kernels:
     def __init__(self):
         self.cache = {}
@@ -847,15 +837,7 @@ def run(
         machine=machine_info(),
         load_average_start=_loadavg(),
         problems={},
-        modes_skipped={},
     )
-    if "autodiff" in modes:
-        ok, why = autodiff_available()
-        if not ok:
-            modes.remove("autodiff")
-            meta["modes_skipped"]["autodiff"] = why
-            if log:
-                log(f"autodiff mode skipped: {why}")
     meta["modes"] = modes
     probs = {}
     for name in wanted:

@@ -1,0 +1,73 @@
+"""The SIMD packet loop (every render's default: Gauss-Legendre with fixed-point
+iteration) against the one-ray-at-a-time loop, on the same kernel and rays.
+
+Both run the same iteration per ray (a converged lane is frozen), so they agree
+to round-off; the generated lane code may contract other multiply-adds than the
+scalar code, so the last bits differ. Where that round-off decides a stopping
+test it can change a count: the event locator stops when |g| <= 1e-14 (1 + |g0|),
+and a ray whose re-taken step lands that close to the tolerance may need one
+re-taken step more in one loop than in the other. Such a ray then differs by
+exactly that step: its fixed-point iterations (S gradients each) and the one
+gradient of the locator's Newton rate. Nothing else may differ."""
+
+import numpy as np
+import pytest
+from helpers import black_hole_rays
+
+from symgen import scenes
+from symgen.tracing.trace import kernel_for
+
+
+@pytest.fixture(scope="module")
+def both_loops():
+    sc = scenes.schwarzschild(rg=1.0)
+    origins, directions = black_hole_rays(sc, 64)
+    scheme, dt, tol = sc.integration(None)
+    k, solver = kernel_for(sc, scheme, "symbolic", "auto")
+    assert scheme.startswith("gl") and solver == "fixed_point"  # the packet path's case
+    q0, p0 = sc.start(sc, origins, directions)
+    kw = dict(
+        dt=dt,
+        max_steps=sc.max_steps,
+        newton_tol=tol,
+        solver=solver,
+        threads=1,
+        params={str(s): v for s, v in sc.traced.params.items()},
+    )
+    stages = int(scheme[2:]) // 2
+    return k.trace(q0, p0, packets=True, **kw), k.trace(q0, p0, packets=False, **kw), stages
+
+
+def test_same_outcomes_and_states_to_round_off(both_loops):
+    pk, one, _ = both_loops
+    assert list(pk.status) == list(one.status) == ["event"] * 64
+    np.testing.assert_array_equal(pk.info["event"], one.info["event"])
+    np.testing.assert_array_equal(pk.steps, one.steps)
+    scale = np.maximum(1.0, np.abs(one.q))
+    assert np.max(np.abs(pk.q - one.q) / scale) < 1e-13  # measured 4e-14 (on r = 1000)
+    assert np.max(np.abs(pk.p - one.p)) < 1e-13  # measured 8e-15
+
+
+def test_counts_equal_or_one_relocation_step_apart(both_loops):
+    pk, one, s = both_loops
+    # fixed point: S gradients an iteration, no Hessian; plus one gradient for the
+    # locator's Newton rate per re-taken step that did not end the location
+    for r in (pk, one):
+        assert np.all(r.hessian_evaluations == 0)
+        rate = r.gradient_evaluations - s * r.newton_iterations
+        assert np.all((rate >= 1) & (rate <= 6)), np.unique(rate)
+    d_rate = (one.gradient_evaluations - s * one.newton_iterations) - (
+        pk.gradient_evaluations - s * pk.newton_iterations
+    )
+    d_iter = one.newton_iterations - pk.newton_iterations
+    differ = np.nonzero((d_rate != 0) | (d_iter != 0))[0]
+    assert len(differ) <= 2, differ  # measured: 1 ray of 64 (AVX2, 4 lanes)
+    for i in differ:
+        # one re-taken step more (or fewer), which costs at least one iteration
+        assert abs(d_rate[i]) == 1 and np.sign(d_iter[i]) == d_rate[i] and 1 <= abs(d_iter[i]) <= 30, (
+            i,
+            d_rate[i],
+            d_iter[i],
+        )
+    same = np.setdiff1d(np.arange(64), differ)
+    np.testing.assert_array_equal(pk.evaluations[same], one.evaluations[same])
