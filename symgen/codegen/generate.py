@@ -88,7 +88,13 @@ def source(ham: Hamiltonian, routine_src: dict[int, str], mode="symbolic", hessi
     return "\n".join(chunks)
 
 
-def generate(ham: Hamiltonian, parts=(0,), mode="symbolic", hessian=True, events=()) -> Generated:
+def generate(
+    ham: Hamiltonian,
+    parts: tuple[int, ...] | str = (0,),
+    mode: str = "symbolic",
+    hessian: bool = True,
+    events: tuple[sp.Expr, ...] = (),
+) -> Generated:
     """Run every stage for the given parts of H. ``parts`` may also be a scheme name
     (its parts are used). Returns the :class:`Generated` artifact."""
     if isinstance(parts, str):

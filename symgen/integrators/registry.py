@@ -266,7 +266,7 @@ def get(name) -> Scheme:
         raise InputError(f"unknown scheme {name!r}; available: {', '.join(REGISTRY)}") from None
 
 
-def schemes():
+def schemes() -> list[dict]:
     """One dict per scheme: name, order, stages, implicit, symplectic, cost formula."""
     return [
         dict(

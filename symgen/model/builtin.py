@@ -9,7 +9,7 @@ from symgen.errors import InputError
 from symgen.model.hamiltonian import Hamiltonian
 
 
-def harmonic(dim=1, omega=1.0):
+def harmonic(dim: int = 1, omega: float = 1.0) -> Hamiltonian:
     q = sp.symbols(f"q0:{dim}")
     p = sp.symbols(f"p0:{dim}")
     w = sp.Symbol("omega")
@@ -17,29 +17,29 @@ def harmonic(dim=1, omega=1.0):
     return Hamiltonian(H, q, p, params={w: omega}, name="harmonic")
 
 
-def kepler(mu=1.0):
+def kepler(mu: float = 1.0) -> Hamiltonian:
     x, y, px, py, m = sp.symbols("x y px py mu")
     return Hamiltonian((px**2 + py**2) / 2 - m / sp.sqrt(x**2 + y**2), [x, y], [px, py], params={m: mu}, name="kepler")
 
 
-def pendulum():
+def pendulum() -> Hamiltonian:
     q, p = sp.symbols("q p")
     return Hamiltonian(p**2 / 2 - sp.cos(q), [q], [p], name="pendulum")
 
 
-def henon_heiles(lam=1.0):
+def henon_heiles(lam: float = 1.0) -> Hamiltonian:
     x, y, px, py, l = sp.symbols("x y px py lam")
     H = (px**2 + py**2) / 2 + (x**2 + y**2) / 2 + l * (x**2 * y - y**3 / 3)
     return Hamiltonian(H, [x, y], [px, py], params={l: lam}, name="henon_heiles")
 
 
-def nonseparable_product():
+def nonseparable_product() -> Hamiltonian:
     """H = (q^2 + 1)(p^2 + 1)/2: non-separable, integrable (H is conserved)."""
     q, p = sp.symbols("q p")
     return Hamiltonian((q**2 + 1) * (p**2 + 1) / 2, [q], [p], name="nonseparable_product")
 
 
-def optical(dim=2):
+def optical(dim: int = 2) -> Hamiltonian:
     """H = 1/2 n(q) |p|^2 with a non-constant n: neither part of any split is
     exactly solvable, the test case for the orders of the splitting schemes."""
     q = sp.symbols(f"x0:{dim}")
@@ -48,7 +48,7 @@ def optical(dim=2):
     return Hamiltonian(n * sum(pi**2 for pi in p) / 2, q, p, name="optical")
 
 
-def schwarzschild(rg=1.0, form="paper"):
+def schwarzschild(rg: float = 1.0, form: str = "paper") -> Hamiltonian:
     """Paper eq. 11: Schwarzschild in Kerr-Schild coordinates, q = (x, y, z, t).
     H = 1/2 g^{mu nu} p_mu p_nu; light rays have H = 0. form "paper": eq. 11 as
     printed; "compact": the same function written as
@@ -73,7 +73,7 @@ def schwarzschild(rg=1.0, form="paper"):
     return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={r_g: rg}, name="schwarzschild")
 
 
-def mirage(a=0.85, b=0.3, c=0.03):
+def mirage(a: float = 0.85, b: float = 0.3, c: float = 0.03) -> Hamiltonian:
     """Paper eq. 12-13: H = 1/2 n(x,y,z) |p|^2, n = a - b z^3 + c cos(3 pi x).
     b is the temperature term: the larger b, the stronger the mirage."""
     x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")
@@ -84,7 +84,7 @@ def mirage(a=0.85, b=0.3, c=0.03):
     )
 
 
-def fisheye(radius=1.0):
+def fisheye(radius: float = 1.0) -> Hamiltonian:
     """Maxwell's fish-eye lens n(r) = 1/(1 + r^2/R^2): H = |p|^2 / (2 n^2).
     Every ray is a circle."""
     x, y, z, px, py, pz = sp.symbols("x y z p_x p_y p_z")

@@ -3,6 +3,7 @@ structure analysis that decides what code has to be generated."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -81,7 +82,15 @@ class Hamiltonian:
              (s2, s4, s4-9, s2-sym, s4-sym); default: see `default_split`.
     """
 
-    def __init__(self, expr, q, p, params=None, split=None, name="H"):
+    def __init__(
+        self,
+        expr: sp.Expr | float,
+        q: Sequence[sp.Symbol],
+        p: Sequence[sp.Symbol],
+        params: Mapping[sp.Symbol | str, float] | None = None,
+        split: Sequence[sp.Expr] | None = None,
+        name: str = "H",
+    ) -> None:
         if isinstance(expr, (int, float)):
             expr = sp.sympify(expr)
         if not isinstance(expr, sp.Basic) or not isinstance(expr, sp.Expr):
@@ -193,7 +202,7 @@ class Hamiltonian:
             return Structure(False, cyclic, None, None)
         return Structure(True, cyclic, sp.Add(*t_part), sp.Add(*v_part))
 
-    def parts(self):
+    def parts(self) -> tuple[sp.Expr, sp.Expr]:
         """(HA, HB) used by the splitting schemes.
 
         Default split: if H = T(p) + V(q), HA = T and HB = V (then s2 is
@@ -217,16 +226,16 @@ class Hamiltonian:
             return (sp.Add(*ha), sp.Add(*hb))
         return (self.expr / 2, self.expr / 2)
 
-    def with_params_folded(self):
+    def with_params_folded(self) -> Hamiltonian:
         """The same H with its parameters replaced by their values (constants in C)."""
         sub = {s: sp.Float(v, 17) for s, v in self.params.items()}
         split = None if self.split is None else [e.xreplace(sub) for e in self.split]
         return Hamiltonian(self.expr.xreplace(sub), self.q, self.p, split=split, name=self.name)
 
-    def param_symbols(self):
+    def param_symbols(self) -> tuple[sp.Symbol, ...]:
         return tuple(self.params)
 
-    def param_vector(self, overrides=None):
+    def param_vector(self, overrides: Mapping[sp.Symbol | str, float] | None = None) -> list[float]:
         """Parameter values in declaration order, with overrides by Symbol or name."""
         vals = dict(self.params)
         if overrides is not None and not isinstance(overrides, dict):

@@ -43,10 +43,16 @@ import pickle
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from symgen.errors import InputError
+
+if TYPE_CHECKING:
+    from symgen.render.image import RenderImage
+    from symgen.tracing.scenes import Scene
 
 __all__ = [
     "render_distributed",
@@ -75,11 +81,11 @@ class SceneRecipe:
     name (symgen.scenes.BUILTIN) with keyword arguments, or the path of a .toml
     scene file (which every worker must be able to read)."""
 
-    def __init__(self, name, **kwargs):
+    def __init__(self, name: str, **kwargs: Any) -> None:
         self.name = str(name)
         self.kwargs = kwargs
 
-    def build(self):
+    def build(self) -> Scene:
         from symgen.tracing import scenes
 
         if self.name in scenes.BUILTIN:
@@ -429,7 +435,12 @@ def render_distributed(
     )
 
 
-def render_many(scenes, client=None, progress=None, **render_kwargs):
+def render_many(
+    scenes: Sequence[Scene | SceneRecipe],
+    client: Any = None,
+    progress: Callable[[int, int], None] | None = None,
+    **render_kwargs: Any,
+) -> list[RenderImage]:
     """Render every scene (frames of an animation, values of a parameter sweep):
     a list of RenderImage in the order given. With a Dask client (or scheduler
     address) each frame is one task, rendered on a worker by symgen.render with

@@ -106,7 +106,15 @@ class RenderImage:
 
     @classmethod
     def from_flat(
-        cls, height: int, width: int, rgb, status, exit, energy_error, evaluations, meta: dict | None = None
+        cls,
+        height: int,
+        width: int,
+        rgb: np.ndarray,
+        status: np.ndarray,
+        exit: np.ndarray,
+        energy_error: np.ndarray,
+        evaluations: np.ndarray,
+        meta: dict | None = None,
     ) -> RenderImage:
         """Build from per-pixel arrays in row-major order (``(H*W, 3)`` / ``(H*W,)``)."""
         n = height * width

@@ -2,24 +2,32 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
 from symgen.render.distributed import render_distributed
 from symgen.render.tiles import render_local
 
+if TYPE_CHECKING:
+    from symgen.render.distributed import SceneRecipe
+    from symgen.render.image import RenderImage
+    from symgen.tracing.scenes import Scene
+
 
 def render(
-    scene,
-    scheme=None,
-    mode="symbolic",
-    supersample=1,
-    threads=None,
-    progress=None,
-    tile_rows=None,
-    dt=None,
-    max_steps=None,
-    client=None,
-    solver="auto",
-    newton_tol=None,
-):
+    scene: Scene | SceneRecipe,
+    scheme: str | None = None,
+    mode: str = "symbolic",
+    supersample: int = 1,
+    threads: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    tile_rows: int | None = None,
+    dt: float | None = None,
+    max_steps: int | None = None,
+    client: Any = None,
+    solver: str = "auto",
+    newton_tol: float | None = None,
+) -> RenderImage:
     """Render scene's camera view. Returns a RenderImage with per-pixel rgb,
     status, exit (where the centre sample ended), energy_error and evaluations
     (summed over a pixel's samples). tile_rows: rows per kernel call (bounds

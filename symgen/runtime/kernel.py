@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import cffi
 import numpy as np
+from numpy.typing import ArrayLike
 
 from symgen.build import cache as build
-from symgen.codegen.generate import generate
+from symgen.codegen.generate import Generated, generate
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
 from symgen.outcomes import status_names
@@ -16,6 +19,13 @@ from symgen.runtime import threads as threads_mod
 from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
 from symgen.runtime.result import Result
 from symgen.runtime.threads import _run_cancellable
+
+if TYPE_CHECKING:
+    import sympy as sp
+
+    from symgen.model.hamiltonian import Hamiltonian
+
+Params = Mapping[object, float]  # parameter values, by Symbol or by name
 
 log = logging.getLogger("symgen")
 
@@ -55,7 +65,15 @@ def _buf(a):
 class Kernel:
     """A Hamiltonian compiled with one scheme in one mode."""
 
-    def __init__(self, ham, scheme="gl4", mode="symbolic", events=None, hessian=True, generated=None):
+    def __init__(
+        self,
+        ham: Hamiltonian,
+        scheme: str = "gl4",
+        mode: str = "symbolic",
+        events: Sequence[sp.Expr] | None = None,
+        hessian: bool = True,
+        generated: Generated | None = None,
+    ) -> None:
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
         if self.scheme.requires_separable:
@@ -108,19 +126,19 @@ class Kernel:
     # --- public ------------------------------------------------------------------
     def integrate(
         self,
-        q0,
-        p0,
-        dt,
-        steps,
-        params=None,
-        save_every=None,
-        newton_tol=1e-14,
-        newton_maxiter=50,
-        newton_fixed=None,
-        threads=None,
-        solver="newton",
-        guess=True,
-    ):
+        q0: ArrayLike,
+        p0: ArrayLike,
+        dt: float,
+        steps: int,
+        params: Params | None = None,
+        save_every: int | None = None,
+        newton_tol: float = 1e-14,
+        newton_maxiter: int = 50,
+        newton_fixed: int | None = None,
+        threads: int | None = None,
+        solver: str = "newton",
+        guess: bool = True,
+    ) -> Result:
         """Integrate every trajectory for `steps` steps of size dt. solver:
         "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only). guess:
         start Gauss-Legendre's iteration from the previous step's collocation
@@ -181,7 +199,7 @@ class Kernel:
             res.q_traj, res.p_traj = one(tq), one(tp)
         return res
 
-    def energy(self, q, p, params=None):
+    def energy(self, q: ArrayLike, p: ArrayLike, params: Params | None = None) -> np.ndarray | float:
         """H at the given states: shape (N,) for (N, d) input, a float for (d,)."""
         qa, single = as_states(q, "q", self.dim)
         pa, _ = as_states(p, "p", self.dim)
@@ -191,7 +209,9 @@ class Kernel:
         self._lib.sg_energy(qa.shape[0], _buf(qa), _buf(pa), _buf(self._params(params)), _buf(out))
         return float(out[0]) if single else out
 
-    def derivatives(self, q, p, params=None, part=0, hessian=True):
+    def derivatives(
+        self, q: ArrayLike, p: ArrayLike, params: Params | None = None, part: int = 0, hessian: bool = True
+    ) -> tuple[np.ndarray, ...]:
         """Gradient (dq, dp) and, with hessian, (Hqq, Hqp, Hpp) at states (N, d),
         evaluated by the compiled code (part 0 = H, 1 = HA, 2 = HB)."""
         if part not in self.scheme.parts:
@@ -208,21 +228,21 @@ class Kernel:
 
     def trace(
         self,
-        q0,
-        p0,
-        dt,
-        max_steps,
-        params=None,
-        newton_tol=1e-14,
-        newton_maxiter=50,
-        newton_fixed=None,
-        threads=None,
-        progress=None,
-        solver="newton",
-        packets=None,
-        guess=True,
-        static_chunk=0,
-    ):
+        q0: ArrayLike,
+        p0: ArrayLike,
+        dt: float,
+        max_steps: int,
+        params: Params | None = None,
+        newton_tol: float = 1e-14,
+        newton_maxiter: int = 50,
+        newton_fixed: int | None = None,
+        threads: int | None = None,
+        progress: Callable[[int, int], None] | None = None,
+        solver: str = "newton",
+        packets: bool | None = None,
+        guess: bool = True,
+        static_chunk: int = 0,
+    ) -> Result:
         """Integrate each ray until it meets an object (an event of compile(...,
         events=...)), at most max_steps steps. Returns a Result whose `event` is
         the index of the object met (-1 if none) and status "event" for those.
@@ -294,7 +314,7 @@ class Kernel:
         )
 
     @property
-    def openmp(self):
+    def openmp(self) -> bool:
         return bool(self._lib.sg_openmp())
 
     def __repr__(self):
@@ -313,7 +333,14 @@ def _check_separable(ham, name):
         )
 
 
-def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_params=False):
+def compile(
+    ham: Hamiltonian | Generated,
+    scheme: str = "gl4",
+    mode: str = "symbolic",
+    events: Sequence[sp.Expr] | None = None,
+    hessian: bool = True,
+    fold_params: bool = False,
+) -> Kernel:
     """Generate, compile (or fetch from the cache) and load a kernel. events: sympy
     expressions of the objects a ray can meet (see Kernel.trace). hessian=False
     skips the Hessian code (fixed-point iteration and explicit schemes only).
@@ -322,7 +349,6 @@ def compile(ham, scheme="gl4", mode="symbolic", events=None, hessian=True, fold_
 
     ``ham`` may also be the artifact of ``symgen.generate``: the kernel is then
     built from exactly that source (its mode, Hessians and objects)."""
-    from symgen.codegen.generate import Generated
     from symgen.model.hamiltonian import Hamiltonian
 
     if isinstance(ham, Generated):

@@ -26,5 +26,5 @@ class Result:
     info: dict = field(default_factory=dict)
 
     @property
-    def ok(self):
+    def ok(self) -> np.ndarray:
         return np.asarray(self.status) == "ok"

@@ -41,14 +41,21 @@ import csv
 import json
 import math
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from symgen.integrators.registry import REGISTRY
 from symgen.runtime.kernel import compile as compile_kernel
 from symgen.tracing.trace import trace
+
+if TYPE_CHECKING:
+    from symgen.model.hamiltonian import Hamiltonian
+    from symgen.tracing.scenes import Scene
 
 # The paper's section 4.3, in its own units (None: the paper gives no formula).
 PAPER_COST = {
@@ -100,13 +107,13 @@ class CostReport:
     fixed: tuple
     skipped: dict = field(default_factory=dict)  # scheme -> why it was not run
 
-    def text(self):
+    def text(self) -> str:
         return format_report(self)
 
     def __str__(self):
         return self.text()
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         c = self.case
         return {
             "case": {
@@ -127,7 +134,7 @@ class CostReport:
             "skipped": self.skipped,
         }
 
-    def save(self, path):
+    def save(self, path: str | Path) -> None:
         """Write CSV (one row per scheme and mode) or JSON, by the file's suffix."""
         path = Path(path)
         if path.suffix.lower() == ".json":
@@ -439,21 +446,21 @@ def _measure(case, scheme, mode, kernel, fixed, newton_tol, repeats, threads, re
 
 
 def cost_report(
-    target,
-    q0=None,
-    p0=None,
-    dt=None,
-    steps=None,
-    schemes=None,
-    modes=("symbolic",),
-    params=None,
-    fixed=(1, 2, 3, 4),
-    newton_tol=1e-14,
-    repeats=5,
-    threads=1,
-    strict=False,
-    log=None,
-):
+    target: Hamiltonian | Scene | str,
+    q0: ArrayLike | None = None,
+    p0: ArrayLike | None = None,
+    dt: float | None = None,
+    steps: int | None = None,
+    schemes: Sequence[str] | None = None,
+    modes: Sequence[str] = ("symbolic",),
+    params: Mapping[object, float] | None = None,
+    fixed: Sequence[int] = (1, 2, 3, 4),
+    newton_tol: float = 1e-14,
+    repeats: int = 5,
+    threads: int = 1,
+    strict: bool = False,
+    log: Callable[[str], None] | None = None,
+) -> CostReport:
     """The cost counter report for a Hamiltonian (with q0, p0 of shape (d,) or
     (N, d)), a Scene, a built-in scene or model name, or a .toml scene file.
     Returns a CostReport (.rows, .mismatches, .text(), .save(path)). With

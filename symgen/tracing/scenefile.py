@@ -9,6 +9,7 @@ import operator
 from pathlib import Path
 
 import sympy as sp
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10: the same parser as the tomli package (a dependency there)

@@ -5,7 +5,7 @@ and mirage (eq. 12-13), and Maxwell's fish-eye lens."""
 from __future__ import annotations
 
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +19,9 @@ from symgen.outcomes import FAILED
 from symgen.tracing.camera import Camera
 from symgen.tracing.shading import checker
 from symgen.tracing.sky import sky_from_spec
+
+#: what an object shows: colours (N, 3) for the rays that end on it
+Shader = Callable[["Scene", np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass
@@ -97,13 +100,14 @@ class Scene:
         except (ValueError, TypeError, OSError) as e:  # InputError is a ValueError: kept as is
             raise e if isinstance(e, InputError) else InputError(f"sky: {e}") from e
 
-    def integration(self, scheme=None):
+    def integration(self, scheme: str | None = None) -> tuple[str, float, float]:
         """(scheme, dt, newton_tol) for tracing with `scheme` (None: the scene's own)."""
         if scheme is None or scheme == self.scheme:
             return self.scheme, self.dt, self.newton_tol
         return scheme, self.dt_by_scheme.get(scheme, self.dt), 1e-14
 
-    def with_camera(self, camera):
+    def with_camera(self, camera: Camera) -> Scene:
+        """The same scene seen by another camera."""
         return _replace(self, camera=camera)
 
 
@@ -128,7 +132,7 @@ def _replace(scene, **kw):
     return dataclasses.replace(scene, **kw)
 
 
-def time_transformed(ham, g, name=None):
+def time_transformed(ham: Hamiltonian, g: sp.Expr, name: str | None = None) -> Hamiltonian:
     """Poincare time transformation K = g(q) (H - E) with E = 0 (light rays):
     on H = 0 the flow of K is the flow of H with dlambda = g ds, and a
     symplectic scheme applied to K stays symplectic, so g chooses the local
@@ -139,19 +143,19 @@ def time_transformed(ham, g, name=None):
 
 
 # --- shading -----------------------------------------------------------------
-def shade_sky(scene, positions, directions):
+def shade_sky(scene: Scene, positions: np.ndarray, directions: np.ndarray) -> np.ndarray:
     d = positions if scene.sky_lookup == "position" else directions
     return scene.sky(d)
 
 
-def shade_checker(size):
+def shade_checker(size: float) -> Shader:
     def shade(scene, positions, directions):
         return checker(positions, size=size)
 
     return shade
 
 
-def shade_globe(centre, cells=12):
+def shade_globe(centre: Sequence[float], cells: int = 12) -> Shader:
     """A latitude-longitude checker on a ball around centre, so that one can see
     which part of the ball each pixel shows."""
     c = np.asarray(centre, dtype=float)
@@ -213,7 +217,14 @@ def _null_start_quadratic(full, time_index, orientation):
     return start
 
 
-def schwarzschild(rg=1.0, camera=None, sky_radius=1000.0, sky=None, dt=None, max_steps=4000):
+def schwarzschild(
+    rg: float = 1.0,
+    camera: Camera | None = None,
+    sky_radius: float = 1000.0,
+    sky: str | None = None,
+    dt: float | None = None,
+    max_steps: int = 4000,
+) -> Scene:
     """The paper's black hole, eq. 11, in Kerr-Schild coordinates.
 
     Rays are traced into the past from the camera. Eq. 11 is the Kerr-Schild
@@ -298,16 +309,16 @@ def _optical_start(ham):
 
 
 def mirage(
-    camera=None,
-    ground=-0.3,
-    temperature=0.3,
-    ripple=0.03,
-    sky_radius=30.0,
-    sky_height=1.0,
-    sky=None,
-    dt=None,
-    max_steps=20000,
-):
+    camera: Camera | None = None,
+    ground: float = -0.3,
+    temperature: float = 0.3,
+    ripple: float = 0.03,
+    sky_radius: float = 30.0,
+    sky_height: float = 1.0,
+    sky: str | None = None,
+    dt: float | None = None,
+    max_steps: int = 20000,
+) -> Scene:
     """The paper's mirage on a hot stone pavement, eq. 12-13: camera at the
     origin, the checkered pavement at z = ground < 0, n = 0.85 - b z^3 +
     c cos(3 pi x) with b = temperature, c = ripple. Rays slightly below the horizon turn
@@ -357,7 +368,15 @@ def mirage(
 
 
 # --- Maxwell's fish-eye ----------------------------------------------------------
-def fisheye(camera=None, radius=1.0, ball=0.15, sky_radius=6.0, sky=None, dt=None, max_steps=20000):
+def fisheye(
+    camera: Camera | None = None,
+    radius: float = 1.0,
+    ball: float = 0.15,
+    sky_radius: float = 6.0,
+    sky: str | None = None,
+    dt: float | None = None,
+    max_steps: int = 20000,
+) -> Scene:
     """Maxwell's fish-eye lens n = 1/(1 + r^2/R^2): every ray is a circle, and
     all rays from a point x0 meet again at its conjugate -R^2 x0/|x0|^2. A
     checkered ball sits at the conjugate of the camera, so every ray ends on

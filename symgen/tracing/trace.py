@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
+from numpy.typing import ArrayLike
 
 from symgen.errors import InputError
 from symgen.integrators.registry import get as get_scheme
 from symgen.runtime.kernel import Kernel
+
+if TYPE_CHECKING:
+    from symgen.tracing.scenes import Scene
 
 _kernels = {}
 
@@ -111,19 +117,19 @@ def _as_rays(a, name):
 
 
 def trace(
-    scene,
-    origins,
-    directions,
-    scheme=None,
-    mode="symbolic",
-    dt=None,
-    max_steps=None,
-    threads=None,
-    progress=None,
-    newton_tol=None,
-    newton_maxiter=50,
-    solver="auto",
-):
+    scene: Scene,
+    origins: ArrayLike,
+    directions: ArrayLike,
+    scheme: str | None = None,
+    mode: str = "symbolic",
+    dt: float | None = None,
+    max_steps: int | None = None,
+    threads: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    newton_tol: float | None = None,
+    newton_maxiter: int = 50,
+    solver: str = "auto",
+) -> Rays:
     """Trace rays from origins (N, 3) along directions (N, 3) (normalised here).
     scheme, dt, newton_tol: None takes the scene's (Scene.integration).
     solver "auto": fixed-point iteration for the Gauss-Legendre schemes (about 3x
