@@ -1,4 +1,4 @@
-"""Measurements behind the README's "Fast kernels" section, on the paper's black
+"""Measurements behind the documentation's "Kernels and step control" page, on the paper's black
 hole (eq. 11): implicit-solve iterations with and without the extrapolated
 starting guess, the steps the Poincare time transformation saves at equal
 accuracy, packets against one ray at a time, work distribution, 1 and 2 threads,

@@ -14,7 +14,7 @@ ANY_H = [s for s in ALL if not REGISTRY[s].requires_separable]
 
 # Orders measured on a separable H (every Euler substep of the splitting is then
 # an exact flow) and on H = 1/2 n(q)|p|^2, whose split parts are not exactly
-# solvable: there the paper's s2, s4, s4-9 fall to order 1 (see README).
+# solvable: there the paper's s2, s4, s4-9 fall to order 1 (docs/explanation/numerics.md).
 ORDER_SEPARABLE = {
     "euler": 1,
     "s2": 2,

@@ -1,6 +1,6 @@
 """The paper's pictures: the renders (Fig. 3, 4), the error map (Fig. 6), a cost
 map, and Fig. 2 (H along one ray, RK4 against a symplectic scheme at the same
-step). `symgen figures --out docs` regenerates the README's images."""
+step). `symgen figures --out docs` regenerates the documentation's images."""
 
 from __future__ import annotations
 
@@ -52,7 +52,7 @@ def plot_energy_along_ray(curves, path, title):
 
 
 def make_all(out="docs", size=400):
-    """Render the README's pictures into `out`; returns the files written."""
+    """Render the documentation's pictures into `out`; returns the files written."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []

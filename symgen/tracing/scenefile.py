@@ -156,7 +156,7 @@ def _number(table, key, default, where, integer=False):
 
 
 def load_scene(path):
-    """Build a Scene from a TOML file (format: README, "Scene files")."""
+    """Build a Scene from a TOML file (the format: the scene-file reference of the documentation)."""
     from symgen.tracing import scenes
     from symgen.tracing.camera import Camera
 

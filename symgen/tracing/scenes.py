@@ -234,10 +234,10 @@ def schwarzschild(
     would pile up at r -> rg; see tests/test_render.py). t is cyclic: p_t is
     fixed at 1 and t is not integrated. Steps: time transformation
     g = r^2 / (r + 3 rg): the affine step is ~ r / 3 near the hole and grows
-    like r far from it (README, "Step control": the steps it saves against a
+    like r far from it (docs: "Kernels and step control": the steps it saves against a
     constant step, and why 3). Integrator: gl8 (order 8) with dt = 0.75 and
     fixed-point iteration to 1e-9, chosen for exit directions within 1e-8 rad
-    of the exact orbit (tests/test_render.py; README, "Fast kernels"); gl6
+    of the exact orbit (tests/test_render.py; docs: "Kernels and step control"); gl6
     gets dt = 0.3, gl4 dt = 0.04."""
     if not (_finite("rg", rg) >= 0):
         raise InputError(f"rg must be finite and >= 0, got {rg}")
