@@ -94,9 +94,10 @@ def test_every_subpackage_is_installed():
         import tomllib
     except ImportError:  # Python 3.10
         import tomli as tomllib
-    conf = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
+    checkout = Path(__file__).resolve().parents[1]  # the source tree, also when symgen is installed
+    conf = tomllib.loads((checkout / "pyproject.toml").read_text())
     listed = set(conf["tool"]["setuptools"]["packages"])
-    found = {module_name(p) for p in PACKAGE.rglob("__init__.py")}
+    found = {".".join(p.parent.relative_to(checkout).parts) for p in (checkout / "symgen").rglob("__init__.py")}
     assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"
 
 
