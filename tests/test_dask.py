@@ -49,10 +49,12 @@ def reference(scene):
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    # the workers inherit $SYMGEN_CACHE_DIR (set by conftest.py): they find the client's builds
+def cluster(tmp_path_factory):
+    # the workers inherit $SYMGEN_CACHE_DIR (set by conftest.py): they find the client's builds;
+    # their scratch space is the test's own directory (removed after the run), not $TMPDIR
+    scratch = str(tmp_path_factory.mktemp("dask"))
     with (
-        dask.config.set({"distributed.scheduler.allowed-failures": 3}),
+        dask.config.set({"distributed.scheduler.allowed-failures": 3, "temporary-directory": scratch}),
         distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
     ):
         yield cluster
