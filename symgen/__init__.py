@@ -30,6 +30,7 @@ from symgen.runtime.result import Result
 from symgen.tools.cost import cost_report
 from symgen.tracing import scenes
 from symgen.tracing.camera import Camera
+from symgen.tracing.scenefile import load_scene
 from symgen.tracing.trace import trace
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "HamiltonianError",
     "InputError",
     "Kernel",
+    "load_scene",
     "Outcome",
     "Result",
     "SceneRecipe",

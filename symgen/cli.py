@@ -33,6 +33,16 @@ def _size(text):
     return w, h
 
 
+def _param(text):
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name.strip():
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--param must look like NAME=NUMBER (e.g. a=0.5), got {text!r}") from None
+
+
 class ProgressBar:
     """A one-line progress bar on stderr, redrawn at most ten times a second.
 
@@ -83,7 +93,12 @@ def load_scene_arg(name, sky=None):
     if _is_path(name):
         from symgen.tracing.scenefile import load_scene
 
-        return load_scene(name)
+        scene = load_scene(name)
+        if sky:  # the file's own sky is replaced, as for the built-in scenes
+            import dataclasses
+
+            scene = dataclasses.replace(scene, sky=sky)
+        return scene
     close = difflib.get_close_matches(name, list(scn.BUILTIN), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     raise InputError(
@@ -107,6 +122,8 @@ def cmd_render(args):
     from symgen.tracing.camera import Camera
 
     scene = load_scene_arg(args.scene, args.sky)
+    if args.param:
+        scene = scene.with_params(**dict(args.param))
     if args.size:
         c = scene.camera
         scene = scene.with_camera(Camera(c.position, c.look_at, c.up, c.fov_deg, *args.size))
@@ -130,6 +147,11 @@ def cmd_render(args):
         f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {img.meta['scheme']} ({args.mode}), "
         f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items()))
     )
+    for path, save, what in ((args.fits, img.save_fits, "FITS"), (args.npz, img.save_npz, "numpy")):
+        if path:
+            save(path)
+            names = ", ".join(list(img.maps) + ["status", "evaluations", "energy_error", "exit"])
+            print(f"{path}: per-pixel maps ({names}) and provenance, {what}")
     if args.error_map:
         img.save_error_map(args.error_map)
         print(f"{args.error_map}: energy error map")
@@ -208,8 +230,19 @@ def _main(argv):
     r.add_argument("--threads", type=int)
     r.add_argument("--dt", type=float, help="the integrator's step (default: the scene's, for its scheme)")
     r.add_argument("--newton-tol", type=float, help="tolerance of the implicit solve (default: the scene's)")
-    r.add_argument("--sky", help="equirectangular sky image (default: procedural)")
+    r.add_argument("--sky", help="equirectangular sky image (default: procedural, or the scene file's)")
+    r.add_argument(
+        "--param",
+        type=_param,
+        action="append",
+        metavar="NAME=VALUE",
+        help="set a runtime parameter of the scene (repeatable), e.g. --param a=0.5 for kerr",
+    )
     r.add_argument("-o", "--output", default="render.png")
+    r.add_argument(
+        "--fits", help="also write every per-pixel map with provenance as FITS here (pip install 'symgen[fits]')"
+    )
+    r.add_argument("--npz", help="also write every per-pixel map with provenance as numpy .npz here")
     r.add_argument("--error-map", help="also write the energy error map (paper Fig. 6) here")
     r.add_argument("--cost-map", help="also write the evaluations-per-pixel map here")
     r.add_argument("-q", "--quiet", action="store_true")

@@ -453,7 +453,7 @@ SCENEFILE_CASES = [
     ("missing-file", None, r"does not exist"),
     ("not-toml", "this is = = not toml", r"not valid TOML"),
     ("binary", b"\xff\xfe\x00garbage", r"cannot read scene file"),
-    ("no-hamiltonian", _toml(hamiltonian=None), r"missing 'hamiltonian'"),
+    ("no-hamiltonian", _toml(hamiltonian=None), r"missing table \[hamiltonian\]"),
     (
         "bad-symbol-name",
         _toml(hamiltonian='q = ["x; import os", "y", "z"]\np = ["px", "py", "pz"]\nH = "px^2"\n'),
@@ -480,19 +480,27 @@ SCENEFILE_CASES = [
         r"0 < fov_deg < 180",
     ),
     # a top-level key must come before the first table
-    ("integration-not-table", "integration = 3\n" + _toml(integration=None), r"'integration' must be dict"),
+    (
+        "integration-not-table",
+        "integration = 3\n" + _toml(integration=None),
+        r"'integration' must be a table \[integration\], got 3",
+    ),
     ("dt-negative", _toml(integration="dt = -0.5\n"), r"'dt' must be a positive number, got -0\.5"),
     ("dt-text", _toml(integration='dt = "fast"\n'), r"'dt' must be a positive number, got 'fast'"),
     ("max_steps-float", _toml(integration="max_steps = 2.5\n"), r"'max_steps' must be a positive integer"),
-    ("bad-start", _toml(integration='start = "teleport"\n'), r"start must be 'optical' or 'null'"),
+    (
+        "bad-start",
+        _toml(integration='start = "teleport"\n'),
+        r"'start' must be one of 'optical', 'null', got 'teleport'",
+    ),
     ("unknown-scheme", _toml(integration='scheme = "gl5"\n'), r"unknown scheme 'gl5'; available: euler"),
-    ("scheme-not-text", _toml(integration="scheme = 4\n"), r"'scheme' must be str"),
+    ("scheme-not-text", _toml(integration="scheme = 4\n"), r"'scheme' must be a string, got 4"),
     ("newton_tol-zero", _toml(integration="newton_tol = 0\n"), r"'newton_tol' must be a positive number, got 0"),
     ("object-not-table", "objects = [1, 2]\n" + _toml(objects=None), r"must be a table with 'name' and 'g'"),
     (
         "bad-shade",
         _toml(objects='name = "sky"\ng = "1"\nshade = "glitter"\n'),
-        r"shade must be 'sky', 'checker' or 'black'",
+        r"'shade' must be one of 'black', 'sky', 'checker', got 'glitter'",
     ),
     (
         "checker_size-zero",

@@ -70,7 +70,9 @@ def check_supported(expr, what="H"):
     bad = set()
     for f in expr.atoms(sp.Function):
         name = type(f).__name__
-        if name not in SUPPORTED_FUNCTIONS:
+        if getattr(type(f), "symgen_implicit", False):  # symgen.model.implicit: printed explicitly
+            check_supported(type(f).explicit_form(*f.args), what)
+        elif name not in SUPPORTED_FUNCTIONS:
             bad.add(name)
     for node in sp.preorder_traversal(expr):
         if isinstance(node, (sp.Derivative, sp.Integral, sp.Sum, sp.Product, sp.Subs)):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sympy as sp
 
+from symgen.model.implicit import implicit_applications
+
 
 def _clean(expr):
     # d/dx Abs(x) = sign(x) and d/dx sign(x) = 2 DiracDelta(x): the delta is zero
@@ -13,9 +15,43 @@ def _clean(expr):
     return expr
 
 
+def diff(expr, s):
+    """d expr / d s. Functions marked ``symgen_implicit`` (symgen.model.implicit)
+    go through the chain rule in factored form, dH/ds|_f + dH/df df/ds, so that
+    dH/df is one common subexpression of all components (sympy's own diff
+    spreads df/ds over every term where f occurs)."""
+    return _Chain(expr).diff(s)
+
+
+class _Chain:
+    """expr with its implicit functions as symbols f_k; dH/df_k once for all variables."""
+
+    def __init__(self, expr):
+        self.expr = expr
+        self.apps = implicit_applications(expr)
+        self.dummies = [sp.Dummy(f"f{k}", real=True) for k in range(len(self.apps))]
+        self.to_dummy = dict(zip(self.apps, self.dummies))
+        self.back = dict(zip(self.dummies, self.apps))
+        self.e = expr.xreplace(self.to_dummy) if self.apps else expr
+        self._dedf = {}
+
+    def diff(self, s):
+        if not self.apps:
+            return _clean(sp.diff(self.expr, s))
+        out = sp.diff(self.e, s)
+        for f, d in zip(self.apps, self.dummies):
+            df = sp.diff(f, s)
+            if df != 0:
+                if d not in self._dedf:
+                    self._dedf[d] = sp.diff(self.e, d)
+                out = out + self._dedf[d] * df.xreplace(self.to_dummy)
+        return _clean(out.xreplace(self.back))
+
+
 def gradient(expr, q, p):
     """(dH/dq, dH/dp) as lists of sympy expressions."""
-    return ([_clean(sp.diff(expr, s)) for s in q], [_clean(sp.diff(expr, s)) for s in p])
+    c = _Chain(expr)
+    return ([c.diff(s) for s in q], [c.diff(s) for s in p])
 
 
 def hessian_blocks(expr, q, p):
@@ -27,9 +63,10 @@ def hessian_blocks(expr, q, p):
     d = len(q)
     hqq = [[None] * d for _ in range(d)]
     hpp = [[None] * d for _ in range(d)]
+    cq, cp = [_Chain(e) for e in dq], [_Chain(e) for e in dp]
     for i in range(d):
         for j in range(i, d):
-            hqq[i][j] = hqq[j][i] = _clean(sp.diff(dq[i], q[j]))
-            hpp[i][j] = hpp[j][i] = _clean(sp.diff(dp[i], p[j]))
-    hqp = [[_clean(sp.diff(dq[i], p[j])) for j in range(d)] for i in range(d)]
+            hqq[i][j] = hqq[j][i] = cq[i].diff(q[j])
+            hpp[i][j] = hpp[j][i] = cp[i].diff(p[j])
+    hqp = [[cq[i].diff(p[j]) for j in range(d)] for i in range(d)]
     return hqq, hqp, hpp

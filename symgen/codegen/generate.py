@@ -61,10 +61,11 @@ def routines(ham: Hamiltonian, exprs: dict[int, sp.Expr], mode="symbolic", hessi
     for tag, e in exprs.items():
         if mode == "symbolic":
             src, fl = cprint.part_functions(e, q, p, tag, hessian=hessian)
-        else:
+        else:  # dual numbers take plain expressions: implicit functions written out
             from symgen.codegen import autodiff
+            from symgen.model.implicit import explicit
 
-            src, fl = autodiff.part_functions(e, q, p, tag, hessian=hessian, full=autodiff.full_layout(ham))
+            src, fl = autodiff.part_functions(explicit(e), q, p, tag, hessian=hessian, full=autodiff.full_layout(ham))
         note = f", Hessian {fl['hess']}" if hessian else ""
         if mode == "autodiff":
             note += f" (dual numbers, SG_NV = {2 * ham.dim})"

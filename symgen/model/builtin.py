@@ -7,6 +7,7 @@ import sympy as sp
 
 from symgen.errors import InputError
 from symgen.model.hamiltonian import Hamiltonian
+from symgen.model.implicit import KerrSchildR
 
 
 def harmonic(dim: int = 1, omega: float = 1.0) -> Hamiltonian:
@@ -73,6 +74,27 @@ def schwarzschild(rg: float = 1.0, form: str = "paper") -> Hamiltonian:
     return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={r_g: rg}, name="schwarzschild")
 
 
+def kerr_schild(M: float = 1.0, a: float = 0.9) -> Hamiltonian:
+    """Kerr in Cartesian Kerr-Schild coordinates, q = (x, y, z, t), outgoing form
+    (regular on the past horizon, like eq. 11; at a = 0 it is eq. 11 with
+    r_g = 2M), spin along +z: the hole turns counter-clockwise seen from +z.
+
+    H = 1/2 g^{mu nu} p_mu p_nu with g^{mu nu} = eta^{mu nu} - f l^mu l^nu,
+    f = 2 M r^3 / (r^4 + a^2 z^2), l^mu = ((r x - a y)/(r^2 + a^2),
+    (r y + a x)/(r^2 + a^2), z/r, 1), and r the Kerr-Schild radius
+    (`symgen.model.implicit.KerrSchildR`, its derivatives by implicit
+    differentiation). Written as
+    1/2 (|p|^2 - p_t^2) - M r / (r^4 + a^2 z^2) (r l.p)^2, whose r l.p has
+    no division by r."""
+    x, y, z, t = sp.symbols("x y z t")
+    px, py, pz, pt = sp.symbols("p_x p_y p_z p_t")
+    m, s = sp.symbols("M a")
+    r = KerrSchildR(x, y, z, s)
+    r_lp = r * pt + r * (r * (x * px + y * py) + s * (x * py - y * px)) / (r**2 + s**2) + z * pz
+    H = (px**2 + py**2 + pz**2 - pt**2) / 2 - m * r / (r**4 + s**2 * z**2) * r_lp**2
+    return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={m: M, s: a}, name="kerr_schild")
+
+
 def mirage(a: float = 0.85, b: float = 0.3, c: float = 0.03) -> Hamiltonian:
     """Paper eq. 12-13: H = 1/2 n(x,y,z) |p|^2, n = a - b z^3 + c cos(3 pi x).
     b is the temperature term: the larger b, the stronger the mirage."""
@@ -95,5 +117,16 @@ def fisheye(radius: float = 1.0) -> Hamiltonian:
 
 BUILTIN = {
     f.__name__: f
-    for f in (harmonic, kepler, pendulum, henon_heiles, nonseparable_product, optical, schwarzschild, mirage, fisheye)
+    for f in (
+        harmonic,
+        kepler,
+        pendulum,
+        henon_heiles,
+        nonseparable_product,
+        optical,
+        schwarzschild,
+        kerr_schild,
+        mirage,
+        fisheye,
+    )
 }

@@ -390,19 +390,16 @@ def render_distributed(
         client.submit(_tile_task, payload, token, r0, r1, opts, key=f"symgen-tile-{job}-{r0}"): (r0, r1)
         for r0, r1 in bands
     }
-    rgb = np.zeros((h, w, 3))
-    status = np.empty((h, w), dtype=object)  # shared str objects: 8 bytes a pixel
-    exit_ = np.zeros((h, w, 3))
-    energy = np.zeros((h, w))
-    evals = np.zeros((h, w), dtype=np.int64)
+    from symgen.render.assemble import Assembler, provenance
+
+    image = Assembler(h, w)
     total, done = h * w * s2, 0
     tile_seconds, pids = [], set()
     try:
         for fut in distributed.as_completed(list(futures)):
             r0, r1 = futures[fut]
             out = fut.result()
-            rgb[r0:r1], status[r0:r1], exit_[r0:r1] = out["rgb"], out["status"], out["exit"]
-            energy[r0:r1], evals[r0:r1] = out["energy_error"], out["evaluations"]
+            image.put(r0, r1, out)
             tile_seconds.append((r0, r1, out["seconds"], out["pid"]))
             pids.add(out["pid"])
             fut.release()
@@ -414,8 +411,6 @@ def render_distributed(
         raise
     finally:
         payload.release()
-    from symgen.render.image import RenderImage
-
     meta = {
         "scene": scene.name,
         "scheme": scene.integration(scheme)[0],
@@ -429,10 +424,9 @@ def render_distributed(
         "tile_rows": tile_rows,
         "worker_processes": len(pids),
         "tile_seconds": sorted(tile_seconds),
+        "provenance": provenance(scene, scheme, mode, dt, max_steps, newton_tol),
     }
-    return RenderImage(
-        rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy, evaluations=evals, meta=meta
-    )
+    return image.image(meta)
 
 
 def render_many(

@@ -66,7 +66,9 @@ class RenderImage:
     * ``exit``         (H, W, 3) float64, spatial position where the ray ended
     * ``energy_error`` (H, W) float64, |H_end - H_start| along the ray
     * ``evaluations``  (H, W) int64, Hamiltonian evaluations spent on the pixel
-    * ``meta``         dict: scene, scheme, timings, ...
+    * ``meta``         dict: scene, scheme, timings, ``provenance`` (what made the image)
+    * ``maps``         dict name -> (H, W) float64: the scene's own per-pixel maps (a disk's
+                       "intensity", "redshift", "hit_radius"; NaN where a ray did not hit it)
     """
 
     rgb: np.ndarray
@@ -75,6 +77,7 @@ class RenderImage:
     energy_error: np.ndarray
     evaluations: np.ndarray
     meta: dict = field(default_factory=dict)
+    maps: dict = field(default_factory=dict)
 
     def __post_init__(self):
         rgb = np.asarray(self.rgb)
@@ -86,6 +89,9 @@ class RenderImage:
         self.exit = _as_array("exit", self.exit, (h, w, 3), np.float64)
         self.energy_error = _as_array("energy_error", self.energy_error, (h, w), np.float64)
         self.evaluations = _as_array("evaluations", self.evaluations, (h, w), np.int64)
+        if not isinstance(self.maps, dict):
+            raise ValueError(f"RenderImage.maps must be a dict, got {type(self.maps).__name__}")
+        self.maps = {str(k): _as_array(f"maps[{k!r}]", v, (h, w), np.float64) for k, v in self.maps.items()}
         if self.meta is None:
             self.meta = {}
         elif not isinstance(self.meta, dict):
@@ -159,6 +165,48 @@ class RenderImage:
 
         img = Image.fromarray(np.ascontiguousarray(self.to_srgb8()))  # (H, W, 3) uint8 -> mode "RGB"
         return atomic_write(path, lambda tmp: img.save(tmp, format="PNG"))
+
+    def save_fits(self, path: str | os.PathLike) -> str:
+        """Every per-pixel map with the image's provenance as a FITS file (astropy,
+        the optional extra symgen[fits]); see symgen.render.output."""
+        from symgen.render.output import save_fits
+
+        return save_fits(self, path)
+
+    def save_npz(self, path: str | os.PathLike) -> str:
+        """Every per-pixel map with the image's provenance as a numpy .npz file."""
+        from symgen.render.output import save_npz
+
+        return save_npz(self, path)
+
+    def save_map(
+        self, name: str, path: str | os.PathLike, cmap: str = "magma", log: bool = False, label: str | None = None
+    ) -> str:
+        """A PNG of one of ``maps`` with a colour bar (NaN pixels grey), atomically."""
+        from matplotlib.colors import LogNorm, Normalize
+
+        if name not in self.maps:
+            raise KeyError(f"no map {name!r}; this image has: {', '.join(self.maps) or 'none'}")
+        data = self.maps[name]
+        finite = data[np.isfinite(data) & ((data > 0) if log else True)]
+        fig = _new_figure(self.height, self.width)
+        ax = fig.add_subplot(1, 1, 1)
+        import matplotlib
+
+        cm = matplotlib.colormaps[cmap].with_extremes(bad=(0.6, 0.6, 0.6))
+        if finite.size:
+            lo, hi = float(finite.min()), float(finite.max())
+        else:
+            lo, hi = (1.0, 10.0) if log else (0.0, 1.0)
+        hi = hi if hi > lo else lo * 10 if log else lo + 1
+        norm = LogNorm(vmin=lo, vmax=hi) if log else Normalize(vmin=lo, vmax=hi)
+        im = ax.imshow(np.ma.masked_invalid(data), cmap=cm, norm=norm, interpolation="nearest", origin="upper")
+        fig.colorbar(im, ax=ax).set_label(label or name)
+        ax.set_title(_title(label or name, self.meta), fontsize=10)
+        ax.set_xlabel("column")
+        ax.set_ylabel("row")
+        fig.tight_layout()
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
 
     def save_error_map(self, path: str | os.PathLike, floor: float = ERROR_FLOOR) -> str:
         """Fig. 6 style map of ``energy_error`` on a log colour scale, atomically.

@@ -10,19 +10,26 @@ import numpy as np
 
 from symgen.errors import InputError
 from symgen.outcomes import FAILED
-from symgen.render.image import RenderImage
+from symgen.render.assemble import Assembler, provenance
 from symgen.tracing.camera import average_samples
 from symgen.tracing.shading import apply_status_colours
 
 
 def shade(scene, rays):
     """Linear RGB (N, 3) per ray from the object it ended on; failures get the
-    outcome colours of STATUS_COLOURS, never a plausible-looking sky colour."""
+    outcome colours of STATUS_COLOURS, never a plausible-looking sky colour.
+    A shade function with ``wants_rays = True`` is called as shade(scene, rays, sel)
+    (the whole ray records and the selection), others as shade(scene, positions,
+    directions) of the selected rays."""
     rgb = np.zeros((len(rays.status), 3))
+    names = rays.object if getattr(rays, "object", None) is not None else rays.status
     for obj in scene.objects:
-        sel = rays.status == obj.name
+        sel = names == obj.name
         if np.any(sel) and obj.shade is not None:
-            rgb[sel] = obj.shade(scene, rays.position[sel], rays.direction[sel])
+            if getattr(obj.shade, "wants_rays", False):
+                rgb[sel] = obj.shade(scene, rays, sel)
+            else:
+                rgb[sel] = obj.shade(scene, rays.position[sel], rays.direction[sel])
     failed = np.isin(rays.status, FAILED)
     return np.where(failed[:, None], apply_status_colours(rgb, rays.status), rgb)
 
@@ -62,7 +69,10 @@ def render_rows(
         solver=solver,
     )
     centre = s2 // 2  # the sample nearest the pixel centre (exact for odd supersample)
+    maps = scene.info.get("maps")
+    extra = maps(scene, rays) if maps is not None else {}
     return {
+        "maps": {k: np.asarray(v, dtype=float).reshape(nr * w, s2)[:, centre].reshape(nr, w) for k, v in extra.items()},
         "rgb": average_samples(shade(scene, rays), supersample).reshape(nr, w, 3),
         "status": rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w),
         "exit": rays.position.reshape(nr * w, s2, 3)[:, centre].reshape(nr, w, 3),
@@ -93,11 +103,7 @@ def render_local(
         tile_rows = max(1, min(h, 500_000 // (w * s2)))  # ~200 MB of per-ray arrays a tile
     elif isinstance(tile_rows, bool) or not isinstance(tile_rows, numbers.Integral) or tile_rows < 1:
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
-    rgb = np.zeros((h, w, 3))
-    status = np.empty((h, w), dtype=object)  # shared str objects: 8 bytes a pixel
-    exit_ = np.zeros((h, w, 3))
-    energy = np.zeros((h, w))
-    evals = np.zeros((h, w), dtype=np.int64)
+    image = Assembler(h, w)
     total = h * w * s2
     done_before = 0
     t0 = time.perf_counter()
@@ -118,8 +124,7 @@ def render_local(
             solver=solver,
             progress=cb,
         )
-        rgb[r0:r1], status[r0:r1], exit_[r0:r1] = out["rgb"], out["status"], out["exit"]
-        energy[r0:r1], evals[r0:r1] = out["energy_error"], out["evaluations"]
+        image.put(r0, r1, out)
         done_before += (r1 - r0) * w * s2
     seconds = time.perf_counter() - t0
     meta = {
@@ -131,6 +136,5 @@ def render_local(
         "height": h,
         "supersample": supersample,
     }
-    return RenderImage(
-        rgb=rgb, status=status.astype(str), exit=exit_, energy_error=energy, evaluations=evals, meta=meta
-    )
+    meta["provenance"] = provenance(scene, scheme, mode, dt, max_steps, newton_tol)
+    return image.image(meta)

@@ -6,17 +6,24 @@ from __future__ import annotations
 
 import ast
 import operator
-from pathlib import Path
-
-import sympy as sp
 
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10: the same parser as the tomli package (a dependency there)
     import tomli as tomllib
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import sympy as sp
 
 from symgen.errors import InputError
 from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
+from symgen.model.implicit import KerrSchildR
+
+if TYPE_CHECKING:
+    from symgen.tracing.scenes import Scene
+from symgen.tracing import sceneschema as schema
 
 FUNCTIONS = {
     name: getattr(sp, name)
@@ -45,6 +52,8 @@ FUNCTIONS = {
     )
 }
 FUNCTIONS.update({"abs": sp.Abs, "min": sp.Min, "max": sp.Max})
+# implicit functions with cheap derivatives (symgen.model.implicit)
+FUNCTIONS["kerr_schild_r"] = KerrSchildR
 CONSTANTS = {"pi": sp.pi, "E": sp.E}
 _BINOPS = {
     ast.Add: operator.add,
@@ -83,7 +92,7 @@ def parse_expression(text, symbols):
     try:
         tree = ast.parse(text.replace("^", "**"), mode="eval")
     except SyntaxError as e:
-        raise InputError(f"cannot parse expression {text!r}: {e.msg}") from e
+        raise InputError(f"cannot parse expression {text!r}: {e.msg}") from None
     except (RecursionError, MemoryError):
         raise InputError(f"expression {text[:60]!r}... is nested too deeply to parse; split it up") from None
 
@@ -115,7 +124,7 @@ def parse_expression(text, symbols):
             try:
                 return f(*args)
             except (TypeError, ValueError) as e:
-                raise InputError(f"bad call {node.func.id}(...) in {text!r}: {e}") from e
+                raise InputError(f"bad call {node.func.id}(...) in {text!r}: {e}") from None
         raise InputError(f"{type(node).__name__} is not allowed in scene expressions ({text!r})")
 
     try:
@@ -128,123 +137,141 @@ def parse_expression(text, symbols):
     try:  # 1/0, 1e400, sqrt(-1): refuse here, with the text, for objects as well as H
         _free_of_complex(expr, f"expression {text!r}")
     except HamiltonianError as e:
-        raise InputError(str(e)) from e
+        raise InputError(str(e)) from None
     return expr
 
 
-def _get(table, key, kind, where, default=None, required=True):
-    if key not in table:
-        if required and default is None:
-            raise InputError(f"{where}: missing '{key}'")
-        return default
-    value = table[key]
-    if not isinstance(value, kind):
-        raise InputError(f"{where}: '{key}' must be {kind.__name__ if isinstance(kind, type) else kind}")
-    return value
-
-
-def _number(table, key, default, where, integer=False):
-    v = table.get(key, default)
-    if (
-        isinstance(v, bool)
-        or not isinstance(v, int if integer else (int, float))
-        or not (abs(v) < float("inf"))
-        or v <= 0
-    ):
-        raise InputError(f"{where}: '{key}' must be a positive {'integer' if integer else 'number'}, got {v!r}")
-    return v if integer else float(v)
-
-
-def load_scene(path):
-    """Build a Scene from a TOML file (the format: the scene-file reference of the documentation)."""
-    from symgen.tracing import scenes
-    from symgen.tracing.camera import Camera
-
+def read_file(path):
+    """The parsed TOML of a scene file (every read of a scene file goes through here)."""
     path = Path(path)
     try:
         if path.stat().st_size > MAX_FILE_BYTES:
             raise InputError(f"scene file {path} is larger than {MAX_FILE_BYTES} bytes")
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"scene file {path} does not exist") from None
     except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read scene file {path}: {e}") from e
+        raise InputError(f"cannot read scene file {path}: {e}") from None
     except tomllib.TOMLDecodeError as e:
-        raise InputError(f"{path}: not valid TOML: {e}") from e
-    hm = _get(data, "hamiltonian", dict, str(path))
-    qn = _get(hm, "q", list, "[hamiltonian]")
-    pn = _get(hm, "p", list, "[hamiltonian]")
-    params = _get(hm, "params", dict, "[hamiltonian]", default={}, required=False)
+        raise InputError(f"{path}: not valid TOML: {e}") from None
+
+
+def _table(data, name, required):
+    if name not in data:
+        if required:
+            raise InputError(
+                f"missing table [{name}]"
+                if name != "objects"
+                else "missing [[objects]]: a scene needs at least one object (e.g. a sky sphere)"
+            )
+        return {}
+    t = data[name]
+    if name == "objects":
+        if not isinstance(t, list) or not t:
+            raise InputError("'objects' must be a non-empty list of tables [[objects]]")
+        return t
+    if not isinstance(t, dict):
+        raise InputError(f"'{name}' must be a table [{name}], got {t!r}")
+    return t
+
+
+def _definitions(table, symbols):
+    """Named subexpressions, in the order written: each may use the symbols and
+    the definitions before it."""
+    schema.value("definitions", {"*": table}, "*", "[definitions]")
+    out = {}
+    for name, text in table.items():
+        if name in symbols or name in CONSTANTS or name in FUNCTIONS:
+            raise InputError(f"[definitions]: '{name}' is already a symbol, constant or function name")
+        out[name] = parse_expression(text, {**symbols, **out})
+    return out
+
+
+def load_scene(path: str | os.PathLike) -> Scene:
+    """Build a Scene from a TOML file (every key: docs/scene-files.md)."""
+    path = Path(path)
+    return scene_from_data(read_file(path), path)
+
+
+def scene_from_data(data, path):
+    """A Scene from the parsed TOML of the file at path (keys: sceneschema.SCHEMA)."""
+    from symgen.tracing import scenes
+    from symgen.tracing.camera import Camera
+    from symgen.tracing.start import null_start, optical_start
+
+    schema.check_keys("", data)
+    top = {k: schema.value("", data, k) for k in ("name", "description", "sky")}
+    hm = _table(data, "hamiltonian", True)
+    schema.check_keys("hamiltonian", hm)
+    qn, pn = schema.value("hamiltonian", hm, "q"), schema.value("hamiltonian", hm, "p")
+    params = schema.value("hamiltonian", hm, "params")
     names = [str(n) for n in qn + pn + list(params)]
-    for n in names:
-        if not n.isidentifier():
-            raise InputError(f"[hamiltonian]: {n!r} is not a valid symbol name")
     if len(set(names)) != len(names):
         raise InputError("[hamiltonian]: a name is used twice among q, p and params")
     symbols = {n: sp.Symbol(n) for n in names}
+    defs = _definitions(_table(data, "definitions", False), symbols)
     H = Hamiltonian(
-        parse_expression(_get(hm, "H", str, "[hamiltonian]"), symbols),
+        parse_expression(schema.value("hamiltonian", hm, "H"), {**symbols, **defs}),
         [symbols[n] for n in qn],
         [symbols[n] for n in pn],
         params={symbols[k]: v for k, v in params.items()},
-        name=data.get("name", path.stem),
+        name=top["name"] or path.stem,
     )
-    cam = _get(data, "camera", dict, str(path))
-    try:
-        camera = Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in cam.items()})
-    except TypeError as e:
-        raise InputError(f"[camera]: {e}") from e
-    integ = _get(data, "integration", dict, str(path), default={}, required=False)
-    start_rule = integ.get("start", "optical")
+    cam = _table(data, "camera", True)
+    schema.check_keys("camera", cam)
+    camera = Camera(**{k: schema.value("camera", cam, k) for k in schema.keys("camera")})
+    integ = _table(data, "integration", False)
+    schema.check_keys("integration", integ)
+    opt = {k: schema.value("integration", integ, k) for k in schema.keys("integration")}
     traced = H
-    if start_rule == "optical":
-        start = scenes._optical_start(H)
+    if opt["start"] == "optical":
         if H.dim != 3:
             raise InputError("start = 'optical' needs exactly three coordinates x, y, z")
-    elif start_rule == "null":
-        tname = _get(integ, "time", str, "[integration]")
-        if tname not in qn:
-            raise InputError(f"[integration]: time coordinate {tname!r} is not in q")
-        ti = qn.index(tname)
-        full_start = scenes._null_start_quadratic(H, ti, -1)
-        traced, keep = reduce_cyclic(H, {ti: 1.0})
-
-        def start(scene, origins, directions):
-            q, p = full_start(scene, origins, directions)
-            return q[:, keep], p[:, keep]
+        start = optical_start(H)
     else:
-        raise InputError(f"[integration]: start must be 'optical' or 'null', got {start_rule!r}")
+        if opt["time"] is None:
+            raise InputError("[integration]: start = 'null' needs 'time', the time coordinate (one of q)")
+        if opt["time"] not in qn:
+            raise InputError(f"[integration]: time coordinate {opt['time']!r} is not in q = {qn}")
+        ti = qn.index(opt["time"])
+        start = null_start(H, ti, -1)
+        traced, _ = reduce_cyclic(H, {ti: 1.0})
     tsym = {str(s): s for s in traced.q + traced.p + tuple(traced.params)}
-    if "step_function" in integ:
-        traced = scenes.time_transformed(traced, parse_expression(integ["step_function"], tsym))
+    tsym.update({k: v for k, v in defs.items() if v.free_symbols <= set(tsym.values())})
+    if opt["step_function"] is not None:
+        traced = scenes.time_transformed(traced, parse_expression(opt["step_function"], tsym))
     objects = []
-    shades = {"sky": scenes.shade_sky, "black": None}
-    for i, obj in enumerate(_get(data, "objects", list, str(path))):
+    for i, obj in enumerate(_table(data, "objects", True)):
         where = f"[[objects]] #{i + 1}"
         if not isinstance(obj, dict):
             raise InputError(f"{where}: must be a table with 'name' and 'g'")
-        shade = obj.get("shade", "black")
-        if shade == "checker":
-            fn = scenes.shade_checker(_number(obj, "checker_size", 1.0, where))
-        elif shade in shades:
-            fn = shades[shade]
-        else:
-            raise InputError(f"{where}: shade must be 'sky', 'checker' or 'black'")
+        schema.check_keys("objects", obj, where)
+        shade = schema.value("objects", obj, "shade", where)
+        if "checker_size" in obj and shade != "checker":
+            raise InputError(f"{where}: 'checker_size' needs shade = \"checker\", got shade = {shade!r}")
+        fn = {"sky": scenes.shade_sky, "black": None}.get(shade) or scenes.shade_checker(
+            schema.value("objects", obj, "checker_size", where)
+        )
         objects.append(
-            scenes.SceneObject(_get(obj, "name", str, where), parse_expression(_get(obj, "g", str, where), tsym), fn)
+            scenes.SceneObject(
+                schema.value("objects", obj, "name", where),
+                parse_expression(schema.value("objects", obj, "g", where), tsym),
+                fn,
+            )
         )
     return scenes.Scene(
-        data.get("name", path.stem),
-        data.get("description", str(path)),
+        top["name"] or path.stem,
+        top["description"] or str(path),
         H,
         traced,
         camera,
         objects,
         start,
-        dt=_number(integ, "dt", 0.01, "[integration]"),
-        max_steps=_number(integ, "max_steps", 20000, "[integration]", integer=True),
-        sky=data.get("sky"),
-        sky_lookup=integ.get("sky_lookup", "direction"),
-        scheme=_get(integ, "scheme", str, "[integration]", default="gl4", required=False),
-        newton_tol=_number(integ, "newton_tol", 1e-14, "[integration]"),
+        dt=opt["dt"],
+        max_steps=opt["max_steps"],
+        sky=top["sky"],
+        sky_lookup=opt["sky_lookup"],
+        scheme=opt["scheme"],
+        newton_tol=opt["newton_tol"],
+        info={"definitions": {k: str(v) for k, v in defs.items()}},
     )

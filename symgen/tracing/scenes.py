@@ -15,10 +15,13 @@ from symgen.errors import InputError
 from symgen.integrators.registry import get as get_scheme
 from symgen.model import builtin as models
 from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
+from symgen.model.implicit import KerrSchildR
 from symgen.outcomes import FAILED
+from symgen.tracing import kerr as kerr_facts
 from symgen.tracing.camera import Camera
 from symgen.tracing.shading import checker
 from symgen.tracing.sky import sky_from_spec
+from symgen.tracing.start import null_start, optical_start
 
 #: what an object shows: colours (N, 3) for the rays that end on it
 Shader = Callable[["Scene", np.ndarray, np.ndarray], np.ndarray]
@@ -26,13 +29,17 @@ Shader = Callable[["Scene", np.ndarray, np.ndarray], np.ndarray]
 
 @dataclass
 class SceneObject:
-    """A stop condition g(q) (> 0 on the side where rays are free) and its look.
-    Rays that end on it get the status `name`. shade(scene, positions, directions)
-    gives linear RGB (N, 3); None shades black."""
+    """A surface g(q) = 0 that rays meet, and its look. expr is g, > 0 on the
+    side where rays are free: a ray ends on the object where g falls through
+    zero. Rays that end on it get the status `status` (default: `name`;
+    objects may share one). shade(scene, positions, directions) gives linear
+    RGB (N, 3); None shades black; a shade function with ``wants_rays = True``
+    is called as shade(scene, rays, selection)."""
 
     name: str
     expr: sp.Expr
     shade: Callable | None = None
+    status: str | None = None
 
 
 @dataclass
@@ -51,6 +58,11 @@ class Scene:
     dt_by_scheme  steps for other schemes (else dt); they iterate to 1e-14
     sky_lookup    "position": the sky is a sphere, looked up by where the ray
                   ends; "direction": looked up by the ray's final direction
+    params        runtime parameters {name: value} overriding the traced
+                  Hamiltonian's defaults, for the kernel and the start rule
+                  alike (`with_params`); one kernel serves every value
+    info          free-form; info["maps"](scene, rays) -> {name: (N,) array}
+                  are per-pixel maps that render() assembles (RenderImage.maps)
     """
 
     name: str
@@ -70,6 +82,7 @@ class Scene:
     sky_lookup: str = "position"
     time_transform: sp.Expr | None = None
     info: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if not isinstance(self.camera, Camera):
@@ -79,9 +92,9 @@ class Scene:
         names = [o.name for o in self.objects]
         if len(set(names)) != len(names):
             raise InputError(f"object names must be unique, got {names}")
-        reserved = set(FAILED)
-        if reserved & set(names):
-            raise InputError(f"object names {sorted(reserved & set(names))} are reserved for outcomes")
+        taken = (set(names) | {o.status for o in self.objects if o.status}) & set(FAILED)
+        if taken:
+            raise InputError(f"object names {sorted(taken)} are reserved for outcomes")
         if self.sky_lookup not in ("position", "direction"):
             raise InputError("sky_lookup must be 'position' or 'direction'")
         if not (_finite("scene dt", self.dt) > 0):
@@ -95,6 +108,7 @@ class Scene:
                 raise InputError(f"scene dt for {name} must be finite and > 0, got {dt}")
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, numbers.Integral) or self.max_steps < 1:
             raise InputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        self.params = self._checked_params(self.params)
         try:
             self.sky = sky_from_spec(self.sky)
         except (ValueError, TypeError, OSError) as e:  # InputError is a ValueError: kept as is
@@ -109,6 +123,35 @@ class Scene:
     def with_camera(self, camera: Camera) -> Scene:
         """The same scene seen by another camera."""
         return _replace(self, camera=camera)
+
+    def _checked_params(self, params):
+        if not isinstance(params, dict):
+            raise InputError(f"scene params must be a dict {{name: value}}, got {type(params).__name__}")
+        known = [str(s) for s in self.traced.params]
+        out = {}
+        for k, v in params.items():
+            if str(k) not in known:
+                raise InputError(f"unknown scene parameter {k!r}; {self.name} has: {', '.join(known) or 'none'}")
+            out[str(k)] = _finite(f"scene parameter {k}", v)
+        return out
+
+    def parameters(self) -> dict[str, float]:
+        """{name: value} of the traced Hamiltonian's parameters as this scene sets them."""
+        values = {str(s): v for s, v in self.traced.params.items()}
+        values.update(self.params)
+        return values
+
+    def with_params(self, **params: float) -> Scene:
+        """The same scene (same kernel) with runtime parameters changed, e.g.
+        ``scene.with_params(a=0.5)``; a scene's info["check"] (if any) validates them."""
+        scene = _replace(self, params={**self.params, **params})
+        derive = scene.info.get("derive")  # parameters that follow from others (a disk's ISCO edge)
+        if derive is not None:
+            scene = _replace(scene, params={**scene.params, **derive(scene, params)})
+        check = scene.info.get("check")
+        if check is not None:
+            check(scene)
+        return scene
 
 
 def _finite(name, value):
@@ -174,47 +217,9 @@ def shade_globe(centre: Sequence[float], cells: int = 12) -> Shader:
 
 
 # --- the black hole ------------------------------------------------------------
-def _null_start_quadratic(full, time_index, orientation):
-    """Initial state on H = 0 for H = 1/2 g^{mu nu}(q) p_mu p_nu: the ray moves
-    along the given spatial direction, with dt/dlambda of the given sign
-    (-1: traced into the past, as a camera sees), normalised to |p_t| = 1."""
-    from symgen.runtime.kernel import Kernel
-
-    kern = {}
-
-    def start(scene, origins, directions):
-        if "k" not in kern:
-            kern["k"] = Kernel(full, scheme="rk4")
-        n = origins.shape[0]
-        d = full.dim
-        q = np.zeros((n, d))
-        space = [i for i in range(d) if i != time_index]
-        q[:, space] = origins
-        # the metric once per distinct origin (a pinhole camera has one for all rays)
-        if np.all(origins == origins[:1]):
-            where, at = q[:1], np.zeros(n, dtype=np.intp)
-        else:
-            where, at = np.unique(q, axis=0, return_inverse=True)
-        _, _, _, _, ginv = kern["k"].derivatives(where, np.zeros_like(where))
-        metric = np.linalg.inv(ginv.reshape(-1, d, d))[at.ravel()]
-        k = np.zeros((n, d))
-        k[:, space] = directions
-        a_tt = metric[:, time_index, time_index]
-        a_ts = np.einsum("ni,ni->n", metric[:, time_index, :], k)
-        a_ss = np.einsum("ni,nij,nj->n", k, metric, k)
-        disc = a_ts**2 - a_tt * a_ss
-        if np.any(disc < 0):
-            raise InputError("no null direction there: is the camera inside the horizon?")
-        roots = np.stack([(-a_ts + np.sqrt(disc)) / a_tt, (-a_ts - np.sqrt(disc)) / a_tt], axis=1)
-        pick = np.where(np.sign(roots[:, 0]) == orientation, roots[:, 0], roots[:, 1])
-        if np.any(np.sign(pick) != orientation):
-            raise InputError("no null direction with the requested time orientation")
-        k[:, time_index] = pick
-        p = np.einsum("nij,nj->ni", metric, k)
-        p /= np.abs(p[:, [time_index]])
-        return q, p
-
-    return start
+# the start rules are public in symgen.tracing.start; the old private names stay
+_null_start_quadratic = null_start
+_optical_start = optical_start
 
 
 def schwarzschild(
@@ -251,21 +256,16 @@ def schwarzschild(
         raise InputError(f"the camera (r = {r_cam:.6g}) is inside the horizon rg = {rg}")
     # eq. 11 written compactly: the same H (tested), half the gradient's operations
     full = models.schwarzschild(rg, form="compact")
-    start_full = _null_start_quadratic(full, time_index=3, orientation=-1)
+    start = null_start(full, time=3, orientation=-1)
     # the reduced system: t removed, p_t = +1 (the past-directed normalisation)
     reduced, _ = reduce_cyclic(full, {3: 1.0})
     x, y, z = reduced.q
     r = sp.sqrt(x**2 + y**2 + z**2)
     g = r**2 / (r + 3 * reduced.param_symbols()[0])  # r_g is the first parameter
     traced = time_transformed(reduced, g)
-
-    def start(scene, origins, directions):
-        q, p = start_full(scene, origins, directions)
-        return q[:, :3], p[:, :3]
-
     objects = [SceneObject("sky", sky_radius - r, shade_sky)]
-    if rg > 0:
-        objects.append(SceneObject("captured", r - rg, None))
+    if rg > 0:  # the parameter, not the number: with_params(r_g=...) moves the horizon too
+        objects.append(SceneObject("captured", r - reduced.param_symbols()[0], None))
     return Scene(
         "schwarzschild",
         "black hole, paper eq. 11 (Kerr-Schild coordinates)",
@@ -286,28 +286,86 @@ def schwarzschild(
     )
 
 
+# --- Kerr ----------------------------------------------------------------------------
+def _check_kerr(scene):
+    """A Kerr scene's runtime parameters: |a| < M and the camera outside the horizon."""
+    values = scene.parameters()
+    M, a = kerr_facts.check_spin(values["M"], values["a"])
+
+    pos = np.asarray(scene.camera.position, dtype=float)
+    r_cam = float(kerr_facts.radius(*pos, a))
+    if r_cam <= kerr_facts.horizon(M, a):
+        raise InputError(f"the camera (r = {r_cam:.6g}) is inside the horizon r+ = {kerr_facts.horizon(M, a):.6g}")
+    if not scene.info["sky_radius"] > np.linalg.norm(pos):
+        raise InputError(
+            f"sky_radius ({scene.info['sky_radius']}) must exceed the camera's distance {np.linalg.norm(pos):.6g}"
+        )
+
+
+def kerr(
+    a: float = 0.9,
+    M: float = 1.0,
+    camera: Camera | None = None,
+    sky_radius: float = 1000.0,
+    sky: object = None,
+    dt: float | None = None,
+    max_steps: int = 4000,
+) -> Scene:
+    """A Kerr black hole in Cartesian Kerr-Schild coordinates (outgoing form,
+    spin along +z: the hole turns counter-clockwise seen from +z).
+
+    Traced like the Schwarzschild scene: into the past from the camera, t
+    removed, p_t = +1; at a = 0 it is that scene with r_g = 2M. M and a are
+    runtime parameters (``scene.with_params(a=0.5)`` uses the same kernel).
+    Steps: time transformation g = r (r - r_-) / (r + 6M) in the Kerr-Schild
+    r (r_- the inner horizon; at a = 0 the Schwarzschild scene's g): the
+    factor (r - r_-)/r shortens the steps near the horizon of a fast-spinning
+    hole, where rays on the prograde photon orbit (r = 1.07M at a = 0.998)
+    made the fixed-point iteration fail. Integrator: gl8, dt = 0.75,
+    fixed-point iteration to 1e-9, as for Schwarzschild (docs/kerr.md: the
+    accuracy it gives). The horizon object "captured" is r = r_+."""
+    M, a = kerr_facts.check_spin(M, a)
+    camera = _camera(
+        camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=60, width=400, height=400)
+    )
+    _finite("sky_radius", sky_radius)
+    full = models.kerr_schild(M, a)
+    reduced, _ = reduce_cyclic(full, {3: 1.0})
+    x, y, z = reduced.q
+    m, s = reduced.param_symbols()[:2]
+    r = KerrSchildR(x, y, z, s)
+    root = sp.sqrt(m**2 - s**2)
+    g = r * (r - (m - root)) / (r + 6 * m)
+    objects = [
+        SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky),
+        SceneObject("captured", r - (m + root), None),
+    ]
+    info = {"sky_radius": float(sky_radius), "check": _check_kerr}
+    traced = time_transformed(reduced, g)
+    start = null_start(full, time=3, orientation=-1, metric=kerr_facts.metric)
+    scene = Scene(
+        "kerr",
+        "Kerr black hole (Cartesian Kerr-Schild coordinates)",
+        full,
+        traced,
+        camera,
+        objects,
+        start,
+        dt=0.75 if dt is None else dt,
+        max_steps=max_steps,
+        sky=sky,
+        sky_lookup="position",
+        time_transform=g,
+        info=info,
+        scheme="gl8",
+        newton_tol=1e-9,
+        dt_by_scheme={"gl4": 0.04, "gl6": 0.3},
+    )
+    _check_kerr(scene)
+    return scene
+
+
 # --- the mirage ------------------------------------------------------------------
-def _optical_start(ham):
-    """H = 1/2 m(q)|p|^2: dx/dl = m p, so p points along the direction, with
-    the length that makes the initial speed |dx/dl| one (H is homogeneous in
-    p, so the length only rescales time; unit speed makes dt a length)."""
-    from symgen.runtime.kernel import Kernel
-
-    kern = {}
-
-    def start(scene, origins, directions):
-        if "k" not in kern:
-            kern["k"] = Kernel(ham, scheme="rk4")
-        d = directions / np.linalg.norm(directions, axis=1, keepdims=True)
-        _, v = kern["k"].derivatives(origins, d, hessian=False)
-        speed = np.linalg.norm(v, axis=1, keepdims=True)
-        if not np.all(np.isfinite(speed) & (speed > 0)):
-            raise InputError("the medium has zero or non-finite index at the camera")
-        return origins.copy(), d / speed
-
-    return start
-
-
 def mirage(
     camera: Camera | None = None,
     ground: float = -0.3,
@@ -358,7 +416,7 @@ def mirage(
         H,
         camera,
         objects,
-        _optical_start(H),
+        optical_start(H),
         dt=0.1 if dt is None else dt,
         max_steps=max_steps,
         sky=sky,
@@ -410,7 +468,7 @@ def fisheye(
         H,
         camera,
         objects,
-        _optical_start(H),
+        optical_start(H),
         dt=0.01 if dt is None else dt,
         max_steps=max_steps,
         sky=sky,
@@ -419,7 +477,7 @@ def fisheye(
     )
 
 
-BUILTIN = {"schwarzschild": schwarzschild, "mirage": mirage, "fisheye": fisheye}
+BUILTIN = {"schwarzschild": schwarzschild, "kerr": kerr, "mirage": mirage, "fisheye": fisheye}
 
 
 def describe() -> list[tuple[str, str]]:

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike
+from sympy.printing.numpy import NumPyPrinter
 
 from symgen.errors import InputError
 from symgen.integrators.registry import get as get_scheme
@@ -55,32 +56,32 @@ _energies = {}
 
 
 def _energy_function(scene):
-    """Physical H on the traced state (numpy), for the per-ray energy drift;
-    lambdified once per Hamiltonian and parameter set."""
-    key = (
-        scene.hamiltonian.expr,
-        scene.traced.expr,
-        tuple(sorted((str(s), v) for s, v in scene.traced.params.items())),
-    )
+    """Physical H on the traced state (numpy) at the scene's parameters, for the
+    per-ray energy drift; lambdified once per Hamiltonian (parameters are arguments)."""
+    key = (scene.hamiltonian.expr, scene.traced.expr, tuple(scene.traced.params))
     if key not in _energies:
         _energies[key] = _make_energy_function(scene)
-    return _energies[key]
+    f = _energies[key]
+    values = scene.parameters()
+    pars = [values[str(s)] for s in scene.traced.params]
+    return lambda q, p: f(q, p, pars)
 
 
 def _make_energy_function(scene):
     ham = scene.traced
-    base = scene.hamiltonian
-    # the traced H may be time-transformed: use the physical one, reduced alike
-    expr = base.expr
-    subs = {s: v for s, v in ham.params.items()}
-    args = list(ham.q) + list(ham.p)
-    missing = expr.free_symbols - set(args) - set(subs)
-    if missing:  # cyclic coordinates (not in H) and their fixed momenta
-        expr = expr.subs({s: ham.params.get(s, 0.0) for s in missing})
-    f = sp.lambdify(args, expr.subs(subs), modules="numpy")
+    # the traced H may be time-transformed: use the physical one, reduced alike (its
+    # cyclic coordinates' momenta are parameters of the traced system); implicit
+    # functions such as the Kerr-Schild r are printed in their explicit form
+    expr = scene.hamiltonian.expr
+    args = list(ham.q) + list(ham.p) + list(ham.params)
+    missing = expr.free_symbols - set(args)
+    if missing:  # coordinates H does not depend on
+        expr = expr.subs({s: 0.0 for s in missing})
+    # numpy functions by name, without lambdify's "from numpy import *" (0.3 s in a new process)
+    f = sp.lambdify(args, expr, modules=[{"numpy": np}], printer=NumPyPrinter({"fully_qualified_modules": True}))
 
-    def energy(q, p):
-        return np.broadcast_to(np.asarray(f(*q.T, *p.T), dtype=float), (q.shape[0],))
+    def energy(q, p, pars):
+        return np.broadcast_to(np.asarray(f(*q.T, *p.T, *pars), dtype=float), (q.shape[0],))
 
     return energy
 
@@ -100,6 +101,7 @@ class Rays:
     newton_iterations: np.ndarray
     steps: np.ndarray
     energy_error: np.ndarray
+    object: np.ndarray | None = None  # the object's own name where status is its shared status
 
 
 def _as_rays(a, name):
@@ -149,12 +151,13 @@ def trace(
     k, solver = kernel_for(scene, scheme, mode, solver)
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
+    params = scene.parameters()
     res = k.trace(
         q0,
         p0,
         dt=scene_dt if dt is None else dt,
         max_steps=scene.max_steps if max_steps is None else max_steps,
-        params={str(s): v for s, v in scene.traced.params.items()},
+        params=params,
         threads=threads,
         progress=progress,
         newton_tol=scene_tol if newton_tol is None else newton_tol,
@@ -162,14 +165,15 @@ def trace(
         solver=solver,
     )
     names = np.array([o.name for o in scene.objects] + ["?"])
+    shown = np.array([getattr(o, "status", None) or o.name for o in scene.objects] + ["?"])
     ev = res.info["event"]
-    status = np.where(res.status == "event", names[np.where(ev >= 0, ev, len(names) - 1)], res.status)
+    which = np.where(ev >= 0, ev, len(names) - 1)
+    status = np.where(res.status == "event", shown[which], res.status)
+    objects = np.where(res.status == "event", names[which], res.status)
     energy = _energy_function(scene)
     err = np.abs(energy(res.q, res.p) - energy(q0, p0))
     sp_idx = list(scene.spatial)
-    _, dp = k.derivatives(
-        res.q, res.p, params={str(s): v for s, v in scene.traced.params.items()}, hessian=False
-    )  # dx/ds = dK/dp
+    _, dp = k.derivatives(res.q, res.p, params=params, hessian=False)  # dx/ds = dK/dp
     vel = dp[:, sp_idx]
     with np.errstate(invalid="ignore", divide="ignore"):
         direction = vel / np.linalg.norm(vel, axis=1, keepdims=True)
@@ -183,4 +187,5 @@ def trace(
         newton_iterations=res.newton_iterations,
         steps=res.steps,
         energy_error=err,
+        object=objects,
     )

@@ -1,0 +1,181 @@
+"""Scene files: every key of sceneschema.SCHEMA is documented in docs/scene-files.md
+and refuses a bad value naming the key; unknown and misplaced keys are refused
+naming the nearest valid key or the right table; [definitions]; runtime
+parameters; `symgen render FILE --sky`."""
+
+import pathlib
+import re
+
+import numpy as np
+import pytest
+
+import symgen
+from symgen.cli import main as cli
+from symgen.errors import InputError
+from symgen.tracing import sceneschema as schema
+from symgen.tracing.scenefile import load_scene
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+# a lens of glass n = 1 + c exp(-r^2): every key has a valid value here
+BASE = {
+    "": 'name = "lens"\ndescription = "a soft lens"\nsky = "procedural"\n',
+    "hamiltonian": 'q = ["x", "y", "z"]\np = ["px", "py", "pz"]\nparams = {c = 0.2}\n'
+    'H = "(px^2 + py^2 + pz^2) / (2 * n^2)"\n',
+    "definitions": 'rr = "x^2 + y^2 + z^2"\nn = "1 + c * exp(-rr)"\n',
+    "camera": "position = [-3, 0, 0]\nlook_at = [0, 0, 0]\nup = [0, 0, 1]\nfov_deg = 30\nwidth = 6\nheight = 4\n",
+    "integration": 'dt = 0.05\nmax_steps = 2000\nstart = "optical"\nstep_function = "1"\n'
+    'sky_lookup = "direction"\nscheme = "gl4"\nnewton_tol = 1e-13\n',
+    "objects": 'name = "sky"\ng = "25 - rr"\nshade = "sky"\n',
+    "objects2": 'name = "floor"\ng = "z + 2"\nshade = "checker"\nchecker_size = 0.5\n',
+}
+
+
+def _text(over=None, extra=None):
+    parts = {**BASE, **(over or {})}
+    text = parts[""]
+    for t in ("hamiltonian", "definitions", "camera", "integration"):
+        text += f"[{t}]\n{parts[t]}" + (extra.get(t, "") if extra else "")
+    text += f"[[objects]]\n{parts['objects']}" + (extra.get("objects", "") if extra else "")
+    text += f"[[objects]]\n{parts['objects2']}"
+    return text
+
+
+def _load(tmp_path, text):
+    f = tmp_path / "scene.toml"
+    f.write_text(text)
+    return load_scene(f)
+
+
+def _toml_value(v):
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    return repr(v)
+
+
+def test_base_file_loads_and_renders(tmp_path):
+    sc = _load(tmp_path, _text())
+    assert (sc.name, sc.dt, sc.max_steps, sc.scheme, sc.newton_tol) == ("lens", 0.05, 2000, "gl4", 1e-13)
+    assert sc.camera.fov_deg == 30 and sc.camera.shape == (4, 6)
+    img = symgen.render(sc)
+    assert set(img.counts()) <= {"sky", "floor"} and img.counts().get("sky", 0) > 0
+
+
+def _with_key(table, key, value):
+    line = f"{key} = {_toml_value(value)}\n"
+    if table == "":
+        return _text(
+            over={"": "\n".join(l for l in BASE[""].splitlines() if not l.startswith(key + " ")) + "\n" + line}
+        )
+    src = "objects" if table == "objects" else table
+    kept = "\n".join(l for l in BASE[src].splitlines() if not l.startswith(key + " ")) + "\n"
+    return _text(over={src: kept + line})
+
+
+@pytest.mark.parametrize("spec", [k for k in schema.SCHEMA if k.name != "*"], ids=lambda k: f"{k.table}.{k.name}")
+def test_every_key_refuses_a_bad_value(tmp_path, spec):
+    with pytest.raises(InputError, match=re.escape(f"'{spec.name}'")):
+        _load(tmp_path, _with_key(spec.table, spec.name, spec.bad))
+
+
+def test_definitions_refuse_bad_values(tmp_path):
+    with pytest.raises(InputError, match=r"\[definitions\].*rr must be an expression string"):
+        _load(tmp_path, _text(over={"definitions": 'rr = 2\nn = "1"\n'}))
+    with pytest.raises(InputError, match=r"'x' is already a symbol"):
+        _load(tmp_path, _text(over={"definitions": 'x = "1"\nrr = "1"\nn = "1"\n'}))
+    with pytest.raises(InputError, match=r"unknown name 'n'"):  # used before it is defined
+        _load(tmp_path, _text(over={"definitions": 'rr = "n * x"\nn = "1"\n'}))
+
+
+def test_definitions_are_substituted(tmp_path):
+    sc = _load(tmp_path, _text())
+    x, y, z = sc.hamiltonian.q
+    c = sc.hamiltonian.param_symbols()[0]
+    px, py, pz = sc.hamiltonian.p
+    import sympy as sp
+
+    n = 1 + c * sp.exp(-(x**2 + y**2 + z**2))
+    assert sp.simplify(sc.hamiltonian.expr - (px**2 + py**2 + pz**2) / (2 * n**2)) == 0
+    assert sp.simplify(sc.objects[0].expr - (25 - x**2 - y**2 - z**2)) == 0
+
+
+@pytest.mark.parametrize(
+    "table, key, message",
+    [
+        ("integration", "dtt", r"\[integration\]: unknown key 'dtt'; did you mean 'dt'\?"),
+        ("camera", "fov", r"\[camera\]: unknown key 'fov'; did you mean 'fov_deg'\?"),
+        ("objects", "shader", r"\[\[objects\]\] #1: unknown key 'shader'; did you mean 'shade'\?"),
+        ("hamiltonian", "param", r"\[hamiltonian\]: unknown key 'param'; did you mean 'params'\?"),
+        ("camera", "dt", r"\[camera\]: 'dt' does not belong here; it belongs in \[integration\]"),
+        ("integration", "fov_deg", r"\[integration\]: 'fov_deg' does not belong here; it belongs in \[camera\]"),
+        ("hamiltonian", "sky", r"\[hamiltonian\]: 'sky' does not belong here; it belongs in the top level"),
+    ],
+)
+def test_unknown_and_misplaced_keys(tmp_path, table, key, message):
+    with pytest.raises(InputError, match=message):
+        _load(tmp_path, _text(extra={table: f"{key} = 0.1\n"}))
+
+
+def test_unknown_top_level_key_and_table(tmp_path):
+    with pytest.raises(InputError, match=r"unknown key 'integratoin'; did you mean 'integration'\?"):
+        _load(tmp_path, _text().replace("[integration]", "[integratoin]"))
+    with pytest.raises(InputError, match=r"'dt' does not belong here; it belongs in \[integration\]"):
+        _load(tmp_path, "dt = 0.1\n" + _text())
+
+
+def test_every_key_is_documented():
+    """docs/scene-files.md has a row for every key, naming its type and default."""
+    page = (ROOT / "docs" / "scene-files.md").read_text()
+    rows = {}
+    for line in page.splitlines():
+        m = re.match(r"\| `([\w*]+)` \| `?(\[[\w\[\]]+\]|top level)`? \| ([^|]+) \| ([^|]+) \|", line)
+        if m:
+            rows[(m.group(2), m.group(1))] = (m.group(3).strip(), m.group(4).strip())
+    expected = {
+        (("top level" if k.table == "" else ("[[objects]]" if k.table == "objects" else f"[{k.table}]")), k.name)
+        for k in schema.SCHEMA
+    }
+    assert set(rows) == expected
+    for k in schema.SCHEMA:
+        table = "top level" if k.table == "" else ("[[objects]]" if k.table == "objects" else f"[{k.table}]")
+        kind, default = rows[(table, k.name)]
+        assert kind == k.kind, k.name
+        if k.default is schema.REQUIRED:
+            assert default == "required", k.name
+        elif k.default not in (None, {}):
+            assert _toml_value(list(k.default) if isinstance(k.default, tuple) else k.default) in default, k.name
+
+
+def test_start_rule_honours_runtime_parameters(tmp_path):
+    """One scene file, one kernel, a sweep of a parameter: with_params changes the
+    start rule's speed normalisation too (optical start: |dx/dl| = 1 at the camera)."""
+    sc = _load(
+        tmp_path, _text(over={"camera": "position = [-0.5, 0, 0]\nlook_at = [0, 0, 0]\nwidth = 3\nheight = 3\n"})
+    )
+    o, d = sc.camera.origins(1), sc.camera.directions()[:1]
+    for c in (0.2, 0.5):
+        s2 = sc.with_params(c=c)
+        q, p = s2.start(s2, o, d)
+        n = 1 + c * np.exp(-0.25)
+        assert np.linalg.norm(p) == pytest.approx(n**2, rel=1e-12)  # dx/dl = p / n^2 has length 1
+
+
+def test_cli_render_scene_file_honours_sky_and_param(tmp_path):
+    from PIL import Image
+
+    f = tmp_path / "scene.toml"
+    f.write_text(_text())
+    sky = tmp_path / "red.png"
+    Image.new("RGB", (16, 8), (255, 0, 0)).save(sky)
+    out = tmp_path / "o.png"
+    assert cli(["render", str(f), "--sky", str(sky), "-o", str(out), "-q"]) == 0
+    rgb = np.asarray(Image.open(out))
+    sc = load_scene(f)
+    status = symgen.render(sc).status
+    assert np.all(rgb[status == "sky"] == (255, 0, 0))
+    assert cli(["render", str(f), "--param", "c=0.3", "-o", str(out), "-q"]) == 0
+    assert cli(["render", str(f), "--param", "k=0.3", "-o", str(out), "-q"]) == 2
