@@ -63,6 +63,9 @@ nav:
       - Getting started: guide/getting-started.md
       - Schemes: guide/schemes.md
       - Ray tracing and rendering: guide/ray-tracing.md
+      - Kerr black holes: guide/kerr.md
+      - Building a scene in Python: guide/scenes.md
+      - Scene files: guide/scene-files.md
       - Command line: guide/cli.md
       - Rendering on a cluster (Dask): guide/dask.md
       - Errors, outcomes and the cache: guide/errors-and-outcomes.md

@@ -61,8 +61,9 @@ class Scene:
     params        runtime parameters {name: value} overriding the traced
                   Hamiltonian's defaults, for the kernel and the start rule
                   alike (`with_params`); one kernel serves every value
-    info          free-form; info["maps"](scene, rays) -> {name: (N,) array}
-                  are per-pixel maps that render() assembles (RenderImage.maps)
+    info          free-form; ``info["maps"]``, a function of (scene, rays) that
+                  returns {name: (N,) array}, gives per-pixel maps that render()
+                  assembles (RenderImage.maps)
     """
 
     name: str
