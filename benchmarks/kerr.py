@@ -2,7 +2,7 @@
 compilation; warm: from the kernel cache), and the cost of a Kerr ray at a = 0.9
 against a Schwarzschild ray, at the scenes' defaults and at equal accuracy.
 
-    python benchmarks/kerr.py            # the figures of docs/kerr.md
+    python benchmarks/kerr.py            # the figures of docs/guide/kerr.md
     python benchmarks/kerr.py --quick    # CI smoke test
 
 Set-up times are measured inside a fresh interpreter after `import symgen`

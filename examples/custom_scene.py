@@ -1,4 +1,4 @@
-"""A black-hole scene built by hand from symgen's public pieces (docs/scenes.md):
+"""A black-hole scene built by hand from symgen's public pieces (docs/guide/scenes.md):
 Hamiltonian, traced system, start rule, objects, time transformation.
 
     python examples/custom_scene.py [SIZE] [OUTDIR]

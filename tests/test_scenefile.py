@@ -1,4 +1,4 @@
-"""Scene files: every key of sceneschema.SCHEMA is documented in docs/scene-files.md
+"""Scene files: every key of sceneschema.SCHEMA is documented in docs/guide/scene-files.md
 and refuses a bad value naming the key; unknown and misplaced keys are refused
 naming the nearest valid key or the right table; [definitions]; runtime
 parameters; `symgen render FILE --sky`."""
@@ -128,8 +128,8 @@ def test_unknown_top_level_key_and_table(tmp_path):
 
 
 def test_every_key_is_documented():
-    """docs/scene-files.md has a row for every key, naming its type and default."""
-    page = (ROOT / "docs" / "scene-files.md").read_text()
+    """docs/guide/scene-files.md has a row for every key, naming its type and default."""
+    page = (ROOT / "docs" / "guide" / "scene-files.md").read_text()
     rows = {}
     for line in page.splitlines():
         m = re.match(r"\| `([\w*]+)` \| `?(\[[\w\[\]]+\]|top level)`? \| ([^|]+) \| ([^|]+) \|", line)

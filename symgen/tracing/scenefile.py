@@ -188,7 +188,7 @@ def _definitions(table, symbols):
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Build a Scene from a TOML file (every key: docs/scene-files.md)."""
+    """Build a Scene from a TOML file (every key: docs/guide/scene-files.md)."""
     path = Path(path)
     return scene_from_data(read_file(path), path)
 

@@ -323,7 +323,7 @@ def kerr(
     factor (r - r_-)/r shortens the steps near the horizon of a fast-spinning
     hole, where rays on the prograde photon orbit (r = 1.07M at a = 0.998)
     made the fixed-point iteration fail. Integrator: gl8, dt = 0.75,
-    fixed-point iteration to 1e-9, as for Schwarzschild (docs/kerr.md: the
+    fixed-point iteration to 1e-9, as for Schwarzschild (docs/guide/kerr.md: the
     accuracy it gives). The horizon object "captured" is r = r_+."""
     M, a = kerr_facts.check_spin(M, a)
     camera = _camera(

@@ -1,6 +1,6 @@
 """Every key a scene file may contain: its table, type, default and meaning.
 
-`SCHEMA` is the one list: the loader validates against it, docs/scene-files.md
+`SCHEMA` is the one list: the loader validates against it, docs/guide/scene-files.md
 documents it (a test checks that the page lists exactly these keys), and the
 tests try a bad value for every key. A key that is not in its table is
 refused with the nearest valid key, or with the table it belongs in."""
