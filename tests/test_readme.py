@@ -69,3 +69,14 @@ def test_documentation_has_no_development_history(path):
     text = path.read_text()
     for pattern in HISTORY:
         assert not re.search(pattern, text), f"{path.name}: {pattern!r}"
+
+
+def test_api_reference_lists_every_export():
+    """docs/reference/api.md documents every name symgen exports (mkdocstrings renders
+    them from the docstrings; a missing one would silently vanish from the reference)."""
+    import symgen
+
+    api = (ROOT / "docs" / "reference" / "api.md").read_text()
+    listed = set(re.findall(r"^::: symgen\.([A-Za-z_]+)", api, re.M))
+    missing = [n for n in symgen.__all__ if n != "__version__" and n not in listed]
+    assert not missing, missing
