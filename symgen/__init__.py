@@ -21,6 +21,7 @@ from symgen.errors import (
 )
 from symgen.integrators.registry import schemes
 from symgen.model import builtin as models
+from symgen.model.events import Event
 from symgen.model.hamiltonian import Hamiltonian
 from symgen.outcomes import Outcome
 from symgen.render.distributed import SceneRecipe, render_many
@@ -37,6 +38,7 @@ __all__ = [
     "BuildError",
     "CacheError",
     "Camera",
+    "Event",
     "CompilerNotFoundError",
     "ExpressionTooLargeError",
     "Generated",

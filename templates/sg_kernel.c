@@ -7,6 +7,7 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+#include "sg_variational.h"
 #ifdef SG_NEVENTS
 #include "sg_trace.h"
 #ifdef SG_GAUSS_S

@@ -152,32 +152,43 @@ static inline void sg_lane_put(double *x, int l, const double *in)
 }
 
 /* Same contract as sg_trace, for the Gauss-Legendre schemes with fixed-point
- * iteration. A lane whose step crosses an object locates the crossing in the
- * packet (sg_locator: its next steps are the real steps of theta dt), so the
- * location is vectorised with the other lanes' steps. */
+ * iteration. A lane whose step crosses objects locates each crossing in the
+ * packet (sg_locator: its next steps are the real steps of theta dt from the
+ * step's start, one crossing after the other), so the location is vectorised
+ * with the other lanes' steps; then it records them (sg_finish_crossings) and
+ * either ends on an opaque one or goes on from the step's end. */
 void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
                       double dt, long max_steps, double tol, int maxiter, int fixed, int solver,
                       int guess, int nthreads, double *q_out, double *p_out, long *n_grad, long *n_hess,
                       long *n_newton, long *n_steps, int *status, int *event, volatile int *cancel,
-                      long *done)
+                      long *done, const int *ev_dir, const int *ev_term, long cap, long *x_count,
+                      int *x_index, int *x_dir, double *x_s, double *x_q, double *x_p)
 {
-    enum { D = SG_DIM, M = SG_S * SG_N, W = SG_W };
+    enum { D = SG_DIM, M = SG_S * SG_N, W = SG_W, NE = SG_NEVENTS };
     const sg_options opts = {tol, maxiter, fixed, solver, guess};
+    const sg_event_cfg E = {ev_dir, ev_term};
     sg_tableau tab;
     sg_tableau_init(&tab);
     long next = 0;
-    for (long i = 0; i < n; i++) { status[i] = -1; event[i] = -1; }
+    for (long i = 0; i < n; i++) { status[i] = -1; event[i] = -1; x_count[i] = 0; }
 #ifdef _OPENMP
     if (nthreads < 1) nthreads = omp_get_max_threads();
 #pragma omp parallel num_threads(nthreads)
 #endif
     {
         double q[D * W], p[D * W], q1[D * W], p1[D * W], mem[(M + 1) * W], mem1[(M + 1) * W];
-        double z[M * W], h[W], g0[SG_NEVENTS * W];
+        double z[M * W], h[W], g0[NE * W];
         long ray[W], steps[W], ngrad[W], niter[W];
         int run[W], st[W], locating[W];
         sg_locator loc[W];
         double Zloc[W][M];   /* a locating lane's crossing step: its polynomial's increments */
+        /* a locating lane: its candidates, the crossings located so far, and
+         * the step's end, where it goes on if no opaque object ends it */
+        int ncand[W], icand[W], cand[W][NE];
+        double csgn[W][NE], qe[W][D], pe[W][D], me[W][M + 1], ge[W][NE];
+        signed char side[W][NE];
+        sg_crossing X[W][NE];
+        sg_event_rec R[W];
         for (int l = 0; l < W; l++) { ray[l] = -1; run[l] = 0; }
         for (;;) {
             int active = 0;
@@ -191,12 +202,14 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     if (i < n) {
                         ray[l] = i; run[l] = 1; steps[l] = 0; ngrad[l] = 0; niter[l] = 0;
                         locating[l] = 0; h[l] = dt;
+                        R[l] = sg_rec_of(i, cap, x_count, x_index, x_dir, x_s, x_q, x_p);
                         sg_lane_put(q, l, q0 + i * D);
                         sg_lane_put(p, l, p0 + i * D);
                         for (int k = 0; k <= M; k++) mem[k * W + l] = 0.0;
-                        double gs[SG_NEVENTS];
+                        double gs[NE];
                         sg_events(q0 + i * D, p0 + i * D, par, gs);
-                        for (int k = 0; k < SG_NEVENTS; k++) g0[k * W + l] = gs[k];
+                        sg_init_sides(q0 + i * D, p0 + i * D, par, gs, side[l]);
+                        for (int k = 0; k < NE; k++) g0[k * W + l] = gs[k];
                     }
                 }
                 active += run[l];
@@ -206,9 +219,10 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
             sg_gauss_lanes(q1, p1, par, dt, h, &opts, &tab, mem1, run, st, ngrad, niter, z);
             for (int l = 0; l < W; l++) {
                 if (!run[l]) continue;
-                double qa[D], pa[D], qb[D], pb[D], g1[SG_NEVENTS];
-                int fin = -2;
+                double qa[D], pa[D], qb[D], pb[D], g1[NE], ga[NE];
+                int fin = -2, evk = -1;
                 sg_lane_get(q1, l, qb); sg_lane_get(p1, l, pb);
+                for (int k = 0; k < NE; k++) ga[k] = g0[k * W + l];
                 if (st[l] == SG_OK && !(sg_all_finite(qb, D) && sg_all_finite(pb, D))) st[l] = SG_NON_FINITE;
                 if (st[l] != SG_OK) {
                     fin = st[l];
@@ -220,24 +234,47 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                         fin = SG_NON_FINITE;
                         memcpy(qa, L->q0, sizeof qa); memcpy(pa, L->p0, sizeof pa);
                     } else if (sg_loc_next(L, par, qb, pb, g1[L->k], &ngrad[l])) {
-                        fin = SG_EVENT;
-                        memcpy(qa, L->qbest, sizeof qa); memcpy(pa, L->pbest, sizeof pa);
+                        sg_crossing *x = &X[l][icand[l]];
+                        x->k = L->k; x->dir = L->sgn > 0 ? -1 : 1; x->theta = L->thbest;
+                        memcpy(x->q, L->qbest, sizeof x->q); memcpy(x->p, L->pbest, sizeof x->p);
+                        if (++icand[l] < ncand[l]) {   /* the next crossing of the same step */
+                            const int c = icand[l], k = cand[l][c];
+                            sg_loc_init(L, &tab, k, csgn[l][c], L->q0, L->p0, Zloc[l], par, ga[k], ge[l][k], dt);
+                        } else {
+                            const int t = sg_finish_crossings(&E, &R[l], X[l], ncand[l], par,
+                                                              (double)(steps[l] - 1) * dt, dt);
+                            if (t >= 0) {
+                                fin = SG_EVENT; evk = X[l][t].k;
+                                memcpy(qa, X[l][t].q, sizeof qa); memcpy(pa, X[l][t].p, sizeof pa);
+                            } else {   /* transparent only: on from the step's end */
+                                locating[l] = 0; h[l] = dt;
+                                sg_lane_put(q, l, qe[l]); sg_lane_put(p, l, pe[l]);
+                                for (int k = 0; k <= M; k++) mem[k * W + l] = me[l][k];
+                                for (int k = 0; k < NE; k++) g0[k * W + l] = ge[l][k];
+                                memcpy(qa, qe[l], sizeof qa); memcpy(pa, pe[l], sizeof pa);
+                                if (steps[l] >= max_steps) fin = SG_MAX_STEPS;
+                            }
+                        }
                     }
                 } else {
                     sg_events(qb, pb, par, g1);
-                    double ga[SG_NEVENTS];
-                    for (int k = 0; k < SG_NEVENTS; k++) ga[k] = g0[k * W + l];
-                    int e = sg_first_crossing(ga, g1);
                     steps[l]++;
-                    if (e >= 0) {   /* stay at the step's start; locate from its polynomial */
+                    ncand[l] = sg_candidates(&E, side[l], g1, cand[l], csgn[l]);
+                    sg_update_sides(side[l], g1);
+                    if (ncand[l] > 0) {   /* stay at the step's start; locate from its polynomial */
+                        memcpy(qe[l], qb, sizeof qb); memcpy(pe[l], pb, sizeof pb);
+                        for (int k = 0; k <= M; k++) me[l][k] = mem1[k * W + l];
+                        memcpy(ge[l], g1, sizeof g1);
                         sg_lane_get_z(z, l, Zloc[l]);
                         sg_lane_get(q, l, qa); sg_lane_get(p, l, pa);
-                        sg_loc_init(&loc[l], &tab, e, qa, pa, Zloc[l], par, ga[e], g1[e], dt);
+                        const int k = cand[l][0];
+                        icand[l] = 0;
+                        sg_loc_init(&loc[l], &tab, k, csgn[l][0], qa, pa, Zloc[l], par, ga[k], g1[k], dt);
                         locating[l] = 1;
                     } else {
                         sg_lane_put(q, l, qb); sg_lane_put(p, l, pb);
                         for (int k = 0; k <= M; k++) mem[k * W + l] = mem1[k * W + l];
-                        for (int k = 0; k < SG_NEVENTS; k++) g0[k * W + l] = g1[k];
+                        for (int k = 0; k < NE; k++) g0[k * W + l] = g1[k];
                         memcpy(qa, qb, sizeof qa); memcpy(pa, pb, sizeof pa);
                         if (steps[l] >= max_steps) fin = SG_MAX_STEPS;
                         else if ((steps[l] & 255) == 0 && *cancel) fin = -1;
@@ -259,7 +296,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                     n_grad[i] = ngrad[l]; n_hess[i] = 0; n_newton[i] = niter[l];
                     n_steps[i] = steps[l];
                     status[i] = fin;
-                    event[i] = fin == SG_EVENT ? loc[l].k : -1;
+                    event[i] = evk;
                     run[l] = 0;
 #ifdef _OPENMP
 #pragma omp atomic

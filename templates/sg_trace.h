@@ -1,28 +1,14 @@
-/* Ray tracing: integrate each ray until it meets an object. Objects are the
- * generated event functions sg_events(q, p, par, g): g_k > 0 while the ray is
- * free, the ray ends on the first object whose g_k crosses zero. The crossing
- * is located inside the step by re-taking the step from its start with a
- * fraction theta of dt (sg_locator), so the end point is a point of the
- * numerical solution, as accurate as the scheme itself. */
+/* Ray tracing: integrate each ray until it meets an opaque object. Objects are
+ * the generated event functions sg_events(q, p, par, g) (sg_events.h: sides,
+ * directions, masks, opaque and transparent objects, the record of crossings).
+ * A crossing is located inside the step by re-taking the step from its start
+ * with a fraction theta of dt (sg_locator), so the located point is a point of
+ * the numerical solution, as accurate as the scheme itself. */
 #ifndef SG_TRACE_H
 #define SG_TRACE_H
 
-/* Which event fires in a step: the first k whose g_k went from > 0 to <= 0;
- * if several, the one crossed earliest (by linear interpolation). */
-static inline int sg_first_crossing(const double *g0, const double *g1)
-{
-    int best = -1;
-    double tbest = 2.0;
-    for (int k = 0; k < SG_NEVENTS; k++)
-        if (g0[k] > 0.0 && !(g1[k] > 0.0)) {
-            double t = isfinite(g1[k]) ? g0[k] / (g0[k] - g1[k]) : 0.0;
-            if (t < tbest) { tbest = t; best = k; }
-        }
-    return best;
-}
-
 /* Event location inside a step of size h from (q0, p0) in which event k went
- * from g0 > 0 to g1 <= 0. Every iterate is a real step of theta h from the
+ * from g0 > 0 to g1 <= 0 (or, with sgn = -1, the other way). Every iterate is a real step of theta h from the
  * start, so the end point is a point of the numerical solution, as accurate as
  * the scheme. The first theta: where the step's dense output meets the object
  * (Gauss-Legendre: the collocation polynomial, whose increments also start the
@@ -49,10 +35,12 @@ static inline double sg_bracket_falsi(const sg_bracket *B)
     return (x > B->lo && x < B->hi) ? x : 0.5 * (B->lo + B->hi);
 }
 
+/* sgn: +1 for a falling crossing (g from > 0 to <= 0), -1 for a rising one;
+ * the bracket and Newton work on sgn g, which falls in both cases. */
 typedef struct {
     int k, it;
     sg_bracket b;
-    double tol, theta, gbest, h;
+    double tol, theta, gbest, thbest, h, sgn;
     double q0[SG_DIM], p0[SG_DIM], qbest[SG_DIM], pbest[SG_DIM];
 } sg_locator;
 
@@ -63,7 +51,7 @@ static double sg_dense_event(const sg_locator *L, const sg_tableau *t, const dou
     double q[SG_DIM], p[SG_DIM], g[SG_NEVENTS];
     sg_gauss_dense(t, tau, L->q0, L->p0, Z, q, p);
     sg_events(q, p, par, g);
-    return g[L->k];
+    return L->sgn * g[L->k];
 }
 
 /* theta in (0, 1) where the polynomial meets the object (Illinois on the
@@ -94,11 +82,13 @@ static double sg_event_rate(int k, const double *q, const double *p, const doubl
     return r;
 }
 
-/* Z: the step's stage increments (dense output), or NULL; h: the step. */
-static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, const double *q0, const double *p0,
-                        const double *Z, const double *par, double g0k, double g1k, double h)
+/* Z: the step's stage increments (dense output), or NULL; h: the step;
+ * sgn: +1 falling, -1 rising crossing; g0k, g1k: g_k at the step's ends. */
+static void sg_loc_init(sg_locator *L, const sg_scheme_ctx *ctx, int k, double sgn, const double *q0,
+                        const double *p0, const double *Z, const double *par, double g0k, double g1k, double h)
 {
-    L->k = k; L->it = 0; L->h = h;
+    L->k = k; L->it = 0; L->h = h; L->sgn = sgn; L->thbest = 1.0;
+    g0k *= sgn; g1k *= sgn;
     L->b = (sg_bracket){0.0, 1.0, g0k, g1k, 0};
     L->tol = 1e-14 * (1.0 + fabs(g0k));
     L->gbest = INFINITY;
@@ -134,27 +124,30 @@ static int sg_loc_next(sg_locator *L, const double *par, const double *q, const 
                        double gk, long *ngrad)
 {
     L->it++;
+    gk *= L->sgn;
     if (fabs(gk) < L->gbest) {
         L->gbest = fabs(gk);
+        L->thbest = L->theta;
         memcpy(L->qbest, q, sizeof L->qbest); memcpy(L->pbest, p, sizeof L->pbest);
     }
     sg_bracket_update(&L->b, L->theta, gk);
     if (L->gbest <= L->tol || L->b.hi - L->b.lo <= 1e-15 || L->it >= 60) return 1;
     /* Newton: d theta = -g / (dg/dtheta), dg/dtheta = h dg/dtau at the real point
      * (the numerical flow's rate, not the polynomial's, which is off by O(h^(s+1))) */
-    const double rate = L->h * sg_event_rate(L->k, q, p, par);
+    const double rate = L->sgn * L->h * sg_event_rate(L->k, q, p, par);
     (*ngrad)++;
     const double th = rate != 0.0 ? L->theta - gk / rate : NAN;
     L->theta = (th > L->b.lo && th < L->b.hi) ? th : sg_bracket_falsi(&L->b);
     return 0;
 }
 
-/* Locate the crossing of event k in the step (q, p) -> (q1, p1) of size h;
- * mem0, mem1: the scheme memory before and after that step. On return q, p
- * hold the state on the object. */
-static int sg_locate(int k, double *q, double *p, const double *par, double h,
+/* Locate the crossing of event k (sgn: +1 falling, -1 rising) in the step
+ * (q, p) -> (q1, p1) of size h; mem0, mem1: the scheme memory before and after
+ * that step. On return q, p hold the state on the object and *theta the
+ * fraction of the step at which the ray meets it. */
+static int sg_locate(int k, double sgn, double *q, double *p, const double *par, double h,
                      const sg_options *o, sg_counters *c, const sg_scheme_ctx *ctx,
-                     const double *mem0, const double *mem1, double g0k, double g1k)
+                     const double *mem0, const double *mem1, double g0k, double g1k, double *theta)
 {
     double qs[SG_DIM], ps[SG_DIM], mem[SG_MEM], g[SG_NEVENTS];
     const double *Z = NULL;
@@ -164,7 +157,7 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
     (void)mem1;
 #endif
     sg_locator L;
-    sg_loc_init(&L, ctx, k, q, p, Z, par, g0k, g1k, h);
+    sg_loc_init(&L, ctx, k, sgn, q, p, Z, par, g0k, g1k, h);
     for (;;) {
         memcpy(qs, q, sizeof qs); memcpy(ps, p, sizeof ps); memcpy(mem, mem0, sizeof mem);
         sg_loc_guess(&L, ctx, o, Z, mem);
@@ -176,19 +169,28 @@ static int sg_locate(int k, double *q, double *p, const double *par, double h,
     }
     memcpy(q, L.qbest, sizeof L.qbest);
     memcpy(p, L.pbest, sizeof L.pbest);
+    *theta = L.thbest;
     return SG_EVENT;
 }
 
-/* Trace n rays. status: SG_EVENT (event[i] = which object), SG_MAX_STEPS,
- * SG_NEWTON_FAILED, SG_NON_FINITE. *cancel != 0 stops the remaining rays
- * (their status stays -1); *done counts finished rays for a progress bar. */
+#include "sg_events.h"
+
+/* Trace n rays. status: SG_EVENT (event[i] = the terminal object that ended
+ * it), SG_MAX_STEPS, SG_NEWTON_FAILED, SG_NON_FINITE. ev_dir, ev_term: each
+ * object's direction and whether it is opaque (sg_events.h); every counted
+ * crossing goes to the record x_* (cap per ray, x_count[i] all crossings),
+ * with x_s the evolution parameter at the crossing. *cancel != 0 stops the
+ * remaining rays (their status stays -1); *done counts finished rays for a
+ * progress bar. */
 void sg_trace(long n, const double *q0, const double *p0, const double *par,
               double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done,
-              long static_chunk)
+              const int *ev_dir, const int *ev_term, long cap, long *x_count, int *x_index, int *x_dir,
+              double *x_s, double *x_q, double *x_p, long static_chunk)
 {
     const sg_options opts = {tol, maxiter, fixed, solver, guess};
+    const sg_event_cfg E = {ev_dir, ev_term};
     sg_scheme_ctx ctx;
     sg_scheme_init(&ctx);
 #ifdef _OPENMP
@@ -202,16 +204,20 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
     for (long i = 0; i < n; i++) {
         status[i] = -1;
         event[i] = -1;
+        x_count[i] = 0;
         if (*cancel) continue;
         double q[SG_DIM], p[SG_DIM], q1[SG_DIM], p1[SG_DIM], mem[SG_MEM], mem1[SG_MEM];
         double g0[SG_NEVENTS], g1[SG_NEVENTS];
+        signed char side[SG_NEVENTS];
         sg_counters c = {0, 0, 0};
+        sg_event_rec R = sg_rec_of(i, cap, x_count, x_index, x_dir, x_s, x_q, x_p);
         int st = SG_MAX_STEPS, ev = -1;
         long k;
         memcpy(q, q0 + i * SG_DIM, sizeof q);
         memcpy(p, p0 + i * SG_DIM, sizeof p);
         memset(mem, 0, sizeof mem);
         sg_events(q, p, par, g0);
+        sg_init_sides(q, p, par, g0, side);
         for (k = 0; k < max_steps; k++) {
             if ((k & 255) == 255 && *cancel) break;
             memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
@@ -219,13 +225,11 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
             if (s == SG_OK && !(sg_all_finite(q1, SG_DIM) && sg_all_finite(p1, SG_DIM))) s = SG_NON_FINITE;
             if (s != SG_OK) { st = s; break; }
             sg_events(q1, p1, par, g1);
-            int e = sg_first_crossing(g0, g1);
-            if (e >= 0) {
-                st = sg_locate(e, q, p, par, dt, &opts, &c, &ctx, mem, mem1, g0[e], g1[e]);
-                ev = e;
-                k++;
-                break;
-            }
+            double qt[SG_DIM], pt[SG_DIM], sx;
+            s = sg_step_events(&E, &R, side, q, p, mem, mem1, g0, g1, par, dt, (double)k * dt,
+                               &opts, &c, &ctx, qt, pt, &ev, &sx);
+            if (s == SG_EVENT) { memcpy(q, qt, sizeof q); memcpy(p, pt, sizeof p); st = s; k++; break; }
+            if (s != SG_OK) { st = s; break; }
             memcpy(q, q1, sizeof q); memcpy(p, p1, sizeof p); memcpy(mem, mem1, sizeof mem);
             memcpy(g0, g1, sizeof g0);
         }

@@ -53,7 +53,13 @@ def source_key(ham, parts, mode, events) -> str:
         repr([str(s) for s in ham.p]),
         repr([str(s) for s in ham.params]),
         sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
-        repr([sp.srepr(e) for e in events]),
+        # (g, mask) pairs: a mask changes the code, and so the key
+        repr(
+            [
+                tuple(None if x is None else sp.srepr(x) for x in (e if isinstance(e, tuple) else (e, None)))
+                for e in events
+            ]
+        ),
     ]
     items += [text for _, text in generator_sources()]
     for it in items:

@@ -266,20 +266,30 @@ def header_preamble(ham, mode, parts):
 
 
 def events_function(ham, events):
-    """sg_events(q, p, par, g): the objects a ray can meet, g_k > 0 while free.
-    events: sympy expressions in the Hamiltonian's symbols."""
+    """sg_events(q, p, par, g): the event functions g_k (for trace's objects:
+    g_k > 0 while the ray is free), sg_event_grad(k, ...) their gradients
+    (the rate at which a trajectory approaches one, for locating it) and
+    sg_event_mask(k, ...) their masks (1 where an event has none).
+    events: sympy expressions in the Hamiltonian's symbols, or (g, mask) pairs
+    with mask None or an expression."""
     names = c_names(ham)
-    exprs = []
-    for k, e in enumerate(events):
-        e = sp.sympify(e)
-        unknown = e.free_symbols - set(names)
-        if unknown:
-            raise UnsupportedFunctionError(
-                f"object {k} uses symbols {', '.join(sorted(map(str, unknown)))} that are not "
-                "coordinates, momenta or parameters of the Hamiltonian"
-            )
-        check_supported(e, f"object {k}")
-        exprs.append(e.xreplace(names))
+    exprs, masks = [], []
+    for k, item in enumerate(events):
+        g, m = item if isinstance(item, tuple) else (item, None)
+        for what, e in (("object", g), ("the mask of object", m)):
+            if e is None:
+                continue
+            if not isinstance(e, sp.Expr):  # strings are parsed before (model.events), never sympified
+                raise UnsupportedFunctionError(f"{what} {k} must be a sympy expression, got {type(e).__name__}")
+            unknown = e.free_symbols - set(names)
+            if unknown:
+                raise UnsupportedFunctionError(
+                    f"{what} {k} uses symbols {', '.join(sorted(map(str, unknown)))} that are not "
+                    "coordinates, momenta or parameters of the Hamiltonian"
+                )
+            check_supported(e, f"{what} {k}")
+        exprs.append(g.xreplace(names))
+        masks.append(None if m is None else m.xreplace(names))
     lines, _ = _body([(f"g[{k}]", e) for k, e in enumerate(exprs)])
     src = (
         f"#define SG_NEVENTS {len(exprs)}\n"
@@ -300,5 +310,24 @@ def events_function(ham, events):
         f"{{\n{UNUSED}\n    switch (k) {{\n"
         + "".join(cases)
         + '    default: for (int i = 0; i < SG_DIM; i++) gq[i] = gp[i] = __builtin_nan("");\n    }\n}\n'
+    )
+    mcases = []
+    for k, m in enumerate(masks):
+        if m is None:
+            continue
+        body, _ = _body([("mask_value", m)], indent="        ")
+        mcases.append(
+            f"    case {k}: {{\n        double mask_value;\n"
+            + "\n".join(body)
+            + "\n        return mask_value;\n    }\n"
+        )
+    src += (
+        f"static inline double sg_event_mask(int k, {SIGNATURE})\n{{\n{UNUSED}\n"
+        + (
+            "    switch (k) {\n" + "".join(mcases) + "    default: return 1.0;\n    }\n"
+            if mcases
+            else "    (void)k;\n    return 1.0;\n"
+        )
+        + "}\n"
     )
     return src

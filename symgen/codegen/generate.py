@@ -16,6 +16,8 @@ import sympy as sp
 
 from symgen.codegen import cprint
 from symgen.errors import InputError
+from symgen.model.events import as_event
+from symgen.model.events import resolve as resolve_events
 from symgen.model.hamiltonian import Hamiltonian
 from symgen.outcomes import c_enum
 
@@ -35,7 +37,7 @@ class Generated:
     routines: dict[int, str]  #: part -> C source of its routines
     source: str  #: the whole generated header
     flops: dict[int, dict[str, int]]  #: part -> {"H", "grad", "hess"}: operation counts
-    events: tuple = field(default_factory=tuple)
+    events: tuple = field(default_factory=tuple)  #: the symgen.Event objects compiled in
 
 
 def expressions(ham: Hamiltonian, parts=(0,)) -> dict[int, sp.Expr]:
@@ -107,5 +109,7 @@ def generate(
     parts = tuple(sorted(parts))
     exprs = expressions(ham, parts)
     rout, flops = routines(ham, exprs, mode, hessian)
-    src = source(ham, rout, mode, hessian, tuple(events or ()))
-    return Generated(ham, parts, mode, bool(hessian), exprs, rout, src, flops, tuple(events or ()))
+    # events: symgen.Event or bare expressions (trace's objects); compiled as (g, mask) pairs
+    specs = tuple(as_event(e, object_default=True) for e in (events or ()))
+    src = source(ham, rout, mode, hessian, resolve_events(ham, specs))
+    return Generated(ham, parts, mode, bool(hessian), exprs, rout, src, flops, specs)

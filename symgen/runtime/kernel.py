@@ -14,11 +14,16 @@ from symgen.build import cache as build
 from symgen.codegen.generate import Generated, generate
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
+from symgen.model import events as event_specs
+from symgen.model.events import Event
 from symgen.outcomes import status_names
+from symgen.runtime import events as events_mod
 from symgen.runtime import threads as threads_mod
+from symgen.runtime import variational as variational_mod
 from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
 from symgen.runtime.result import Result
 from symgen.runtime.threads import _run_cancellable
+from symgen.runtime.variational import Variational
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -46,14 +51,17 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
               double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
               long *n_steps, int *status, int *event, volatile int *cancel, long *done,
-              long static_chunk);
+              const int *ev_dir, const int *ev_term, long cap, long *x_count, int *x_index, int *x_dir,
+              double *x_s, double *x_q, double *x_p, long static_chunk);
 void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
               double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
-              long *n_steps, int *status, int *event, volatile int *cancel, long *done);
+              long *n_steps, int *status, int *event, volatile int *cancel, long *done,
+              const int *ev_dir, const int *ev_term, long cap, long *x_count, int *x_index, int *x_dir,
+              double *x_s, double *x_q, double *x_p);
 """
 _ffi = cffi.FFI()
-_ffi.cdef(CDEF + CDEF_TRACE)
+_ffi.cdef(CDEF + CDEF_TRACE + events_mod.C_EVENTS + variational_mod.C_VARIATIONAL)
 MODES = ("symbolic", "autodiff")
 SOLVERS = {"newton": 0, "fixed_point": 1}
 
@@ -65,12 +73,14 @@ def _buf(a):
 class Kernel:
     """A Hamiltonian compiled with one scheme in one mode."""
 
+    _ffi = _ffi
+
     def __init__(
         self,
         ham: Hamiltonian,
         scheme: str = "gl4",
         mode: str = "symbolic",
-        events: Sequence[sp.Expr] | None = None,
+        events: Sequence[Event | sp.Expr | str] | None = None,
         hessian: bool = True,
         generated: Generated | None = None,
     ) -> None:
@@ -82,16 +92,20 @@ class Kernel:
             raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         self.mode = mode
         self.dim = ham.dim
-        self.events = tuple(events or ())
+        # events: Event objects or bare expressions (trace's objects: an opaque
+        # surface where g falls to <= 0); compiled: each g and its mask
+        self.event_specs = tuple(event_specs.as_event(e, object_default=True) for e in (events or ()))
+        self.event_exprs = event_specs.resolve(ham, self.event_specs)
+        self.events = tuple(g for g, _ in self.event_exprs)
         # the generated source is cached under a hash of its inputs, so that a
         # kernel already built loads without running sympy at all
         # hessian=False: only fixed-point iteration and explicit schemes can run
         self.hessian = bool(hessian)
-        key = build.source_key(ham, self.scheme.parts, mode, self.events) + ("" if self.hessian else "-nohess")
+        key = build.source_key(ham, self.scheme.parts, mode, self.event_exprs) + ("" if self.hessian else "-nohess")
         cached = (generated.source, generated.flops) if generated is not None else build.load_source(key)
         if cached is None:
             log.info("symgen: generating C for %s (%s, %s mode) with sympy", ham.name, self.scheme.name, mode)
-            gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.events)
+            gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.event_specs)
             source, flops = gen.source, gen.flops
             build.store_source(key, source, flops)
         else:
@@ -138,11 +152,47 @@ class Kernel:
         threads: int | None = None,
         solver: str = "newton",
         guess: bool = True,
+        events: Sequence[Event | sp.Expr | str] | None = None,
+        max_events: int = 1000,
     ) -> Result:
         """Integrate every trajectory for `steps` steps of size dt. solver:
         "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only). guess:
         start Gauss-Legendre's iteration from the previous step's collocation
-        polynomial (True) or from the current state (False)."""
+        polynomial (True) or from the current state (False).
+
+        events: a list of symgen.Event (docs/events.md): their crossings are
+        located inside the steps to the scheme's accuracy and recorded in
+        ``result.events`` (an EventRecord: count, index, direction, t, q, p per
+        trajectory, room for max_events each); a terminal event ends its
+        trajectory on the surface (status "event", ``result.event`` its index,
+        ``result.t_end`` the time). With events, dt may be negative and a
+        parameter may be an array of shape (N,).
+
+        Example:
+            >>> k = symgen.compile(symgen.models.harmonic(), "gl8", hessian=False)
+            >>> q = k.hamiltonian.q[0]
+            >>> r = k.integrate([1.0], [0.0], 0.1, 1000, solver="fixed_point",
+            ...                 events=[symgen.Event(q, direction=-1)])
+            >>> r.events.t[:2]          # pi/2 and 5 pi/2: q = cos t falls through 0
+        """
+        if events is not None:
+            return events_mod.integrate(
+                self,
+                q0,
+                p0,
+                dt,
+                steps,
+                events,
+                max_events=max_events,
+                params=params,
+                save_every=save_every,
+                newton_tol=newton_tol,
+                newton_maxiter=newton_maxiter,
+                newton_fixed=newton_fixed,
+                threads=threads,
+                solver=solver,
+                guess=guess,
+            )
         q, p, single_q = _state_pair(q0, p0, self.dim)
         dt = _as_positive_float(dt, "dt")
         steps = _as_int(steps, "steps", 0)
@@ -242,6 +292,9 @@ class Kernel:
         packets: bool | None = None,
         guess: bool = True,
         static_chunk: int = 0,
+        max_crossings: int = 0,
+        direction: Sequence[int] | None = None,
+        terminal: Sequence[bool] | None = None,
     ) -> Result:
         """Integrate each ray until it meets an object (an event of compile(...,
         events=...)), at most max_steps steps. Returns a Result whose `event` is
@@ -252,7 +305,22 @@ class Kernel:
         Gauss-Legendre with solver="fixed_point"); the results are those of
         the one-ray-at-a-time loop, up to the compiler's choice of fused
         multiply-adds. static_chunk > 0 (one ray at a time only): hand out
-        blocks of that many rays in order instead of one ray at a time."""
+        blocks of that many rays in order instead of one ray at a time.
+
+        Objects a ray can cross (docs/events.md): each compiled event is opaque
+        (terminal: the ray ends on it) or transparent (the crossing is
+        recorded, the ray goes on), with a direction and an optional mask;
+        `direction` and `terminal` (one entry per event) override the
+        compiled settings for this call. Every counted crossing goes to
+        ``result.events`` (EventRecord; its t is the evolution parameter at the
+        crossing), up to max_crossings per ray (count: all of them).
+
+        Example:
+            >>> disk = symgen.Event(z, mask=(r2 - 4) * (36 - r2), name="disk")
+            >>> k = symgen.compile(traced, "gl8", hessian=False, events=[horizon, disk, sky])
+            >>> res = k.trace(q0, p0, dt, 4000, solver="fixed_point", max_crossings=8)
+            >>> order = (res.events.index == 1).sum(axis=1)   # crossings of the disk per ray
+        """
         if not self.events:
             raise InputError("this kernel was compiled without objects: compile(..., events=[...])")
         q, p, _ = _state_pair(q0, p0, self.dim)
@@ -267,6 +335,9 @@ class Kernel:
         event = np.zeros(n, dtype=np.int32)
         cancel = np.zeros(1, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
+        cap = _as_int(max_crossings, "max_crossings", 0, 2**31 - 1)
+        dirs, terms = events_mod.settings(self.event_specs, direction, terminal)
+        rec = events_mod.Record(n, cap, self.dim)
         args = (
             n,
             _buf(q),
@@ -290,6 +361,9 @@ class Kernel:
             _ffi.from_buffer("int[]", event),
             _ffi.from_buffer("int[]", cancel),
             c_long(cnt["done"]),
+            _ffi.from_buffer("int[]", dirs),
+            _ffi.from_buffer("int[]", terms),
+            *rec.c_args(_ffi),
         )
         can_pack = self.scheme.name.startswith("gl") and solver == "fixed_point"
         if packets and not can_pack:
@@ -311,6 +385,60 @@ class Kernel:
             steps=cnt["steps"],
             status=st,
             info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt, "event": event},
+            events=rec.result(event_specs.names(self.event_specs)),
+            event=event,
+        )
+
+    def variational(
+        self,
+        q0: ArrayLike,
+        p0: ArrayLike,
+        dt: float,
+        steps: int,
+        params: Params | None = None,
+        save_every: int | None = None,
+        stm: bool = True,
+        tangent: ArrayLike | None = None,
+        newton_tol: float = 1e-14,
+        newton_maxiter: int = 50,
+        newton_fixed: int | None = None,
+        threads: int | None = None,
+        solver: str = "newton",
+        guess: bool = True,
+    ) -> Variational:
+        """Integrate with the variational equations of the discrete map
+        (docs/variational.md): the state-transition matrix ``stm`` (N, 2d, 2d)
+        of the whole run in the state order (q, p) (for the Gauss-Legendre
+        schemes the derivative of the collocation map itself, symplectic to
+        round-off; for the explicit splittings the product of the stages'
+        shears; for rk4 the tangent of its stages), and from a unit tangent
+        vector (`tangent`, default a fixed random direction) renormalised every
+        step, the largest Lyapunov exponent ``lyapunov`` and the mean MEGNO
+        ``megno`` (``megno_traj``, ``lyapunov_traj`` at the saved steps).
+        Needs the Hessian of H: compile with hessian=True (the default).
+        stm=False skips the matrix product (Lyapunov and MEGNO only).
+
+        Example:
+            >>> k = symgen.compile(symgen.models.henon_heiles(), "gl8")
+            >>> v = k.variational([0.0, 0.1], [0.39, 0.0], 0.1, 20000, solver="fixed_point")
+            >>> v.megno, v.lyapunov      # about 2 and 0 on a regular orbit
+        """
+        return variational_mod.variational(
+            self,
+            q0,
+            p0,
+            dt,
+            steps,
+            params=params,
+            save_every=save_every,
+            stm=stm,
+            tangent=tangent,
+            newton_tol=newton_tol,
+            newton_maxiter=newton_maxiter,
+            newton_fixed=newton_fixed,
+            threads=threads,
+            solver=solver,
+            guess=guess,
         )
 
     @property
@@ -337,12 +465,13 @@ def compile(
     ham: Hamiltonian | Generated,
     scheme: str = "gl4",
     mode: str = "symbolic",
-    events: Sequence[sp.Expr] | None = None,
+    events: Sequence[Event | sp.Expr | str] | None = None,
     hessian: bool = True,
     fold_params: bool = False,
 ) -> Kernel:
-    """Generate, compile (or fetch from the cache) and load a kernel. events: sympy
-    expressions of the objects a ray can meet (see Kernel.trace). hessian=False
+    """Generate, compile (or fetch from the cache) and load a kernel. events:
+    symgen.Event objects, or sympy expressions of the objects a ray can meet
+    (opaque where g falls to <= 0; see Kernel.trace and docs/events.md). hessian=False
     skips the Hessian code (fixed-point iteration and explicit schemes only).
     fold_params=True prints the parameters' values into the code as constants
     (then they cannot be changed without recompiling).

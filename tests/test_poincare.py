@@ -1,0 +1,79 @@
+"""A Poincare section of Henon-Heiles in one call, against a Python restart
+loop that locates the same crossings by re-taking steps; and the example
+script that plots it."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from symgen import Event
+
+E = 1.0 / 8
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def start(y):
+    px = np.sqrt(2 * (E - (y**2 / 2 - y**3 / 3)))
+    return np.array([0.0, y]), np.array([px, 0.0])
+
+
+def restart_loop(k, q0, p0, dt, steps):
+    """The reference: every step's state (save_every=1); where x rises through
+    0, bisect theta with real steps of theta dt from the step's start."""
+    full = k.integrate(q0, p0, dt, steps, save_every=1, solver="fixed_point")
+    xs = full.q_traj[:, 0]
+    pts = []
+    # the start lies on the section (x = 0): moving into x > 0 is not a crossing
+    for i in np.nonzero((xs[:-1] <= 0) & (xs[1:] > 0))[0]:
+        if i == 0 and xs[0] == 0:
+            continue
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            r = k.integrate(full.q_traj[i], full.p_traj[i], mid * dt, 1, solver="fixed_point")
+            if r.q[0] > 0:
+                hi = mid
+            else:
+                lo = mid
+            if hi - lo < 1e-15:
+                break
+        r = k.integrate(full.q_traj[i], full.p_traj[i], hi * dt, 1, solver="fixed_point")
+        pts.append((i * dt + hi * dt, r.q[1], r.p[1]))
+    return np.array(pts)
+
+
+def test_section_in_one_call_matches_the_restart_loop(get_kernel):
+    k = get_kernel("henon_heiles", "gl8")
+    q0, p0 = start(0.1)
+    dt, steps = 0.1, 2000
+    res = k.integrate(
+        q0, p0, dt, steps, solver="fixed_point", events=[Event(k.hamiltonian.q[0], direction=1)], max_events=100
+    )
+    n = res.events.count
+    ref = restart_loop(k, q0, p0, dt, steps)
+    assert n == len(ref) and n > 15
+    ev = res.events
+    assert np.max(np.abs(ev.q[:n, 0])) < 1e-12  # on the section
+    assert np.all(ev.p[:n, 0] > 0)  # crossing upwards
+    assert np.max(np.abs(k.energy(ev.q[:n], ev.p[:n]) - E)) < 1e-12
+    np.testing.assert_allclose(ev.t[:n], ref[:, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ev.q[:n, 1], ref[:, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ev.p[:n, 1], ref[:, 2], rtol=0, atol=1e-12)
+
+
+def test_poincare_example_runs(tmp_path):
+    out = tmp_path / "section.png"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "poincare_henon_heiles.py"), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "section points" in r.stdout

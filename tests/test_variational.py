@@ -1,0 +1,151 @@
+"""Variational equations against facts: the exact state-transition matrix of a
+linear system, symplecticity of the discrete map's Jacobian to round-off,
+finite differences of the flow map, MEGNO -> 2 and a vanishing Lyapunov
+exponent on a regular orbit, growth on a chaotic one."""
+
+import numpy as np
+import pytest
+
+import symgen
+from symgen.errors import InputError
+
+
+def J(d):
+    z, i = np.zeros((d, d)), np.eye(d)
+    return np.block([[z, i], [-i, z]])
+
+
+def hh_start(E, y):
+    px = np.sqrt(2 * (E - (y**2 / 2 - y**3 / 3)))
+    return np.array([0.0, y]), np.array([px, 0.0])
+
+
+def solver_of(scheme):
+    return "fixed_point" if scheme.startswith("gl") else "newton"
+
+
+@pytest.mark.parametrize("scheme", ["gl8", "gl4", "kl6"])
+def test_harmonic_stm_is_the_rotation(get_kernel, scheme):
+    """q'' = -q: the exact STM over t is [[cos t, sin t], [-sin t, cos t]]; the
+    discrete map is linear, so its STM is the map itself (to round-off) and
+    differs from the rotation by the scheme's error."""
+    k = get_kernel("harmonic", scheme)
+    T, n = 10.0, 1000
+    v = k.variational([1.0], [0.0], T / n, n, solver=solver_of(scheme))
+    R = np.array([[np.cos(T), np.sin(T)], [-np.sin(T), np.cos(T)]])
+    assert v.status == "ok"
+    assert np.max(np.abs(v.stm - R)) < {"gl8": 1e-12, "gl4": 1e-9, "kl6": 1e-11}[scheme]
+    # the map applied to the unit vectors
+    cols = [k.integrate(e[:1], e[1:], T / n, n, solver=solver_of(scheme)) for e in np.eye(2)]
+    Mmap = np.array([[c.q[0], c.p[0]] for c in cols]).T
+    np.testing.assert_allclose(v.stm, Mmap, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("scheme", ["gl8", "gl6", "kl6", "yoshida4"])
+def test_stm_is_symplectic_to_round_off(get_kernel, scheme):
+    k = get_kernel("henon_heiles", scheme)
+    q0, p0 = hh_start(1 / 8, 0.1)
+    v = k.variational(q0, p0, 0.05, 2000, solver=solver_of(scheme))
+    M = v.stm
+    assert v.status == "ok" and np.max(np.abs(M)) > 3  # the tangent map does shear
+    assert np.max(np.abs(M.T @ J(2) @ M - J(2))) < 1e-12
+
+
+def test_rk4_stm_is_not_symplectic(get_kernel):
+    """The same check fails for a non-symplectic scheme: the test can fail."""
+    k = get_kernel("henon_heiles", "rk4")
+    q0, p0 = hh_start(1 / 8, 0.1)
+    v = k.variational(q0, p0, 0.2, 500)
+    M = v.stm
+    assert np.max(np.abs(M.T @ J(2) @ M - J(2))) > 1e-6
+
+
+@pytest.mark.parametrize("scheme", ["gl8", "sv", "rk4"])
+def test_stm_agrees_with_finite_differences_of_the_flow_map(get_kernel, scheme):
+    k = get_kernel("henon_heiles", scheme)
+    q0, p0 = hh_start(1 / 8, -0.15)
+    dt, n, eps = 0.05, 400, 1e-6
+    v = k.variational(q0, p0, dt, n, solver=solver_of(scheme))
+    y0 = np.concatenate([q0, p0])
+    fd = np.empty((4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = eps
+        a = k.integrate((y0 + e)[:2], (y0 + e)[2:], dt, n, solver=solver_of(scheme))
+        b = k.integrate((y0 - e)[:2], (y0 - e)[2:], dt, n, solver=solver_of(scheme))
+        fd[:, j] = (np.concatenate([a.q, a.p]) - np.concatenate([b.q, b.p])) / (2 * eps)
+    assert np.max(np.abs(v.stm - fd)) < 1e-7 * max(1.0, np.max(np.abs(fd)))
+    # the state itself is integrate's
+    r = k.integrate(q0, p0, dt, n, solver=solver_of(scheme))
+    np.testing.assert_allclose(v.q, r.q, rtol=0, atol=1e-13)
+
+
+def test_regular_orbit_megno_tends_to_2_and_lyapunov_to_0(get_kernel):
+    k = get_kernel("henon_heiles", "gl8")
+    q0, p0 = hh_start(1 / 12, 0.1)
+    v = k.variational(q0, p0, 0.1, 100000, save_every=10000, solver="fixed_point", stm=False)
+    assert v.stm is None
+    dev = np.abs(v.megno_traj[1:] - 2)  # t = 1000, 2000, ..., 10000
+    assert dev[-1] < 0.05 and np.all(np.diff(dev) < 0) and dev[-1] < dev[0] / 4
+    lam = v.lyapunov_traj[1:]
+    assert lam[-1] < 1e-3 and np.all(np.diff(lam) < 0) and lam[-1] < lam[0] / 4  # ~ log(t) / t
+    assert v.lyapunov == lam[-1] and v.megno == v.megno_traj[-1]
+
+
+def test_chaotic_orbit_megno_grows_with_the_lyapunov_exponent(get_kernel):
+    """Chaotic: <Y> ~ lambda t / 2."""
+    k = get_kernel("henon_heiles", "gl8")
+    q0, p0 = hh_start(1 / 6, -0.1)
+    v = k.variational(q0, p0, 0.1, 20000, save_every=5000, solver="fixed_point", stm=False)
+    assert v.megno > 20 and np.all(np.diff(v.megno_traj) > 0)
+    assert v.lyapunov > 0.03
+    assert 0.5 < v.megno / (v.lyapunov * 2000 / 2) < 2
+
+
+def test_tangent_is_a_unit_vector_and_ensembles_work(get_kernel):
+    k = get_kernel("henon_heiles", "gl8")
+    qa, pa = hh_start(1 / 12, 0.1)
+    qb, pb = hh_start(1 / 6, -0.1)
+    v = k.variational(
+        np.array([qa, qb]), np.array([pa, pb]), 0.1, 5000, solver="fixed_point", tangent=[1.0, 0.0, 0.0, 0.0]
+    )
+    np.testing.assert_allclose(np.linalg.norm(v.tangent, axis=1), 1.0, atol=1e-14)
+    assert v.megno[0] < 3 < v.megno[1]
+    one = k.variational(qb, pb, 0.1, 5000, solver="fixed_point", tangent=[1.0, 0.0, 0.0, 0.0])
+    assert one.megno == pytest.approx(v.megno[1], rel=1e-12)
+
+
+def test_variational_needs_hessians_and_a_supported_scheme(get_ham):
+    ham = get_ham("harmonic")
+    k = symgen.compile(ham, "gl4", hessian=False)
+    with pytest.raises(InputError, match="hessian=True"):
+        k.variational([1.0], [0.0], 0.1, 10, solver="fixed_point")
+    k = symgen.compile(ham, "s2")
+    with pytest.raises(InputError, match="implemented for"):
+        k.variational([1.0], [0.0], 0.1, 10)
+    k = symgen.compile(ham, "gl4")
+    with pytest.raises(InputError, match="tangent"):
+        k.variational([1.0], [0.0], 0.1, 10, tangent=[0.0, 0.0])
+    with pytest.raises(InputError, match="dt"):
+        k.variational([1.0], [0.0], float("nan"), 10)
+
+
+def test_lyapunov_megno_example_runs(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / "megno.png"
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    r = subprocess.run(
+        [sys.executable, str(root / "examples" / "lyapunov_megno.py"), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "with |<Y> - 2| < 0.2" in r.stdout
