@@ -55,11 +55,11 @@ class EventRecord:
     capacity: int
 
     @property
-    def overflow(self):
+    def overflow(self) -> np.ndarray:
         """True where crossings occurred beyond the capacity (they are not stored)."""
         return np.asarray(self.count) > self.capacity
 
-    def select(self, k, i=0):
+    def select(self, k: int | str, i: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(t, q, p) of the stored crossings of event k (index or name) of
         trajectory i (ignored for a single trajectory)."""
         if isinstance(k, str):

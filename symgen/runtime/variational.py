@@ -59,7 +59,7 @@ class Variational:
     info: dict = field(default_factory=dict)
 
     @property
-    def ok(self):
+    def ok(self) -> np.ndarray:
         return np.asarray(self.status) == "ok"
 
 
