@@ -62,8 +62,8 @@ nav:
   - User guide:
       - Getting started: guide/getting-started.md
       - Schemes: guide/schemes.md
-      - Events and crossings: events.md
-      - Variational equations, Lyapunov exponents, MEGNO: variational.md
+      - Events and crossings: guide/events.md
+      - Variational equations, Lyapunov exponents, MEGNO: guide/variational.md
       - Ray tracing and rendering: guide/ray-tracing.md
       - Kerr black holes: guide/kerr.md
       - Building a scene in Python: guide/scenes.md

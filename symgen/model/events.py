@@ -1,5 +1,5 @@
 """Events: surfaces g(q, p) = 0 that a trajectory or a ray can cross
-(docs/events.md). An Event only describes the surface and what a crossing
+(docs/guide/events.md). An Event only describes the surface and what a crossing
 does; the kernels detect and locate the crossings."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Events on Kernel.integrate and the record of crossings of Kernel.trace
-(docs/events.md): the run-time settings, the record arrays the kernels fill,
+(docs/guide/events.md): the run-time settings, the record arrays the kernels fill,
 and the kernel with the right event code."""
 
 from __future__ import annotations
@@ -225,7 +225,7 @@ def integrate(
     guess=True,
     t0=0.0,
 ):
-    """Kernel.integrate with events (see there and docs/events.md)."""
+    """Kernel.integrate with events (see there and docs/guide/events.md)."""
     from symgen.outcomes import status_names
     from symgen.runtime.result import Result
 

@@ -160,7 +160,7 @@ class Kernel:
         start Gauss-Legendre's iteration from the previous step's collocation
         polynomial (True) or from the current state (False).
 
-        events: a list of symgen.Event (docs/events.md): their crossings are
+        events: a list of symgen.Event (docs/guide/events.md): their crossings are
         located inside the steps to the scheme's accuracy and recorded in
         ``result.events`` (an EventRecord: count, index, direction, t, q, p per
         trajectory, room for max_events each); a terminal event ends its
@@ -307,7 +307,7 @@ class Kernel:
         multiply-adds. static_chunk > 0 (one ray at a time only): hand out
         blocks of that many rays in order instead of one ray at a time.
 
-        Objects a ray can cross (docs/events.md): each compiled event is opaque
+        Objects a ray can cross (docs/guide/events.md): each compiled event is opaque
         (terminal: the ray ends on it) or transparent (the crossing is
         recorded, the ray goes on), with a direction and an optional mask;
         `direction` and `terminal` (one entry per event) override the
@@ -407,7 +407,7 @@ class Kernel:
         guess: bool = True,
     ) -> Variational:
         """Integrate with the variational equations of the discrete map
-        (docs/variational.md): the state-transition matrix ``stm`` (N, 2d, 2d)
+        (docs/guide/variational.md): the state-transition matrix ``stm`` (N, 2d, 2d)
         of the whole run in the state order (q, p) (for the Gauss-Legendre
         schemes the derivative of the collocation map itself, symplectic to
         round-off; for the explicit splittings the product of the stages'
@@ -471,7 +471,7 @@ def compile(
 ) -> Kernel:
     """Generate, compile (or fetch from the cache) and load a kernel. events:
     symgen.Event objects, or sympy expressions of the objects a ray can meet
-    (opaque where g falls to <= 0; see Kernel.trace and docs/events.md). hessian=False
+    (opaque where g falls to <= 0; see Kernel.trace and docs/guide/events.md). hessian=False
     skips the Hessian code (fixed-point iteration and explicit schemes only).
     fold_params=True prints the parameters' values into the code as constants
     (then they cannot be changed without recompiling).

@@ -24,10 +24,7 @@ class Result:
     q_traj: np.ndarray | None = None  # (N, len(t), d), or (len(t), d) for one trajectory
     p_traj: np.ndarray | None = None
     info: dict = field(default_factory=dict)
-    events: object = None  # with events (trace: always): an EventRecord (docs/events.md)
-    event: np.ndarray | None = None  # with events: the terminal event that ended it, -1 if none
-    t_end: np.ndarray | None = None  # with events: the time at which it ended
-    events: object = None  # with events (trace: always): an EventRecord (docs/events.md)
+    events: object = None  # with events (trace: always): an EventRecord (docs/guide/events.md)
     event: np.ndarray | None = None  # with events: the terminal event that ended it, -1 if none
     t_end: np.ndarray | None = None  # with events: the time at which it ended
 

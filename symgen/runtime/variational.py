@@ -1,4 +1,4 @@
-"""Variational equations along a trajectory (docs/variational.md): the
+"""Variational equations along a trajectory (docs/guide/variational.md): the
 state-transition matrix of the discrete map, the largest Lyapunov exponent
 and MEGNO, computed by the kernel step by step."""
 
