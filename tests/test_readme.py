@@ -80,3 +80,12 @@ def test_api_reference_lists_every_export():
     listed = set(re.findall(r"^::: symgen\.([A-Za-z_]+)", api, re.M))
     missing = [n for n in symgen.__all__ if n != "__version__" and n not in listed]
     assert not missing, missing
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "docs" / "performance").glob("*.md")), ids=lambda p: p.name)
+def test_performance_pages_state_machine_date_and_commit(path):
+    """Every measured figure says where, when and on what code it was measured."""
+    text = path.read_text()
+    assert re.search(r"`[0-9a-f]{7,40}`", text), "no commit"
+    assert re.search(r"20\d\d-\d\d-\d\d", text), "no date"
+    assert re.search(r"(?i)measured on|machine", text), "no machine"
