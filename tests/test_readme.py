@@ -89,3 +89,27 @@ def test_performance_pages_state_machine_date_and_commit(path):
     assert re.search(r"`[0-9a-f]{7,40}`", text), "no commit"
     assert re.search(r"20\d\d-\d\d-\d\d", text), "no date"
     assert re.search(r"(?i)measured on|machine", text), "no machine"
+
+
+def test_scheme_table_of_the_docs_matches_the_registry():
+    """docs/guide/schemes.md lists every scheme with the orders and costs the registry
+    declares (and tests/test_schemes.py measures)."""
+    import symgen
+
+    rows = {}
+    for line in (ROOT / "docs" / "guide" / "schemes.md").read_text().splitlines():
+        m = re.match(r"\| `([a-z0-9-]+)` \|", line)
+        if m:
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows[m.group(1)] = cells
+    reg = {s["name"]: s for s in symgen.schemes()}
+    assert set(rows) == set(reg)
+    for name, (_, _, _nominal, sep, general, evals, paper) in rows.items():
+        s = reg[name]
+        assert round(float(sep)) == s["order_separable"], name
+        if general == "-":
+            assert s["order"] == s["order_separable"] and name in ("sv", "yoshida4", "bm4", "yoshida6", "kl6"), name
+        else:
+            assert round(float(general.strip("*"))) == s["order"], name
+        assert evals == s["cost_formula"], name
+        assert paper == (s["paper_formula"] or "-"), name
