@@ -149,3 +149,12 @@ def test_lyapunov_megno_example_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "with |<Y> - 2| < 0.2" in r.stdout
+
+
+def test_autodiff_kernels_give_the_same_tangent_map(get_kernel):
+    """The Hessians of the dual-number code give the symbolic code's STM."""
+    q0, p0 = hh_start(1 / 8, 0.1)
+    a = get_kernel("henon_heiles", "gl8").variational(q0, p0, 0.1, 500, solver="fixed_point")
+    b = get_kernel("henon_heiles", "gl8", mode="autodiff").variational(q0, p0, 0.1, 500, solver="fixed_point")
+    np.testing.assert_allclose(b.stm, a.stm, rtol=0, atol=1e-10 * np.max(np.abs(a.stm)))
+    assert b.megno == pytest.approx(a.megno, rel=1e-10)
