@@ -25,14 +25,13 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
     dp[1] = p[1];
 }
 
-#define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes_0(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
 #pragma omp simd
     for (int l = 0; l < nl; l++) {
-        const double t0 = par[0]/((((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])))*sqrt((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])));
+        const double t0 = par[0 * nl + l]/((((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])))*sqrt((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])));
         dq[0 * nl + l] = q[0 * nl + l]*t0;
         dq[1 * nl + l] = q[1 * nl + l]*t0;
         dp[0 * nl + l] = p[0 * nl + l];
@@ -86,5 +85,15 @@ static inline void sg_hess(int part, const double *restrict q, const double *res
     switch (part) {
     case 0: sg_hess_0(q, p, par, hqq, hqp, hpp); return;
     default: for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = __builtin_nan("");
+    }
+}
+
+#define SG_HAVE_GRAD_LANES 1
+static inline void sg_grad_lanes(int part, int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    switch (part) {
+    case 0: sg_grad_lanes_0(nl, q, p, par, dq, dp); return;
+    default: for (int i = 0; i < SG_DIM * nl; i++) dq[i] = dp[i] = __builtin_nan("");
     }
 }

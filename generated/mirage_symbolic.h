@@ -29,8 +29,7 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
     dp[2] = p[2]*t2;
 }
 
-#define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes_0(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
@@ -38,10 +37,10 @@ static inline void sg_grad_lanes(int nl, const double *restrict q, const double 
     for (int l = 0; l < nl; l++) {
         const double t0 = 3*3.141592653589793*q[0 * nl + l];
         const double t1 = (3.0/2.0)*(p[0 * nl + l]*p[0 * nl + l]) + (3.0/2.0)*(p[1 * nl + l]*p[1 * nl + l]) + (3.0/2.0)*(p[2 * nl + l]*p[2 * nl + l]);
-        const double t2 = par[0] - par[1]*(q[2 * nl + l]*q[2 * nl + l]*q[2 * nl + l]) + par[2]*cos(t0);
-        dq[0 * nl + l] = -3.141592653589793*par[2]*t1*sin(t0);
+        const double t2 = par[0 * nl + l] - par[1 * nl + l]*(q[2 * nl + l]*q[2 * nl + l]*q[2 * nl + l]) + par[2 * nl + l]*cos(t0);
+        dq[0 * nl + l] = -3.141592653589793*par[2 * nl + l]*t1*sin(t0);
         dq[1 * nl + l] = 0;
-        dq[2 * nl + l] = -par[1]*(q[2 * nl + l]*q[2 * nl + l])*t1;
+        dq[2 * nl + l] = -par[1 * nl + l]*(q[2 * nl + l]*q[2 * nl + l])*t1;
         dp[0 * nl + l] = p[0 * nl + l]*t2;
         dp[1 * nl + l] = p[1 * nl + l]*t2;
         dp[2 * nl + l] = p[2 * nl + l]*t2;
@@ -111,6 +110,23 @@ static inline void sg_grad_1(const double *restrict q, const double *restrict p,
     dp[0] = p[0]*par[0] - p[0]*par[1]*(q[2]*q[2]*q[2]) + p[0]*par[2]*cos(t0);
     dp[1] = 0;
     dp[2] = 0;
+}
+
+static inline void sg_grad_lanes_1(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    (void)par;
+#pragma omp simd
+    for (int l = 0; l < nl; l++) {
+        const double t0 = 3*3.141592653589793*q[0 * nl + l];
+        const double t1 = (3.0/2.0)*(p[0 * nl + l]*p[0 * nl + l]);
+        dq[0 * nl + l] = -3.141592653589793*par[2 * nl + l]*t1*sin(t0);
+        dq[1 * nl + l] = 0;
+        dq[2 * nl + l] = -par[1 * nl + l]*(q[2 * nl + l]*q[2 * nl + l])*t1;
+        dp[0 * nl + l] = p[0 * nl + l]*par[0 * nl + l] - p[0 * nl + l]*par[1 * nl + l]*(q[2 * nl + l]*q[2 * nl + l]*q[2 * nl + l]) + p[0 * nl + l]*par[2 * nl + l]*cos(t0);
+        dp[1 * nl + l] = 0;
+        dp[2 * nl + l] = 0;
+    }
 }
 
 static inline void sg_hess_1(const double *restrict q, const double *restrict p, const double *restrict par,
@@ -186,6 +202,28 @@ static inline void sg_grad_2(const double *restrict q, const double *restrict p,
     dp[2] = p[2]*par[0] + p[2]*t5 - p[2]*t6;
 }
 
+static inline void sg_grad_lanes_2(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    (void)par;
+#pragma omp simd
+    for (int l = 0; l < nl; l++) {
+        const double t0 = (3.0/2.0)*(p[1 * nl + l]*p[1 * nl + l]);
+        const double t1 = 3*3.141592653589793*q[0 * nl + l];
+        const double t2 = 3.141592653589793*par[2 * nl + l]*sin(t1);
+        const double t3 = (3.0/2.0)*(p[2 * nl + l]*p[2 * nl + l]);
+        const double t4 = par[1 * nl + l]*(q[2 * nl + l]*q[2 * nl + l]);
+        const double t5 = par[2 * nl + l]*cos(t1);
+        const double t6 = par[1 * nl + l]*(q[2 * nl + l]*q[2 * nl + l]*q[2 * nl + l]);
+        dq[0 * nl + l] = -t0*t2 - t2*t3;
+        dq[1 * nl + l] = 0;
+        dq[2 * nl + l] = -t0*t4 - t3*t4;
+        dp[0 * nl + l] = 0;
+        dp[1 * nl + l] = p[1 * nl + l]*par[0 * nl + l] + p[1 * nl + l]*t5 - p[1 * nl + l]*t6;
+        dp[2 * nl + l] = p[2 * nl + l]*par[0 * nl + l] + p[2 * nl + l]*t5 - p[2 * nl + l]*t6;
+    }
+}
+
 static inline void sg_hess_2(const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict hqq, double *restrict hqp, double *restrict hpp)
 {
@@ -259,5 +297,17 @@ static inline void sg_hess(int part, const double *restrict q, const double *res
     case 1: sg_hess_1(q, p, par, hqq, hqp, hpp); return;
     case 2: sg_hess_2(q, p, par, hqq, hqp, hpp); return;
     default: for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = __builtin_nan("");
+    }
+}
+
+#define SG_HAVE_GRAD_LANES 1
+static inline void sg_grad_lanes(int part, int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    switch (part) {
+    case 0: sg_grad_lanes_0(nl, q, p, par, dq, dp); return;
+    case 1: sg_grad_lanes_1(nl, q, p, par, dq, dp); return;
+    case 2: sg_grad_lanes_2(nl, q, p, par, dq, dp); return;
+    default: for (int i = 0; i < SG_DIM * nl; i++) dq[i] = dp[i] = __builtin_nan("");
     }
 }

@@ -63,8 +63,7 @@ static inline void sg_grad_0(const double *restrict q, const double *restrict p,
     dp[3] = p[3]*(-par[0]*r0 - 1) - t11*t15;
 }
 
-#define SG_HAVE_GRAD_LANES 1
-static inline void sg_grad_lanes(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+static inline void sg_grad_lanes_0(int nl, const double *restrict q, const double *restrict p, const double *restrict par,
     double *restrict dq, double *restrict dp)
 {
     (void)par;
@@ -84,15 +83,15 @@ static inline void sg_grad_lanes(int nl, const double *restrict q, const double 
         const double t22 = t2*t21;
         const double t24 = t0*t3;
         const double r0 = (1.0/sqrt(t0 + t1 + t2));
-        const double t4 = par[0]*(r0*r0*r0);
+        const double t4 = par[0 * nl + l]*(r0*r0*r0);
         const double t5 = 2*t4;
-        const double t6 = par[0]*(r0*r0*r0*r0*r0);
+        const double t6 = par[0 * nl + l]*(r0*r0*r0*r0*r0);
         const double t7 = 3*t6;
         const double t10 = (1.0/2.0)*(p[3 * nl + l]*p[3 * nl + l])*t4;
-        const double t11 = par[0]*(r0*r0);
+        const double t11 = par[0 * nl + l]*(r0*r0);
         const double t12 = p[3 * nl + l]*t11;
         const double t14 = t7*(t13*t8 + t13*t9 + t8*t9);
-        const double t16 = 2*p[3 * nl + l]*par[0]*(r0*r0*r0*r0)*t15;
+        const double t16 = 2*p[3 * nl + l]*par[0 * nl + l]*(r0*r0*r0*r0)*t15;
         const double t17 = (3.0/2.0)*t6;
         const double t18 = q[0 * nl + l]*t17;
         const double t23 = q[1 * nl + l]*t17;
@@ -104,7 +103,7 @@ static inline void sg_grad_lanes(int nl, const double *restrict q, const double 
         dp[0 * nl + l] = p[0 * nl + l]*(-t0*t4 + 1) - q[0 * nl + l]*t12 - t4*(q[0 * nl + l]*t8 + q[0 * nl + l]*t9);
         dp[1 * nl + l] = p[1 * nl + l]*(-t1*t4 + 1) - q[1 * nl + l]*t12 - t4*(q[1 * nl + l]*t13 + q[1 * nl + l]*t9);
         dp[2 * nl + l] = p[2 * nl + l]*(-t2*t4 + 1) - q[2 * nl + l]*t12 - t4*(q[2 * nl + l]*t13 + q[2 * nl + l]*t8);
-        dp[3 * nl + l] = p[3 * nl + l]*(-par[0]*r0 - 1) - t11*t15;
+        dp[3 * nl + l] = p[3 * nl + l]*(-par[0 * nl + l]*r0 - 1) - t11*t15;
     }
 }
 
@@ -268,5 +267,15 @@ static inline void sg_hess(int part, const double *restrict q, const double *res
     switch (part) {
     case 0: sg_hess_0(q, p, par, hqq, hqp, hpp); return;
     default: for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = __builtin_nan("");
+    }
+}
+
+#define SG_HAVE_GRAD_LANES 1
+static inline void sg_grad_lanes(int part, int nl, const double *restrict q, const double *restrict p, const double *restrict par,
+    double *restrict dq, double *restrict dp)
+{
+    switch (part) {
+    case 0: sg_grad_lanes_0(nl, q, p, par, dq, dp); return;
+    default: for (int i = 0; i < SG_DIM * nl; i++) dq[i] = dp[i] = __builtin_nan("");
     }
 }

@@ -15,7 +15,7 @@
  * from symgen/outcomes.py, the one list of outcomes. */
 
 typedef struct {
-    double tol;      /* Newton: stop when the scaled update falls below tol */
+    double tol;      /* stop when the scaled update falls below tol; 0: at round-off */
     int maxiter;     /* Newton: give up (SG_NEWTON_FAILED) after this many */
     int fixed;       /* > 0: exactly this many iterations per solve (cost model) */
     int solver;      /* SG_NEWTON, or SG_FIXED_POINT (Gauss-Legendre: no Hessian, no LU) */
@@ -23,6 +23,11 @@ typedef struct {
 } sg_options;
 
 enum { SG_NEWTON = 0, SG_FIXED_POINT = 1 };
+
+/* Lane-generic routines take the lane count W as a parameter and are always
+ * inlined, so that each caller (W = 1: one trajectory; W = SG_W: a packet)
+ * gets its own specialised code from one source. */
+#define SG_ALWAYS static inline __attribute__((always_inline))
 
 /* Per-trajectory counters. One "Hamiltonian evaluation" is one call of
  * sg_grad (the whole gradient at one point) or of sg_hess (the Hessian at one
@@ -83,18 +88,32 @@ static inline int sg_lu_solve(int n, double *a, double *b)
     return 1;
 }
 
-/* Newton stopping rule. nrm: the update's max-norm scaled by max(1, |x|).
- * Returns 1 converged, 0 go on, -1 failed, -2 the update is not finite. Converged when the update falls
- * below tol, or when it stops shrinking at round-off level (Hairer's rule:
- * further iterations would only stir round-off). */
+/* Stopping rule of the implicit solves (Newton and fixed point). nrm: the
+ * update's max-norm scaled by max(1, |x|). Returns 1 converged, 0 go on, -1
+ * failed, -2 the update is not finite. Converged when the update falls below
+ * tol, or when it stops shrinking at round-off level (further iterations
+ * would only stir round-off). tol = 0 (the default of Kernel.integrate): the
+ * second rule alone, i.e. iterate to round-off. Stopping earlier (a fixed tol
+ * such as 1e-14, or when the next update is predicted below 2.2e-16) leaves
+ * an error that is correlated from step to step: the energy of the
+ * Gauss-Legendre schemes with fixed-point iteration then drifts linearly
+ * (docs/engine.md has the measurements). */
 static inline int sg_newton_verdict(const sg_options *o, int it, double nrm, double prev)
 {
     /* not finite at once: H itself is not finite there; later: the iteration diverged */
     if (!isfinite(nrm)) return it == 1 ? -2 : -1;
     if (o->fixed > 0) return it >= o->fixed ? 1 : 0;
     if (nrm <= o->tol) return 1;
+    /* Newton converges quadratically: after an update below 1e-14 the error
+     * left is ~1e-28, round-off already (iterating on only stirs it) */
+    if (o->tol == 0.0 && o->solver == SG_NEWTON && nrm <= 1e-14) return 1;
     if (it >= 2 && nrm >= prev && nrm < 1e-10) return 1;
-    if (it >= o->maxiter) return -1;
+    /* to round-off, a cycle after the update was already below 1e-14 (a stage
+     * crossing a kink of H back and forth): take it */
+    if (o->tol == 0.0 && it >= 2 && nrm >= prev && prev < 1e-14) return 1;
+    /* to round-off, but still shrinking slowly at maxiter (a kink of H): as
+     * converged as it gets */
+    if (it >= o->maxiter) return (o->tol == 0.0 && nrm < 1e-12) ? 1 : -1;
     return 0;
 }
 

@@ -1,61 +1,53 @@
-/* Gauss-Legendre collocation with SG_GAUSS_S stages (1: implicit midpoint,
- * 2: paper eq. 10, 3: order 6). The stage equations are solved by Newton's
- * method with the exact Jacobian; the starting guess extrapolates the previous
- * step's collocation polynomial (Hairer, Lubich & Wanner, GNI VIII.6). */
+/* Gauss-Legendre collocation with SG_GAUSS_S stages. The tableau (sg_gl_a,
+ * sg_gl_b, sg_gl_c and the extrapolation weights sg_gl_e) is generated from
+ * the scheme's declaration in symgen/integrators/ into the kernel's header.
+ * Two solvers of the stage equations:
+ *   Newton with the exact Jacobian, one trajectory at a time (sg_gauss_step);
+ *   fixed-point iteration z <- h A f(y0 + z) on W lanes at once
+ *   (sg_gauss_fp_lanes: W = 1 for one trajectory, W = SG_W for a packet).
+ * The starting guess extrapolates the previous step's collocation polynomial
+ * (Hairer, Lubich & Wanner, GNI VIII.6). */
 #ifndef SG_GAUSS_H
 #define SG_GAUSS_H
 
 #define SG_S SG_GAUSS_S
 #define SG_N (2 * SG_DIM)          /* unknowns per stage: (P, Q) increments */
+#define SG_M (SG_S * SG_N)
+#define SG_NL SG_S                 /* gradient points per lane in one call: the stages */
 
+/* a and b as double-double pairs (hi + lo): rounded to doubles, they miss
+ * the symplecticity conditions b_i a_ij + b_j a_ji = b_i b_j by ~1e-17, a
+ * systematic error of every step that made the energy drift linearly (by an
+ * amount that depends on how each coefficient happens to round); with the lo
+ * parts the method is Gauss-Legendre to ~1e-32 and the energy error is
+ * round-off only, growing like sqrt(t). */
 typedef struct {
-    double a[SG_S][SG_S], b[SG_S], c[SG_S];
+    double a[SG_S][SG_S], alo[SG_S][SG_S], b[SG_S], blo[SG_S], c[SG_S];
     double e[SG_S][SG_S];            /* extrapolation: L_j(1 + c_i) */
 } sg_tableau;
 
-static void sg_gauss_basis(const sg_tableau *t, double tau, double *L);
-
 static void sg_tableau_init(sg_tableau *t)
 {
-#if SG_S == 1
-    t->a[0][0] = 0.5; t->b[0] = 1.0; t->c[0] = 0.5;
-#elif SG_S == 2
-    const double r3 = sqrt(3.0) / 6.0;
-    t->a[0][0] = 0.25;      t->a[0][1] = 0.25 - r3;
-    t->a[1][0] = 0.25 + r3; t->a[1][1] = 0.25;
-    t->b[0] = t->b[1] = 0.5;
-    t->c[0] = 0.5 - r3; t->c[1] = 0.5 + r3;
-#elif SG_S == 3
-    const double r = sqrt(15.0);
-    t->a[0][0] = 5.0 / 36;          t->a[0][1] = 2.0 / 9 - r / 15; t->a[0][2] = 5.0 / 36 - r / 30;
-    t->a[1][0] = 5.0 / 36 + r / 24; t->a[1][1] = 2.0 / 9;          t->a[1][2] = 5.0 / 36 - r / 24;
-    t->a[2][0] = 5.0 / 36 + r / 30; t->a[2][1] = 2.0 / 9 + r / 15; t->a[2][2] = 5.0 / 36;
-    t->b[0] = t->b[2] = 5.0 / 18; t->b[1] = 4.0 / 9;
-    t->c[0] = 0.5 - r / 10; t->c[1] = 0.5; t->c[2] = 0.5 + r / 10;
-#elif SG_S == 4
-    /* order 8: the Gauss nodes and weights on [0, 1]; a_ij = int_0^c_i L_j,
-     * by the same quadrature (exact: L_j has degree 3) */
-    const double u = sqrt(3.0 / 7 - 2.0 / 7 * sqrt(6.0 / 5)), v = sqrt(3.0 / 7 + 2.0 / 7 * sqrt(6.0 / 5));
-    const double wu = (18.0 + sqrt(30.0)) / 72, wv = (18.0 - sqrt(30.0)) / 72;
-    t->c[0] = 0.5 - v / 2; t->c[1] = 0.5 - u / 2; t->c[2] = 0.5 + u / 2; t->c[3] = 0.5 + v / 2;
-    t->b[0] = t->b[3] = wv; t->b[1] = t->b[2] = wu;
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) {
-            double sum = 0.0;
-            for (int m = 0; m < 4; m++) {
-                const double x = t->c[i] * t->c[m];
-                double l = 1.0;
-                for (int n = 0; n < 4; n++)
-                    if (n != j) l *= (x - t->c[n]) / (t->c[j] - t->c[n]);
-                sum += t->b[m] * l;
-            }
-            t->a[i][j] = t->c[i] * sum;
-        }
-#else
-#error "SG_GAUSS_S must be 1, 2, 3 or 4"
-#endif
-    for (int i = 0; i < SG_S; i++) sg_gauss_basis(t, 1.0 + t->c[i], t->e[i]);
+    memcpy(t->a, sg_gl_a, sizeof t->a);
+    memcpy(t->alo, sg_gl_alo, sizeof t->alo);
+    memcpy(t->b, sg_gl_b, sizeof t->b);
+    memcpy(t->blo, sg_gl_blo, sizeof t->blo);
+    memcpy(t->c, sg_gl_c, sizeof t->c);
+    memcpy(t->e, sg_gl_e, sizeof t->e);
 }
+
+/* Scheme memory of a trajectory (in a packet: entry x of lane l at x * W + l):
+ * the next step's starting guess (component-major: component k of stage i at
+ * k * SG_S + i), a flag (guess valid), the compensation terms of the state
+ * update (Kahan summation: the state is p - comp, q - comp) and the last
+ * step's stage increments Z (its collocation polynomial), same layout. */
+#define SG_MEM_FLAG SG_M
+#define SG_MEM_COMP (SG_M + 1)
+#define SG_MEM_Z (SG_M + 1 + SG_N)
+#define SG_MEM (2 * SG_M + 1 + SG_N)
+/* the part of the memory a step re-taken from the same start needs: comp */
+#define SG_MEM_KEEP SG_MEM_COMP
+#define SG_MEM_NKEEP SG_N
 
 /* The step's collocation polynomial is u(tau) = y0 + sum_j L_j(tau) Z_j, with
  * L_j the Lagrange basis on the nodes {0, c_1..c_s} (u(0) = y0) and Z_j the
@@ -79,8 +71,8 @@ static void sg_gauss_dense(const sg_tableau *t, double tau, const double *q0, co
     for (int k = 0; k < SG_DIM; k++) {
         double dp = 0.0, dq = 0.0;
         for (int j = 0; j < SG_S; j++) {
-            dp += L[j] * Z[j * SG_N + k];
-            dq += L[j] * Z[j * SG_N + SG_DIM + k];
+            dp += L[j] * Z[k * SG_S + j];
+            dq += L[j] * Z[(SG_DIM + k) * SG_S + j];
         }
         p[k] = p0[k] + dp; q[k] = q0[k] + dq;
     }
@@ -95,77 +87,196 @@ static void sg_gauss_partial_guess(const sg_tableau *t, double theta, const doub
         sg_gauss_basis(t, theta * t->c[i], L);
         for (int k = 0; k < SG_N; k++) {
             double s = 0.0;
-            for (int j = 0; j < SG_S; j++) s += L[j] * Z[j * SG_N + k];
-            guess[i * SG_N + k] = s;
+            for (int j = 0; j < SG_S; j++) s += L[j] * Z[k * SG_S + j];
+            guess[k * SG_S + i] = s;
         }
     }
 }
 
-/* Scheme memory per trajectory: the next step's starting guess, a flag, the
- * compensation terms of the state update (Kahan summation), and the last
- * step's stage increments (its collocation polynomial, for event location). */
-#define SG_MEM (SG_S * SG_N + 1 + SG_N + SG_S * SG_N)
-#define SG_MEM_Z (SG_S * SG_N + 1 + SG_N)
-
-static inline int sg_gauss_step(double *q, double *p, const double *par, double h,
-                                const sg_options *o, sg_counters *c,
-                                const sg_tableau *t, double *mem)
+/* One step of size h on W lanes (lane l runs when run[l]), by fixed-point
+ * iteration. h[l] = rel_l dt: h a_ij is formed as (dt a_ij) rel_l, the same
+ * constants for every lane, times a per-lane factor (exactly 1 for a full
+ * step). Every lane iterates until its own update passes the stopping rule;
+ * a converged lane is frozen (its values and counts are exactly those it
+ * would have alone: no operation mixes lanes) while the others go on. Its
+ * update h b.f takes the derivatives of its last iteration (no extra
+ * evaluations), summed in double-double and added with Kahan compensation
+ * (round-off then grows like sqrt(t), Brouwer's law, instead of drifting).
+ * parl: the parameters per gradient point (par[k * S W + i W + l]). */
+SG_ALWAYS void sg_gauss_fp_lanes(const int W, double *q, double *p, const double *parl, double dt,
+                                 const double *h, const sg_options *o, const sg_tableau *t,
+                                 double *mem, const int *run, int *st, sg_counters *c)
 {
-    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_S * SG_N };
+    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_M };
+    const int SW = S * W;
+#define SG_ZI(k, i, l) ((k) * SW + (i) * W + (l))
+    /* f: dH/dq (D components) then dH/dp (D) at y0 + z, same layout as z */
+    double z[M * SG_W], f[M * SG_W], yq[D * S * SG_W], yp[D * S * SG_W], isc[N * SG_W];
+    double ha[S][S], hl[S][S], rel[2][SG_W], prev[SG_W], nrm[SG_W], bad[SG_W], live[SG_W], step[N * SG_W];
+    const double *comp = mem + SG_MEM_COMP * W;
+    double hc[S], hcl[S];           /* dt c_i = dt sum_j a_ij = hc + hcl */
+    for (int i = 0; i < S; i++) {   /* dt a_ij = ha + hl to ~1e-32 */
+        for (int j = 0; j < S; j++) {
+            ha[i][j] = dt * t->a[i][j];
+            hl[i][j] = fma(dt, t->a[i][j], -ha[i][j]) + dt * t->alo[i][j];
+        }
+        sg_dd cs = {0.0, 0.0};
+        for (int j = 0; j < S; j++) sg_dd_madd(&cs, t->a[i][j], t->alo[i][j], 1.0);
+        hc[i] = dt * cs.hi;
+        hcl[i] = fma(dt, cs.hi, -hc[i]) + dt * cs.lo;
+    }
+    for (int l = 0; l < W; l++) { rel[1][l] = h[l] / dt; rel[0][l] = -rel[1][l]; }
+    for (int l = 0; l < W; l++) {
+        live[l] = run[l] ? 1.0 : 0.0;
+        st[l] = SG_OK;
+        prev[l] = INFINITY;
+        const int guess = o->guess && mem[SG_MEM_FLAG * W + l] != 0.0;
+        for (int k = 0; k < M; k++) z[k * W + l] = guess ? mem[k * W + l] : 0.0;
+    }
+    /* the scale of the stopping rule, max(1, |y0|), once per step */
+    for (int k = 0; k < D; k++)
+#pragma omp simd
+        for (int l = 0; l < W; l++) {
+            const double a = fabs(p[k * W + l]), b = fabs(q[k * W + l]);
+            isc[k * W + l] = 1.0 / (a > 1.0 ? a : 1.0);
+            isc[(D + k) * W + l] = 1.0 / (b > 1.0 ? b : 1.0);
+        }
+    for (int it = 1;; it++) {
+        for (int k = 0; k < D; k++)
+            for (int i = 0; i < S; i++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    yp[SG_ZI(k, i, l)] = p[k * W + l] + (z[SG_ZI(k, i, l)] - comp[k * W + l]);
+                    yq[SG_ZI(k, i, l)] = q[k * W + l] + (z[SG_ZI(D + k, i, l)] - comp[(D + k) * W + l]);
+                }
+        sg_grad_lanes(0, SW, yq, yp, parl, f, f + D * SW);
+        for (int l = 0; l < W; l++) { nrm[l] = 0.0; bad[l] = 0.0; }
+        for (int k = 0; k < N; k++) {
+            const double *rk = rel[k < D ? 0 : 1];   /* P' = -dH/dq, Q' = dH/dp */
+            for (int i = 0; i < S; i++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    /* h sum_j a_ij f_j in difference form, h c_i f_1 + sum_j h a_ij (f_j - f_1):
+                     * the stage derivatives are nearly equal, and summing them
+                     * directly leaves a rounding error proportional to f_1, the
+                     * same from step to step (it made the energy drift) */
+                    const double f0 = f[SG_ZI(k, 0, l)];
+                    double s = hc[i] * f0, sl = fma(hc[i], f0, -s) + hcl[i] * f0;
+                    for (int j = 1; j < S; j++) {
+                        const double dj = f[SG_ZI(k, j, l)] - f0;
+                        sl += ha[i][j] * dj + hl[i][j] * dj;
+                    }
+                    s = (s + sl) * rk[l];
+                    double *zk = z + SG_ZI(k, i, l);
+                    const double e = fabs(s - *zk) * isc[k * W + l];
+                    *zk = live[l] != 0.0 ? s : *zk;
+                    nrm[l] = e > nrm[l] ? e : nrm[l];
+                    bad[l] += e;   /* NaN or inf reaches the verdict through this sum */
+                }
+        }
+        int any = 0;
+        for (int l = 0; l < W; l++) {
+            if (live[l] == 0.0) continue;
+            c[l].grad += S;
+            c[l].newton += 1;
+            const int v = sg_newton_verdict(o, it, isfinite(bad[l]) ? nrm[l] : NAN, prev[l]);
+            if (v < 0) { st[l] = sg_verdict_status(v); live[l] = 0.0; }
+            else if (v > 0) {   /* eq. 10's last lines with this iteration's derivatives */
+                live[l] = 0.0;
+                for (int k = 0; k < N; k++) {
+                    sg_dd s = {0.0, 0.0};
+                    for (int i = 0; i < S; i++) sg_dd_madd(&s, t->b[i], t->blo[i], f[SG_ZI(k, i, l)]);
+                    const double hk = k < D ? -h[l] : h[l];
+                    step[k * W + l] = fma(hk, s.hi, hk * s.lo);
+                }
+            }
+            else { prev[l] = nrm[l]; any = 1; }
+        }
+        if (!any) break;
+    }
+    for (int l = 0; l < W; l++) {
+        if (!run[l] || st[l] != SG_OK) continue;
+        double *cp = mem + SG_MEM_COMP * W;
+        for (int k = 0; k < D; k++) {   /* compensated (Kahan) state update */
+            double y = step[k * W + l] - cp[k * W + l], sum = p[k * W + l] + y;
+            cp[k * W + l] = (sum - p[k * W + l]) - y; p[k * W + l] = sum;
+            y = step[(D + k) * W + l] - cp[(D + k) * W + l]; sum = q[k * W + l] + y;
+            cp[(D + k) * W + l] = (sum - q[k * W + l]) - y; q[k * W + l] = sum;
+        }
+        /* next guess: the collocation polynomial u(1 + c_i) - u(1); and Z */
+        for (int k = 0; k < N; k++)
+            for (int i = 0; i < S; i++) {
+                double s = -step[k * W + l];
+                for (int j = 0; j < S; j++) s += t->e[i][j] * z[SG_ZI(k, j, l)];
+                mem[(k * S + i) * W + l] = s;
+                mem[(SG_MEM_Z + k * S + i) * W + l] = z[SG_ZI(k, i, l)];
+            }
+        mem[SG_MEM_FLAG * W + l] = 1.0;
+    }
+#undef SG_ZI
+}
+
+/* One trajectory, Newton's method with the exact Jacobian (needs the Hessian);
+ * same memory layout and state update as the lanes above. */
+static inline int sg_gauss_newton_step(double *q, double *p, const double *par, double h,
+                                       const sg_options *o, sg_counters *c,
+                                       const sg_tableau *t, double *mem)
+{
+    enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_M };
+    /* unknowns z[i * N + k]: stage i, component k (P then Q) */
     double z[M], f[S][N], r[M], jac[M * M], y[S][N];
     double hqq[S][D * D], hqp[S][D * D], hpp[S][D * D], dq[D], dp[D];
     double scale[N];
-    const int have_guess = o->guess && mem[M] != 0.0;
-    double *comp = mem + M + 1;   /* Kahan compensation of the state: it is p - comp, q - comp */
-    for (int k = 0; k < M; k++) z[k] = have_guess ? mem[k] : 0.0;
+    const int have_guess = o->guess && mem[SG_MEM_FLAG] != 0.0;
+    double *comp = mem + SG_MEM_COMP;
+    for (int i = 0; i < S; i++)
+        for (int k = 0; k < N; k++) z[i * N + k] = have_guess ? mem[k * S + i] : 0.0;
     for (int k = 0; k < D; k++) { scale[k] = p[k]; scale[D + k] = q[k]; }
 
     sg_dd ha[S][S];   /* h a_ij, exactly: its rounding would perturb the method's coefficients */
     for (int i = 0; i < S; i++)
-        for (int j = 0; j < S; j++) ha[i][j] = sg_dd_prod(h, t->a[i][j]);
+        for (int j = 0; j < S; j++) {
+            ha[i][j] = sg_dd_prod(h, t->a[i][j]);
+            ha[i][j].lo += h * t->alo[i][j];
+        }
 
     double prev = INFINITY;
     for (int it = 1;; it++) {
-        const int newton = o->solver == SG_NEWTON;
         for (int i = 0; i < S; i++) {
             for (int k = 0; k < D; k++) {   /* the compensated state: p - comp */
                 y[i][k] = p[k] + (z[i * N + k] - comp[k]);
                 y[i][D + k] = q[k] + (z[i * N + D + k] - comp[D + k]);
             }
             sg_eval_grad(c, 0, y[i] + D, y[i], par, dq, dp);
-            if (newton) sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
+            sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
             for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
         }
         c->newton++;
-        /* residual r = -(z - h A f); fixed point: z <- z + r = h A f */
+        /* residual r = -(z - h A f) */
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {
-                /* extended precision: the round-off of these sums is correlated
-                 * from step to step and would make the energy drift */
                 sg_dd s = {z[i * N + k], 0.0};
                 for (int j = 0; j < S; j++) sg_dd_madd(&s, ha[i][j].hi, ha[i][j].lo, -f[j][k]);
                 r[i * N + k] = -(s.hi + s.lo);
             }
-        if (newton) {
-            /* Jacobian I - h A (x) df/dy */
-            for (int i = 0; i < S; i++)
-                for (int j = 0; j < S; j++) {
-                    const double w = h * t->a[i][j];
-                    for (int k = 0; k < D; k++)
-                        for (int l = 0; l < D; l++) {
-                            /* rows P: d(-dH/dq_k)/dP_l = -hqp[k][l], /dQ_l = -hqq[k][l]
-                             * rows Q: d(dH/dp_k)/dP_l = hpp[k][l],  /dQ_l = hqp[l][k] */
-                            double *row_p = jac + (i * N + k) * M + j * N;
-                            double *row_q = jac + (i * N + D + k) * M + j * N;
-                            row_p[l]     = w * hqp[j][k * D + l];
-                            row_p[D + l] = w * hqq[j][k * D + l];
-                            row_q[l]     = -w * hpp[j][k * D + l];
-                            row_q[D + l] = -w * hqp[j][l * D + k];
-                        }
-                }
-            for (int k = 0; k < M; k++) jac[k * M + k] += 1.0;
-            if (!sg_lu_solve(M, jac, r)) return SG_NEWTON_FAILED;
-        }
+        /* Jacobian I - h A (x) df/dy */
+        for (int i = 0; i < S; i++)
+            for (int j = 0; j < S; j++) {
+                const double w = h * t->a[i][j];
+                for (int k = 0; k < D; k++)
+                    for (int l = 0; l < D; l++) {
+                        /* rows P: d(-dH/dq_k)/dP_l = -hqp[k][l], /dQ_l = -hqq[k][l]
+                         * rows Q: d(dH/dp_k)/dP_l = hpp[k][l],  /dQ_l = hqp[l][k] */
+                        double *row_p = jac + (i * N + k) * M + j * N;
+                        double *row_q = jac + (i * N + D + k) * M + j * N;
+                        row_p[l]     = w * hqp[j][k * D + l];
+                        row_p[D + l] = w * hqq[j][k * D + l];
+                        row_q[l]     = -w * hpp[j][k * D + l];
+                        row_q[D + l] = -w * hqp[j][l * D + k];
+                    }
+            }
+        for (int k = 0; k < M; k++) jac[k * M + k] += 1.0;
+        if (!sg_lu_solve(M, jac, r)) return SG_NEWTON_FAILED;
         double nrm = 0.0;
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++) {
@@ -179,25 +290,20 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
         if (v > 0) break;
         prev = nrm;
     }
-    /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i).
-     * Newton: at the converged stages (S more evaluations). Fixed point: with
-     * the last iteration's derivatives, from which z = h A f was just formed,
-     * so the update needs no evaluations (the difference is below the tolerance). */
+    /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i),
+     * at the converged stages (S more evaluations) */
     sg_dd pn[D], qn[D];
     for (int k = 0; k < D; k++) { pn[k] = (sg_dd){0.0, 0.0}; qn[k] = (sg_dd){0.0, 0.0}; }
     for (int i = 0; i < S; i++) {
-        if (o->solver == SG_NEWTON) {
-            double yp[D], yq[D];
-            for (int k = 0; k < D; k++) {
-                yp[k] = p[k] + (z[i * N + k] - comp[k]);
-                yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
-            }
-            sg_eval_grad(c, 0, yq, yp, par, dq, dp);
-            for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
-        }
+        double yp[D], yq[D];
         for (int k = 0; k < D; k++) {
-            sg_dd_madd(&pn[k], t->b[i], 0.0, f[i][k]);
-            sg_dd_madd(&qn[k], t->b[i], 0.0, f[i][D + k]);
+            yp[k] = p[k] + (z[i * N + k] - comp[k]);
+            yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
+        }
+        sg_eval_grad(c, 0, yq, yp, par, dq, dp);
+        for (int k = 0; k < D; k++) {
+            sg_dd_madd(&pn[k], t->b[i], t->blo[i], -dq[k]);
+            sg_dd_madd(&qn[k], t->b[i], t->blo[i], dp[k]);
         }
     }
     double step[N];
@@ -205,24 +311,40 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
         step[k] = fma(h, pn[k].hi, h * pn[k].lo);
         step[D + k] = fma(h, qn[k].hi, h * qn[k].lo);
     }
-    /* compensated (Kahan) state update: with the sums above, round-off grows
-     * like sqrt(t) (Brouwer's law) instead of drifting linearly */
-    for (int k = 0; k < D; k++) {
-        double y = step[k] - comp[k], sum = p[k] + y;
-        comp[k] = (sum - p[k]) - y; p[k] = sum;
-        y = step[D + k] - comp[D + k]; sum = q[k] + y;
-        comp[D + k] = (sum - q[k]) - y; q[k] = sum;
+    for (int k = 0; k < D; k++) {   /* compensated (Kahan) state update */
+        double yv = step[k] - comp[k], sum = p[k] + yv;
+        comp[k] = (sum - p[k]) - yv; p[k] = sum;
+        yv = step[D + k] - comp[D + k]; sum = q[k] + yv;
+        comp[D + k] = (sum - q[k]) - yv; q[k] = sum;
     }
-    /* next guess: the collocation polynomial u(1 + c_i) - u(1) */
     for (int i = 0; i < S; i++)
         for (int k = 0; k < N; k++) {
             double s = -step[k];
             for (int j = 0; j < S; j++) s += t->e[i][j] * z[j * N + k];
-            mem[i * N + k] = s;
+            mem[k * S + i] = s;
+            mem[SG_MEM_Z + k * S + i] = z[i * N + k];
         }
-    mem[M] = 1.0;
-    memcpy(mem + SG_MEM_Z, z, sizeof z);
+    mem[SG_MEM_FLAG] = 1.0;
     return SG_OK;
+}
+
+/* The parameters of one trajectory replicated for the S stages of a W = 1 call */
+static inline void sg_gauss_par1(const double *par, double *parl)
+{
+    for (int k = 0; k < SG_NPAR; k++)
+        for (int i = 0; i < SG_S; i++) parl[k * SG_S + i] = par[k];
+}
+
+static inline int sg_gauss_step(double *q, double *p, const double *par, double h,
+                                const sg_options *o, sg_counters *c,
+                                const sg_tableau *t, double *mem)
+{
+    if (o->solver == SG_NEWTON) return sg_gauss_newton_step(q, p, par, h, o, c, t, mem);
+    double parl[SG_NPAR * SG_S];
+    int run = 1, st;
+    sg_gauss_par1(par, parl);
+    sg_gauss_fp_lanes(1, q, p, parl, h, &h, o, t, mem, &run, &st, c);
+    return st;
 }
 
 #endif

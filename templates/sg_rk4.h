@@ -1,31 +1,54 @@
-/* Classical Runge-Kutta of order 4: the non-symplectic reference (paper Fig. 2). */
+/* Explicit Runge-Kutta methods (the classical rk4: the non-symplectic
+ * reference of the paper's Fig. 2), on W lanes at once. The tableau
+ * (SG_ERK_S stages, sg_erk_a strictly lower triangular, sg_erk_b) is
+ * generated from the scheme's declaration in symgen/integrators/. */
 #ifndef SG_RK4_H
 #define SG_RK4_H
 
 #define SG_MEM 1
+#define SG_MEM_KEEP 0
+#define SG_MEM_NKEEP 0
+#define SG_NL 1
+#define SG_LANES 1   /* sg_lanes_step exists */
 
-static inline void sg_rk4_rhs(sg_counters *c, const double *q, const double *p, const double *par,
-                              double *kq, double *kp)
+SG_ALWAYS void sg_erk_lanes(const int W, double *q, double *p, const double *parl, const double *h,
+                            const int *run, sg_counters *c)
 {
-    double dq[SG_DIM], dp[SG_DIM];
-    sg_eval_grad(c, 0, q, p, par, dq, dp);
-    for (int i = 0; i < SG_DIM; i++) { kq[i] = dp[i]; kp[i] = -dq[i]; }
+    enum { D = SG_DIM, S = SG_ERK_S };
+    double kq[S][D * SG_W], kp[S][D * SG_W], qs[D * SG_W], ps[D * SG_W];
+    for (int s = 0; s < S; s++) {
+        for (int i = 0; i < D; i++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) {
+                double aq = 0.0, ap = 0.0;
+                for (int j = 0; j < s; j++) {
+                    aq += sg_erk_a[s][j] * kq[j][i * W + l];
+                    ap += sg_erk_a[s][j] * kp[j][i * W + l];
+                }
+                qs[i * W + l] = q[i * W + l] + h[l] * aq;
+                ps[i * W + l] = p[i * W + l] + h[l] * ap;
+            }
+        sg_grad_lanes(0, W, qs, ps, parl, kp[s], kq[s]);   /* kq = dH/dp, kp = dH/dq (sign below) */
+        for (int i = 0; i < D; i++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) kp[s][i * W + l] = -kp[s][i * W + l];
+    }
+    for (int i = 0; i < D; i++)
+#pragma omp simd
+        for (int l = 0; l < W; l++) {
+            double bq = 0.0, bp = 0.0;
+            for (int s = 0; s < S; s++) { bq += sg_erk_b[s] * kq[s][i * W + l]; bp += sg_erk_b[s] * kp[s][i * W + l]; }
+            q[i * W + l] += h[l] * bq;
+            p[i * W + l] += h[l] * bp;
+        }
+    for (int l = 0; l < W; l++)
+        if (run[l]) c[l].grad += S;
 }
 
-static inline int sg_rk4_step(double *q, double *p, const double *par, double h, sg_counters *c)
+static inline int sg_erk_step(double *q, double *p, const double *par, double h, sg_counters *c)
 {
-    enum { D = SG_DIM };
-    double kq[4][D], kp[4][D], qs[D], ps[D];
-    static const double a[3] = {0.5, 0.5, 1.0};
-    sg_rk4_rhs(c, q, p, par, kq[0], kp[0]);
-    for (int s = 1; s < 4; s++) {
-        for (int i = 0; i < D; i++) { qs[i] = q[i] + a[s - 1] * h * kq[s - 1][i]; ps[i] = p[i] + a[s - 1] * h * kp[s - 1][i]; }
-        sg_rk4_rhs(c, qs, ps, par, kq[s], kp[s]);
-    }
-    for (int i = 0; i < D; i++) {
-        q[i] += h / 6 * (kq[0][i] + 2 * kq[1][i] + 2 * kq[2][i] + kq[3][i]);
-        p[i] += h / 6 * (kp[0][i] + 2 * kp[1][i] + 2 * kp[2][i] + kp[3][i]);
-    }
+    int run = 1;
+    sg_erk_lanes(1, q, p, par, &h, &run, c);
     return SG_OK;
 }
 

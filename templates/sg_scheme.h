@@ -1,22 +1,24 @@
-/* Selects the integrator named by the SG_SCHEME_* macro and defines
- *   sg_scheme_ctx, sg_scheme_init(ctx), sg_step(q, p, par, h, opts, counters, ctx, mem)
- * with SG_MEM doubles of per-trajectory memory. */
+/* The integrator of the kernel, selected by the SG_FAMILY_* macro of the
+ * scheme's generated tables (symgen/integrators/ writes them into the
+ * kernel's header). Every family defines
+ *   sg_scheme_ctx, sg_scheme_init(ctx),
+ *   sg_step(q, p, par, h, opts, counters, ctx, mem): one step of one trajectory,
+ *   SG_MEM: doubles of scheme memory per trajectory,
+ *   SG_NL: gradient points per lane in one lane call (the parameters' layout),
+ * and the families that run packets (SG_LANES) also
+ *   sg_lanes_step(W, q, p, parl, dt, h, opts, ctx, mem, run, st, counters),
+ *   sg_lanes_usable(opts): whether packets apply with these options.
+ * sg_step is sg_lanes_step on one lane where both exist, so a trajectory
+ * gives the same numbers alone and in a packet. */
 #ifndef SG_SCHEME_H
 #define SG_SCHEME_H
 
+#include "sg_lanes.h"
 #include "sg_euler.h"
 
-#if defined(SG_SCHEME_GL2) || defined(SG_SCHEME_GL4) || defined(SG_SCHEME_GL6) || defined(SG_SCHEME_GL8)
-#  if defined(SG_SCHEME_GL2)
-#    define SG_GAUSS_S 1
-#  elif defined(SG_SCHEME_GL4)
-#    define SG_GAUSS_S 2
-#  elif defined(SG_SCHEME_GL6)
-#    define SG_GAUSS_S 3
-#  else
-#    define SG_GAUSS_S 4
-#  endif
+#if defined(SG_FAMILY_GAUSS)
 #  include "sg_gauss.h"
+#  define SG_LANES 1
 typedef sg_tableau sg_scheme_ctx;
 static void sg_scheme_init(sg_scheme_ctx *t) { sg_tableau_init(t); }
 static inline int sg_step(double *q, double *p, const double *par, double h, const sg_options *o,
@@ -24,29 +26,42 @@ static inline int sg_step(double *q, double *p, const double *par, double h, con
 {
     return sg_gauss_step(q, p, par, h, o, c, t, mem);
 }
-#elif defined(SG_SCHEME_RK4)
-#  include "sg_rk4.h"
+static inline int sg_lanes_usable(const sg_options *o) { return o->solver == SG_FIXED_POINT; }
+SG_ALWAYS void sg_lanes_step(const int W, double *q, double *p, const double *parl, double dt,
+                             const double *h, const sg_options *o, const sg_scheme_ctx *t,
+                             double *mem, const int *run, int *st, sg_counters *c)
+{
+    sg_gauss_fp_lanes(W, q, p, parl, dt, h, o, t, mem, run, st, c);
+}
+#elif defined(SG_FAMILY_ERK) || defined(SG_FAMILY_SPLIT)
+#  if defined(SG_FAMILY_ERK)
+#    include "sg_rk4.h"
+#    define SG_LANE_FN sg_erk_lanes
+#  else
+#    include "sg_explicit.h"
+#    define SG_LANE_FN sg_split_lanes
+#  endif
 typedef int sg_scheme_ctx;
 static void sg_scheme_init(sg_scheme_ctx *t) { *t = 0; }
+static inline int sg_lanes_usable(const sg_options *o) { (void)o; return 1; }
+SG_ALWAYS void sg_lanes_step(const int W, double *q, double *p, const double *parl, double dt,
+                             const double *h, const sg_options *o, const sg_scheme_ctx *t,
+                             double *mem, const int *run, int *st, sg_counters *c)
+{
+    (void)dt; (void)o; (void)t; (void)mem;
+    SG_LANE_FN(W, q, p, parl, h, run, c);
+    for (int l = 0; l < W; l++) st[l] = SG_OK;
+}
 static inline int sg_step(double *q, double *p, const double *par, double h, const sg_options *o,
                           sg_counters *c, const sg_scheme_ctx *t, double *mem)
 {
-    (void)o; (void)t; (void)mem;
-    return sg_rk4_step(q, p, par, h, c);
+    int run = 1, st;
+    sg_lanes_step(1, q, p, par, h, &h, o, t, mem, &run, &st, c);
+    return st;
 }
-#elif defined(SG_SCHEME_SV) || defined(SG_SCHEME_YOSHIDA4) || defined(SG_SCHEME_BM4) || \
-      defined(SG_SCHEME_YOSHIDA6) || defined(SG_SCHEME_KL6)
-#  include "sg_explicit.h"
-typedef int sg_scheme_ctx;
-static void sg_scheme_init(sg_scheme_ctx *t) { *t = 0; }
-static inline int sg_step(double *q, double *p, const double *par, double h, const sg_options *o,
-                          sg_counters *c, const sg_scheme_ctx *t, double *mem)
-{
-    (void)o; (void)t; (void)mem;
-    return sg_explicit_step(q, p, par, h, c);
-}
-#else
+#elif defined(SG_FAMILY_COMPOSE)
 #  include "sg_compose.h"
+#  define SG_NL 1
 typedef int sg_scheme_ctx;
 static void sg_scheme_init(sg_scheme_ctx *t) { *t = 0; }
 static inline int sg_step(double *q, double *p, const double *par, double h, const sg_options *o,
@@ -55,6 +70,8 @@ static inline int sg_step(double *q, double *p, const double *par, double h, con
     (void)t; (void)mem;
     return sg_compose_step(q, p, par, h, o, c);
 }
+#else
+#  error "no SG_FAMILY_* macro: the kernel's header lacks the scheme's tables"
 #endif
 
 #endif

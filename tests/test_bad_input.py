@@ -216,10 +216,9 @@ CASES = [
     ("energy-shape", lambda k: k.energy(np.zeros(3), np.zeros(3)), InputError, r"q must have shape \(2,\)"),
     ("derivatives-nan", lambda k: k.derivatives(np.full((1, 2), np.nan), np.zeros((1, 2))), InputError, r"NaN or inf"),
     # --- scalars ------------------------------------------------------------------------
-    ("dt-zero", lambda k: _integ(k, dt=0), InputError, r"dt must be finite and > 0, got 0"),
-    ("dt-negative", lambda k: _integ(k, dt=-0.1), InputError, r"dt must be finite and > 0"),
-    ("dt-nan", lambda k: _integ(k, dt=float("nan")), InputError, r"dt must be finite and > 0"),
-    ("dt-inf", lambda k: _integ(k, dt=float("inf")), InputError, r"dt must be finite and > 0"),
+    ("dt-zero", lambda k: _integ(k, dt=0), InputError, r"dt must be finite and nonzero \(negative: backward\), got 0"),
+    ("dt-nan", lambda k: _integ(k, dt=float("nan")), InputError, r"dt must be finite and nonzero"),
+    ("dt-inf", lambda k: _integ(k, dt=float("inf")), InputError, r"dt must be finite and nonzero"),
     ("dt-text", lambda k: _integ(k, dt="fast"), InputError, r"dt must be a number, got 'fast'"),
     ("steps-negative", lambda k: _integ(k, steps=-1), InputError, r"steps must be >= 0, got -1"),
     ("steps-float", lambda k: _integ(k, steps=1.5), InputError, r"steps must be an integer, got 1\.5"),

@@ -35,7 +35,8 @@ def test_registry_entries():
         assert s.stages == kicks
         assert [s.cost(n) for n in range(1, 6)] == [evals] * 5
         assert s.cost_formula == str(evals)
-        assert f"SG_SCHEME_{s.macro}" in (build.templates_dir() / "sg_scheme.h").read_text()
+        assert s.family == "split" and s.separable_only and not s.needs_hessian("newton")
+        assert len(s.coefficients["flows"]) == evals
 
 
 @pytest.mark.parametrize("scheme", NAMES)
@@ -181,36 +182,28 @@ def test_higher_order_is_more_accurate_at_equal_work(get_kernel):
 
 _TABLE_PROGRAM = r"""
 #include <stdio.h>
-#define SG_DIM 1
-enum { SG_OK = 0 };
-typedef struct { long grad; } sg_counters;
-static void sg_eval_grad(sg_counters *c, int part, const double *q, const double *p,
-                         const double *par, double *dq, double *dp)
-{ (void)c; (void)part; (void)q; (void)p; (void)par; dq[0] = dp[0] = 0.0; }
-#include "sg_explicit.h"
+#include "tables.h"
 int main(void)
 {
-    for (size_t i = 0; i < sizeof sg_flows / sizeof sg_flows[0]; i++)
-        printf("%d %.17g\n", sg_flows[i].part, sg_flows[i].coef);
-    (void)sg_explicit_step;
+    for (int i = 0; i < SG_NFLOWS; i++) printf("%d %.17g\n", sg_flow_part[i], sg_flow_coef[i]);
     return 0;
 }
 """
 
 
-def _compiled_table(macro, tmp_path):
-    """The (part, coefficient) table of sg_explicit.h exactly as the C compiler
-    sees it (every double printed with 17 digits, hence exactly)."""
+def _compiled_table(name, tmp_path):
+    """The (part, coefficient) table a kernel of this scheme compiles, exactly as
+    the C compiler sees it (every double printed with 17 digits, hence exactly):
+    the tables symgen.integrators.ctables writes from the declaration."""
     import subprocess
 
+    from symgen.integrators.ctables import c_tables
+
     cc, _ = build.compiler()
+    (tmp_path / "tables.h").write_text(c_tables(REGISTRY[name]))
     src, exe = tmp_path / "table.c", tmp_path / "table"
     src.write_text(_TABLE_PROGRAM)
-    subprocess.run(
-        [cc, f"-DSG_SCHEME_{macro}", f"-I{build.templates_dir()}", str(src), "-o", str(exe)],
-        check=True,
-        capture_output=True,
-    )
+    subprocess.run([cc, f"-I{tmp_path}", str(src), "-o", str(exe)], check=True, capture_output=True)
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     return [(int(a), float(b)) for a, b in (line.split() for line in out.splitlines())]
 
@@ -243,7 +236,7 @@ def test_compiled_digits_satisfy_the_order_conditions(scheme, tmp_path):
     1e-13 (order 6); the double-precision convergence orders above, about 1e-5."""
     import mpmath
 
-    table = _compiled_table(REGISTRY[scheme].macro, tmp_path)
+    table = _compiled_table(scheme, tmp_path)
     order, evals, kicks = EXPLICIT[scheme]
     assert len(table) == evals and sum(1 for p, _ in table if p == 2) == kicks
     assert all(c != 0.0 for _, c in table)
@@ -268,3 +261,29 @@ def test_nonseparable_h_is_refused(scheme):
         symgen.compile(models.optical(), scheme=scheme)
     msg = str(info.value)
     assert scheme in msg and "gl4" in msg and "s4-sym" in msg
+
+
+@pytest.mark.parametrize("scheme", NAMES)
+def test_declared_digits_satisfy_the_order_conditions(scheme, tmp_path):
+    """The declaration's own 50-digit coefficients: local error falling like
+    h^(order+1) down to h = 1e-4 (order 6: the 26 published digits of g_i carry
+    the order conditions to ~1e-26), and the compiled doubles are the nearest
+    doubles to them."""
+    import mpmath
+
+    from symgen.integrators.scheme import value
+
+    order, evals, kicks = EXPLICIT[scheme]
+    with mpmath.workdps(50):
+        mt = [(p, value(c)) for p, c in REGISTRY[scheme].coefficients["flows"]]
+        for part in (1, 2):  # consistency to the declared precision
+            assert abs(sum(c for p, c in mt if p == part) - 1) < mpmath.mpf("1e-45")
+        x0 = [mpmath.mpf(v) for v in ("0.3", "0.2", "0.5", "-0.4")]
+        errs = []
+        for h in map(mpmath.mpf, ("1e-3", "1e-4")):
+            one = _mp_step(mt, x0, h)
+            two = _mp_step(mt, _mp_step(mt, x0, h / 2), h / 2)
+            errs.append(max(abs(a - b) for a, b in zip(one, two)))
+        slope = float(mpmath.log(errs[0] / errs[1]) / mpmath.log(10))
+        assert abs(slope - (order + 1)) < 0.05, (slope, errs)
+    assert _compiled_table(scheme, tmp_path) == [(p, float(c)) for p, c in mt]

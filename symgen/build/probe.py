@@ -21,7 +21,7 @@ from symgen.errors import CompilerNotFoundError
 
 def templates_dir() -> Path:
     """templates/ of a source checkout, else the copy installed as package data."""
-    here = Path(__file__).resolve().parent.parent.parent / "templates"  # symgen/build/ -> checkout
+    here = Path(__file__).resolve().parents[2] / "templates"  # symgen/build/probe.py -> checkout
     if (here / "sg_kernel.c").exists():
         return here
     return Path(str(resources.files("symgen.templates")))

@@ -181,8 +181,7 @@ def part_functions(expr, q, p, tag, hessian=True):
     )
     out.extend(lines)
     out.append("}\n")
-    if tag == 0:
-        out.append(lanes_function(lines))
+    out.append(lanes_function(lines, tag))
 
     if hessian:
         hqq, hqp, hpp = derivatives.hessian_blocks(expr, q, p)
@@ -208,22 +207,36 @@ def part_functions(expr, q, p, tag, hessian=True):
     return "\n".join(out), flops
 
 
-_LANE_REF = re.compile(r"(?<![\w\]])(q|p|dq|dp)\[(\d+)\]")
+_LANE_REF = re.compile(r"(?<![\w\]])(q|p|dq|dp|par)\[(\d+)\]")
 
 
-def lanes_function(body_lines):
-    """The gradient at nl points in structure-of-arrays layout (q[i * nl + l]):
-    the same straight-line code inside an `omp simd` loop, so that the compiler
-    runs it on all lanes of a vector register at once. Called with a constant
-    nl (all stages of a packet), it is inlined and specialised; several
-    vectors per call keep the divider and the FMA pipes busy."""
+def lanes_function(body_lines, tag=0):
+    """sg_grad_lanes_<tag>: the gradient at nl points in structure-of-arrays
+    layout (q[i * nl + l], and the parameters par[k * nl + l], one set per
+    point: trajectories of a packet may have their own): the same
+    straight-line code inside an `omp simd` loop, so that the compiler runs it
+    on all lanes of a vector register at once. Called with a constant nl (all
+    stages of a packet), it is inlined and specialised; several vectors per
+    call keep the divider and the FMA pipes busy."""
     body = "\n".join("    " + line for line in body_lines)
     body = _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * nl + l]", body)
     return (
-        "#define SG_HAVE_GRAD_LANES 1\n"
-        f"static inline void sg_grad_lanes(int nl, {SIGNATURE},\n"
+        f"static inline void sg_grad_lanes_{tag}(int nl, {SIGNATURE},\n"
         "    double *restrict dq, double *restrict dp)\n{\n    (void)par;\n"
         "#pragma omp simd\n    for (int l = 0; l < nl; l++) {\n" + body + "\n    }\n}\n"
+    )
+
+
+def lanes_dispatcher(tags):
+    """sg_grad_lanes(int part, nl, ...): the templates' packets call it
+    (templates/sg_lanes.h has a scalar fallback for headers without lanes)."""
+    cases = "".join(f"    case {t}: sg_grad_lanes_{t}(nl, q, p, par, dq, dp); return;\n" for t in tags)
+    return (
+        "#define SG_HAVE_GRAD_LANES 1\n"
+        f"static inline void sg_grad_lanes(int part, int nl, {SIGNATURE},\n"
+        "    double *restrict dq, double *restrict dp)\n{\n    switch (part) {\n"
+        + cases
+        + '    default: for (int i = 0; i < SG_DIM * nl; i++) dq[i] = dp[i] = __builtin_nan("");\n    }\n}\n'
     )
 
 

@@ -86,6 +86,8 @@ def source(ham: Hamiltonian, routine_src: dict[int, str], mode="symbolic", hessi
 
         head += autodiff.layout_define(ham) + '#include "sg_dual.h"\n'
     chunks = [head, *(routine_src[t] for t in parts), cprint.dispatchers(list(parts), hessian=hessian)]
+    if mode == "symbolic":
+        chunks.append(cprint.lanes_dispatcher(list(parts)))
     if events:
         chunks.append(cprint.events_function(ham, events))
     return "\n".join(chunks)

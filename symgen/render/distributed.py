@@ -112,7 +112,7 @@ _libraries_lock = threading.Lock()
 
 
 def _kernel_defines(kern):
-    return (f"SG_SCHEME_{kern.scheme.macro}",)
+    return tuple(getattr(kern, "defines", ()))
 
 
 def _reduce_kernel(kern):
@@ -124,7 +124,7 @@ def _reduce_kernel(kern):
 
     defines = _kernel_defines(kern)
     try:
-        same = build.cache_key(kern.source, defines) == kern.build_info.get("key")
+        same = build.cache_key(kern.built_source, defines) == kern.build_info.get("key")
     except Exception:
         same = False
     if not same:
@@ -149,10 +149,10 @@ def _rebuild_kernel(state, defines):
     from symgen.integrators.registry import get as get_scheme  # (symgen.schemes is also a function's name)
     from symgen.runtime import kernel as kmod
 
-    key = (hashlib.sha256(state["source"].encode()).hexdigest(), tuple(defines))
+    key = (hashlib.sha256(state["built_source"].encode()).hexdigest(), tuple(defines))
     with _libraries_lock:
         if key not in _libraries:
-            path, info = build.build(state["source"], tuple(defines))
+            path, info = build.build(state["built_source"], tuple(defines))
             _libraries[key] = (path, dict(info, shipped=True), kmod._ffi.dlopen(str(path)))
             _rebuilt.append(
                 {

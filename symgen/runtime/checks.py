@@ -4,6 +4,7 @@ arrays, each refused with a message naming the argument."""
 from __future__ import annotations
 
 import numbers
+import os
 
 import numpy as np
 
@@ -76,10 +77,65 @@ def _state_pair(q0, p0, dim):
     return q, p, single
 
 
+def _as_nonzero_float(value, name):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v == 0:
+        raise InputError(f"{name} must be finite and nonzero (negative: backward), got {value!r}")
+    return v
+
+
+def _as_finite_float(value, name):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return v
+
+
 def _newton_options(newton_tol, newton_maxiter, newton_fixed):
-    """(tol, maxiter, fixed) as the C kernels take them; fixed = 0: to convergence."""
+    """(tol, maxiter, fixed) as the C kernels take them; fixed = 0: to convergence;
+    newton_tol None: tol = 0, iterate until the update stops shrinking at round-off."""
     return (
-        _as_positive_float(newton_tol, "newton_tol"),
+        0.0 if newton_tol is None else _as_positive_float(newton_tol, "newton_tol"),
         _as_int(newton_maxiter, "newton_maxiter", 1, C_INT_MAX),
         0 if newton_fixed is None else _as_int(newton_fixed, "newton_fixed", 1, C_INT_MAX),
     )
+
+
+def trajectory_bytes(n: int, n_out: int, dim: int) -> int:
+    """Bytes of the saved states of an integration: q and p, n trajectories x
+    n_out times x dim doubles each."""
+    return 2 * 8 * int(n) * int(n_out) * int(dim)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory the system can still give (MemAvailable), None if unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(nbytes: int, what: str, fraction: float = 0.8) -> None:
+    """Refuse an allocation of nbytes that would not fit in `fraction` of the
+    available memory, with a message saying what it was for."""
+    avail = available_memory()
+    if avail is not None and nbytes > fraction * avail:
+        raise InputError(
+            f"{what} would need {nbytes / 2**30:.3g} GiB, more than the "
+            f"{fraction * avail / 2**30:.3g} GiB that can be allocated here: "
+            "save fewer states (a larger save_every, fewer t_eval times) or "
+            "integrate fewer trajectories per call"
+        )

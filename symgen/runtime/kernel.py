@@ -14,12 +14,14 @@ from symgen.build import cache as build
 from symgen.codegen.generate import Generated, generate
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
+from symgen.integrators.ctables import c_tables
 from symgen.model import events as event_specs
 from symgen.model.events import Event
 from symgen.outcomes import status_names
 from symgen.runtime import events as events_mod
 from symgen.runtime import threads as threads_mod
 from symgen.runtime import variational as variational_mod
+from symgen.runtime.arguments import SOLVERS, integrate_arguments
 from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
 from symgen.runtime.result import Result
 from symgen.runtime.threads import _run_cancellable
@@ -30,7 +32,7 @@ if TYPE_CHECKING:
 
     from symgen.model.hamiltonian import Hamiltonian
 
-Params = Mapping[object, float]  # parameter values, by Symbol or by name
+Params = Mapping[object, object]  # parameter values by Symbol or name: numbers, or arrays of shape (N,)
 
 log = logging.getLogger("symgen")
 
@@ -40,11 +42,23 @@ int sg_openmp(void);
 void sg_energy(long n, const double *q, const double *p, const double *par, double *out);
 void sg_derivatives(int part, long n, const double *q, const double *p, const double *par,
                     double *dq, double *dp, double *hqq, double *hqp, double *hpp);
-void sg_integrate(long n, const double *q0, const double *p0, const double *par,
-                  double dt, long steps, long save_every,
-                  double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
-                  double *q_out, double *p_out, double *traj_q, double *traj_p,
-                  long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status);
+typedef struct {
+    long n;
+    const double *q0, *p0, *par;
+    long par_stride;
+    double dt;
+    long steps;
+    long n_out;
+    const long *out_k;
+    const double *out_theta;
+    double tol;
+    int maxiter, fixed, solver, guess, nthreads, packets;
+    double *q_out, *p_out, *traj_q, *traj_p;
+    long *n_grad, *n_hess, *n_newton, *n_steps;
+    int *status;
+} sg_run;
+void sg_integrate(const sg_run *r);
+int sg_has_packets(int solver);
 """
 CDEF_TRACE = """
 void sg_trace(long n, const double *q0, const double *p0, const double *par,
@@ -63,7 +77,6 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
 _ffi = cffi.FFI()
 _ffi.cdef(CDEF + CDEF_TRACE + events_mod.C_EVENTS + variational_mod.C_VARIATIONAL)
 MODES = ("symbolic", "autodiff")
-SOLVERS = {"newton": 0, "fixed_point": 1}
 
 
 def _buf(a):
@@ -86,7 +99,7 @@ class Kernel:
     ) -> None:
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
-        if self.scheme.requires_separable:
+        if self.scheme.separable_only:
             _check_separable(ham, self.scheme.name)
         if mode not in MODES:
             raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
@@ -111,7 +124,12 @@ class Kernel:
         else:
             source, flops = cached
         self.source, self.flops = source, flops
-        path, self.build_info = build.build(self.source, (f"SG_SCHEME_{self.scheme.macro}",))
+        # what is compiled: the generated source and the scheme's coefficient
+        # tables, written from its declaration (symgen/integrators/)
+        self.tables = c_tables(self.scheme)
+        self.built_source = source + "\n" + self.tables
+        self.defines = ()
+        path, self.build_info = build.build(self.built_source, self.defines)
         self._lib = _ffi.dlopen(str(path))
         self.library = path
 
@@ -127,10 +145,10 @@ class Kernel:
                 "this kernel was compiled without Hessians (hessian=False): "
                 "use solver='fixed_point' or compile with hessian=True"
             )
-        if solver == "fixed_point" and not self.scheme.name.startswith("gl"):
+        if solver == "fixed_point" and not self.scheme.fixed_point:
+            able = ", ".join(n for n, s in schemes.REGISTRY.items() if s.fixed_point)
             raise InputError(
-                f"solver='fixed_point' is implemented for the Gauss-Legendre schemes "
-                f"(gl2, gl4, gl6), not {self.scheme.name}"
+                f"solver='fixed_point' is implemented for the Gauss-Legendre schemes ({able}), not {self.scheme.name}"
             )
         return SOLVERS[solver]
 
@@ -146,19 +164,37 @@ class Kernel:
         steps: int,
         params: Params | None = None,
         save_every: int | None = None,
-        newton_tol: float = 1e-14,
+        newton_tol: float | None = None,
         newton_maxiter: int = 50,
         newton_fixed: int | None = None,
         threads: int | None = None,
         solver: str = "newton",
         guess: bool = True,
+        t0: float = 0.0,
+        t_eval: ArrayLike | None = None,
+        packets: bool | None = None,
         events: Sequence[Event | sp.Expr | str] | None = None,
         max_events: int = 1000,
     ) -> Result:
-        """Integrate every trajectory for `steps` steps of size dt. solver:
-        "newton" (exact Jacobian) or "fixed_point" (Gauss-Legendre only). guess:
-        start Gauss-Legendre's iteration from the previous step's collocation
+        """Integrate every trajectory for `steps` steps of size dt (dt < 0:
+        backward in time), from time t0.
+
+        params: values by name or Symbol; each may be a number or an array of
+        shape (N,), one value per trajectory. solver: "newton" (exact Jacobian)
+        or "fixed_point" (Gauss-Legendre only). newton_tol: None (default)
+        iterates the implicit solves until the update stops shrinking at
+        round-off level, which keeps the schemes symplectic to round-off; a
+        number stops when the scaled update falls below it. guess: start
+        Gauss-Legendre's iteration from the previous step's collocation
         polynomial (True) or from the current state (False).
+        save_every: keep the states at steps 0, save_every, 2 save_every, ...;
+        t_eval: keep the states at exactly these times (1-D, between t0 and
+        t0 + steps*dt, sorted in the direction of integration): a time inside
+        a step is a real step of the scheme from that step's start, of the
+        scheme's order. The result's t, q_traj, p_traj hold them.
+        packets: SIMD packets of trajectories (default: whenever the scheme's
+        steps run in lanes, see Scheme.packets); False forces one trajectory
+        at a time. Each trajectory's numbers and counts are the same either way.
 
         events: a list of symgen.Event (docs/guide/events.md): their crossings are
         located inside the steps to the scheme's accuracy and recorded in
@@ -166,7 +202,8 @@ class Kernel:
         trajectory, room for max_events each); a terminal event ends its
         trajectory on the surface (status "event", ``result.event`` its index,
         ``result.t_end`` the time). With events, dt may be negative and a
-        parameter may be an array of shape (N,).
+        parameter may be an array of shape (N,); t0, t_eval and packets are not
+        combined with events yet.
 
         Example:
             >>> k = symgen.compile(symgen.models.harmonic(), "gl8", hessian=False)
@@ -176,6 +213,11 @@ class Kernel:
             >>> r.events.t[:2]          # pi/2 and 5 pi/2: q = cos t falls through 0
         """
         if events is not None:
+            if t_eval is not None or t0 != 0.0 or packets:
+                raise InputError(
+                    "t0, t_eval and packets are not combined with events yet: "
+                    "integrate with events from t0 = 0 and save_every"
+                )
             return events_mod.integrate(
                 self,
                 q0,
@@ -193,46 +235,65 @@ class Kernel:
                 solver=solver,
                 guess=guess,
             )
-        q, p, single_q = _state_pair(q0, p0, self.dim)
-        dt = _as_positive_float(dt, "dt")
-        steps = _as_int(steps, "steps", 0)
-        every = 0 if save_every is None else _as_int(save_every, "save_every", 1)
-        tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
-        par = self._params(params)
-        n = q.shape[0]
-        qo, po = np.empty_like(q), np.empty_like(p)
-        nsave = steps // every + 1 if every else 0
-        tq = np.zeros((n, nsave, self.dim)) if every else None
-        tp = np.zeros((n, nsave, self.dim)) if every else None
-        cnt = {k: np.zeros(n, dtype=np.int64) for k in ("grad", "hess", "newton", "steps")}
-        status = np.zeros(n, dtype=np.int32)
-        c_long = lambda a: _ffi.from_buffer("long[]", a)
-        self._lib.sg_integrate(
-            n,
-            _buf(q),
-            _buf(p),
-            _buf(par),
+        a = integrate_arguments(
+            self,
+            q0,
+            p0,
             dt,
             steps,
-            every,
-            tol,
-            maxiter,
-            fixed,
-            self._solver(solver),
-            int(bool(guess)),
-            self._threads(threads),
-            _buf(qo),
-            _buf(po),
-            _buf(tq),
-            _buf(tp),
-            c_long(cnt["grad"]),
-            c_long(cnt["hess"]),
-            c_long(cnt["newton"]),
-            c_long(cnt["steps"]),
-            _ffi.from_buffer("int[]", status),
+            params=params,
+            save_every=save_every,
+            newton_tol=newton_tol,
+            newton_maxiter=newton_maxiter,
+            newton_fixed=newton_fixed,
+            solver=solver,
+            guess=guess,
+            t0=t0,
+            t_eval=t_eval,
+            packets=packets,
         )
+        n, d = a.q.shape
+        n_out = len(a.out_k)
+        qo, po = np.empty_like(a.q), np.empty_like(a.p)
+        tq = np.full((n, n_out, d), np.nan) if a.t_out is not None else None
+        tp = np.full((n, n_out, d), np.nan) if a.t_out is not None else None
+        cnt = {k: np.zeros(n, dtype=np.int64) for k in ("grad", "hess", "newton", "steps")}
+        status = np.zeros(n, dtype=np.int32)
+        c_long = lambda x: _ffi.from_buffer("long[]", x)
+        run = _ffi.new(
+            "sg_run *",
+            dict(
+                n=n,
+                q0=_buf(a.q),
+                p0=_buf(a.p),
+                par=_buf(a.par),
+                par_stride=a.par_stride,
+                dt=a.dt,
+                steps=a.steps,
+                n_out=n_out,
+                out_k=c_long(a.out_k),
+                out_theta=_buf(a.out_theta),
+                tol=a.tol,
+                maxiter=a.maxiter,
+                fixed=a.fixed,
+                solver=a.solver,
+                guess=int(a.guess),
+                nthreads=self._threads(threads),
+                packets=int(a.packets),
+                q_out=_buf(qo),
+                p_out=_buf(po),
+                traj_q=_buf(tq),
+                traj_p=_buf(tp),
+                n_grad=c_long(cnt["grad"]),
+                n_hess=c_long(cnt["hess"]),
+                n_newton=c_long(cnt["newton"]),
+                n_steps=c_long(cnt["steps"]),
+                status=_ffi.from_buffer("int[]", status),
+            ),
+        )
+        self._lib.sg_integrate(run)
         st = status_names(status)
-        one = (lambda a: a[0]) if single_q else (lambda a: a)
+        one = (lambda x: x[0]) if a.single else (lambda x: x)
         res = Result(
             q=one(qo),
             p=one(po),
@@ -242,10 +303,10 @@ class Kernel:
             newton_iterations=one(cnt["newton"]),
             steps=one(cnt["steps"]),
             status=one(st),
-            info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt},
+            info={"scheme": self.scheme.name, "mode": self.mode, "dt": a.dt, "t0": a.t0, "packets": a.packets},
         )
-        if every:
-            res.t = dt * every * np.arange(nsave)
+        if a.t_out is not None:
+            res.t = a.t_out
             res.q_traj, res.p_traj = one(tq), one(tp)
         return res
 
@@ -365,7 +426,7 @@ class Kernel:
             _ffi.from_buffer("int[]", terms),
             *rec.c_args(_ffi),
         )
-        can_pack = self.scheme.name.startswith("gl") and solver == "fixed_point"
+        can_pack = self.scheme.family == "gauss" and self.scheme.packets(solver)
         if packets and not can_pack:
             raise InputError("packets=True needs a Gauss-Legendre scheme with solver='fixed_point'")
         static_chunk = _as_int(static_chunk, "static_chunk", 0)

@@ -528,7 +528,7 @@ def series_for(problem, cfg, modes):
     for mode in modes:
         for s in schemes:
             out.append(Series(s, "newton", mode))
-            if s.startswith("gl") and "fixed_point" in cfg["solvers"]:
+            if REGISTRY[s].fixed_point and "fixed_point" in cfg["solvers"]:
                 out.append(Series(s, "fixed_point", mode))
     return out
 

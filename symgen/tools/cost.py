@@ -80,7 +80,7 @@ def applicable(scheme, ham):
 def paper_units(scheme):
     """Factor from symgen's count to the paper's unit: 2 for Gauss-Legendre
     (dH/dq and dH/dp at a point counted apart), 1 for the Euler-based schemes."""
-    return 2 if scheme.startswith("gl") else 1
+    return 2 if REGISTRY[scheme].family == "gauss" else 1
 
 
 @dataclass

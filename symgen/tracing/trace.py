@@ -48,7 +48,7 @@ def kernel_for(scene, scheme, mode, solver="auto"):
     will call it."""
     scheme = scene.integration(scheme)[0]
     if solver == "auto":
-        solver = "fixed_point" if scheme.startswith("gl") else "newton"
+        solver = "fixed_point" if get_scheme(scheme).fixed_point else "newton"
     return scene_kernel(scene, scheme, mode, hessian=get_scheme(scheme).implicit and solver == "newton"), solver
 
 

@@ -1,0 +1,71 @@
+"""What a scheme is: one declaration per scheme (symgen/integrators/*.py)
+holds its coefficients (exact, or as published, to 50 digits), its order,
+stages, capabilities, cost and citation. The C tables of the kernel
+(ctables.py), the registry, the cost report, the docs table and the tests
+all read it."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mpmath
+
+FAMILIES = ("gauss", "split", "erk", "compose")
+
+
+def value(v) -> mpmath.mpf:
+    """A declared coefficient ("0.5", "1/6", "-1.70...") at the working precision."""
+    text = str(v)
+    if "/" in text:
+        num, den = text.split("/")
+        return mpmath.mpf(num) / mpmath.mpf(den)
+    return mpmath.mpf(text)
+
+
+@dataclass(frozen=True)
+class Scheme:
+    name: str
+    family: str  # "gauss", "split" (explicit drift/kick), "erk", "compose"
+    order: int  # order measured for a general (non-separable) H
+    order_separable: int  # order measured for H = T(p) + V(q)
+    stages: int  # Runge-Kutta stages, Euler substeps, or kicks per step
+    symplectic: bool
+    description: str
+    citation: str
+    coefficients: dict  # the family's tables, as 50-digit strings (see ctables.py)
+    cost: Callable[[int], int]  # evaluations per step with newton_fixed = n
+    cost_formula: str  # the same, as text
+    paper_formula: str = ""  # what the paper's section 4.3 says ("" if absent)
+    paper_order: int | None = None  # the order the paper claims, where it claims one
+    parts: tuple = (0,)  # parts of H the kernel needs: 0 = H, 1 = HA, 2 = HB
+    newton_solves: int = 0  # implicit solves per step (0: explicit)
+    separable_only: bool = False  # explicit splitting: only for H = T(p) + V(q)
+    has_dense_output: bool = False  # a continuous solution inside each step (collocation polynomial)
+    fixed_point: bool = False  # the implicit equations can be solved by fixed-point iteration
+    notes: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.family not in FAMILIES:
+            raise ValueError(f"scheme {self.name}: unknown family {self.family!r}")
+
+    @property
+    def implicit(self) -> bool:
+        return self.newton_solves > 0
+
+    @property
+    def requires_separable(self) -> bool:  # the name used before the declarations had capabilities
+        return self.separable_only
+
+    def needs_hessian(self, solver: str = "newton") -> bool:
+        """Whether a kernel integrating with `solver` calls the Hessian."""
+        return self.implicit and not (solver == "fixed_point" and self.fixed_point)
+
+    def packets(self, solver: str = "newton") -> bool:
+        """Whether Kernel.integrate runs SIMD packets of trajectories with `solver`
+        (the lanes' LU of Newton's method is not batched: see docs/engine.md)."""
+        return not self.needs_hessian(solver)
+
+    def fixed_point_cost(self, n: int) -> int:
+        """Evaluations per step with n fixed-point iterations (Gauss-Legendre)."""
+        return self.stages * n

@@ -1,0 +1,151 @@
+/* The integration engine of Kernel.integrate: n trajectories, `steps` steps
+ * of dt each (dt < 0: backward), on W lanes at once (W = 1: one trajectory
+ * at a time; W = SG_W: SIMD packets, for the families with lane steps).
+ * Threads pull trajectories from a shared counter one at a time; when a
+ * lane's trajectory ends (all steps done, or failed) the lane takes the next
+ * one. Lanes never mix: each trajectory's numbers and counts are those it
+ * has alone.
+ *
+ * Outputs: the states at the times t0 + (out_k[j] + out_theta[j]) dt,
+ * j < n_out, sorted, 0 <= out_theta < 1 (out_theta = 0 only when out_k <= steps).
+ * A time on the grid (theta = 0) is the state after out_k steps; a time inside
+ * step k is a real step of theta dt from the state after k steps (for
+ * Gauss-Legendre started from the collocation polynomial of step k), so it
+ * has the order of the scheme; it costs one step's evaluations, which are
+ * counted. The trajectory itself goes on from the full step. */
+#ifndef SG_ENGINE_H
+#define SG_ENGINE_H
+
+typedef struct {
+    long n;
+    const double *q0, *p0, *par;
+    long par_stride;           /* 0: one parameter vector for all; SG_NPAR: one per trajectory */
+    double dt;
+    long steps;
+    long n_out;
+    const long *out_k;
+    const double *out_theta;
+    double tol;
+    int maxiter, fixed, solver, guess, nthreads, packets;
+    double *q_out, *p_out, *traj_q, *traj_p;   /* traj: n x n_out x SG_DIM */
+    long *n_grad, *n_hess, *n_newton, *n_steps;
+    int *status;
+} sg_run;
+
+/* lane l's state to output slot j of its trajectory */
+static inline void sg_engine_out(const sg_run *r, long i, long j, const double *q, const double *p,
+                                 int W, int l)
+{
+    double *tq = r->traj_q + (i * r->n_out + j) * SG_DIM, *tp = r->traj_p + (i * r->n_out + j) * SG_DIM;
+    for (int d = 0; d < SG_DIM; d++) { tq[d] = q[d * W + l]; tp[d] = p[d * W + l]; }
+}
+
+SG_ALWAYS void sg_engine(const int W, const sg_run *r)
+{
+    enum { D = SG_DIM };
+    const sg_options opts = {r->tol, r->maxiter, r->fixed, r->solver, r->guess};
+    sg_scheme_ctx ctx;
+    sg_scheme_init(&ctx);
+#ifdef SG_LANES
+    const int lanes = sg_lanes_usable(&opts);
+#endif
+    const double dt = r->dt;
+    long next = 0;
+    int nthreads = r->nthreads;
+#ifdef _OPENMP
+    if (nthreads < 1) nthreads = omp_get_max_threads();
+#pragma omp parallel num_threads(nthreads)
+#endif
+    {
+        double q[D * SG_W], p[D * SG_W], qb[D * SG_W], pb[D * SG_W], mem[SG_MEM * SG_W];
+        double keep[(SG_MEM_NKEEP + 1) * SG_W], parl[SG_NPAR * SG_NL * SG_W], h[SG_W];
+        const double *par_s[SG_W];
+        long traj[SG_W], k[SG_W], io[SG_W];
+        int run[SG_W], st[SG_W];
+        sg_counters c[SG_W];
+        for (int l = 0; l < W; l++) { run[l] = 0; traj[l] = -1; h[l] = dt; }
+        for (;;) {
+            int active = 0;
+            for (int l = 0; l < W; l++) {
+                while (!run[l]) {   /* refill the lane with the next trajectory */
+                    long i;
+#ifdef _OPENMP
+#pragma omp atomic capture
+#endif
+                    i = next++;
+                    if (i >= r->n) break;
+                    traj[l] = i; k[l] = 0; io[l] = 0;
+                    c[l] = (sg_counters){0, 0, 0};
+                    par_s[l] = r->par + i * r->par_stride;
+                    for (int a = 0; a < SG_NPAR; a++)
+                        for (int s = 0; s < SG_NL; s++) parl[(a * SG_NL + s) * W + l] = par_s[l][a];
+                    sg_lane_put(q, W, l, D, r->q0 + i * D);
+                    sg_lane_put(p, W, l, D, r->p0 + i * D);
+                    for (int m = 0; m < SG_MEM; m++) mem[m * W + l] = 0.0;
+                    while (io[l] < r->n_out && r->out_k[io[l]] == 0 && r->out_theta[io[l]] == 0.0)
+                        sg_engine_out(r, i, io[l]++, q, p, W, l);
+                    if (r->steps > 0) { run[l] = 1; break; }
+                    sg_lane_get(q, W, l, D, r->q_out + i * D);   /* no steps: done at once */
+                    sg_lane_get(p, W, l, D, r->p_out + i * D);
+                    r->n_grad[i] = r->n_hess[i] = r->n_newton[i] = r->n_steps[i] = 0;
+                    r->status[i] = SG_OK;
+                }
+                active += run[l];
+            }
+            if (!active) break;
+            memcpy(qb, q, sizeof(double) * D * W);
+            memcpy(pb, p, sizeof(double) * D * W);
+            memcpy(keep, mem + SG_MEM_KEEP * W, sizeof(double) * SG_MEM_NKEEP * W);
+#ifdef SG_LANES
+            if (lanes) sg_lanes_step(W, q, p, parl, dt, h, &opts, &ctx, mem, run, st, c);
+            else
+#endif
+            st[0] = sg_step(q, p, par_s[0], dt, &opts, &c[0], &ctx, mem);   /* W == 1 here */
+            for (int l = 0; l < W; l++) {
+                if (!run[l]) continue;
+                const long i = traj[l];
+                int s = st[l];
+                if (s == SG_OK) {
+                    for (int d = 0; d < D; d++)
+                        if (!isfinite(q[d * W + l]) || !isfinite(p[d * W + l])) s = SG_NON_FINITE;
+                }
+                /* output times inside this step: a real step of theta dt from its start */
+                while (s == SG_OK && io[l] < r->n_out && r->out_k[io[l]] == k[l]) {
+                    const double theta = r->out_theta[io[l]];
+                    double qa[D], pa[D], ma[SG_MEM];
+                    sg_lane_get(qb, W, l, D, qa);
+                    sg_lane_get(pb, W, l, D, pa);
+                    for (int m = 0; m < SG_MEM; m++) ma[m] = 0.0;
+                    sg_lane_get(keep, W, l, SG_MEM_NKEEP, ma + SG_MEM_KEEP);
+#ifdef SG_FAMILY_GAUSS
+                    if (opts.guess) {
+                        double Z[SG_M];
+                        sg_lane_get(mem + SG_MEM_Z * W, W, l, SG_M, Z);
+                        sg_gauss_partial_guess(&ctx, theta, Z, ma);
+                        ma[SG_MEM_FLAG] = 1.0;
+                    }
+#endif
+                    s = sg_step(qa, pa, par_s[l], theta * dt, &opts, &c[l], &ctx, ma);
+                    if (s == SG_OK && !(sg_all_finite(qa, D) && sg_all_finite(pa, D))) s = SG_NON_FINITE;
+                    if (s == SG_OK) sg_engine_out(r, i, io[l]++, qa, pa, 1, 0);
+                }
+                if (s != SG_OK) {   /* stop at the last good state */
+                    for (int d = 0; d < D; d++) { q[d * W + l] = qb[d * W + l]; p[d * W + l] = pb[d * W + l]; }
+                } else {
+                    k[l]++;
+                    while (io[l] < r->n_out && r->out_k[io[l]] == k[l] && r->out_theta[io[l]] == 0.0)
+                        sg_engine_out(r, i, io[l]++, q, p, W, l);
+                    if (k[l] < r->steps) continue;
+                }
+                sg_lane_get(q, W, l, D, r->q_out + i * D);
+                sg_lane_get(p, W, l, D, r->p_out + i * D);
+                r->n_grad[i] = c[l].grad; r->n_hess[i] = c[l].hess; r->n_newton[i] = c[l].newton;
+                r->n_steps[i] = k[l];
+                r->status[i] = s;
+                run[l] = 0;
+            }
+        }
+    }
+}
+
+#endif
