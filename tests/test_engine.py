@@ -223,7 +223,7 @@ def test_saved_trajectories_checked_before_allocating(get_kernel):
 
 
 def _energy_growth(k, steps, newton_tol, n_traj=4):
-    q0 = np.linspace(0.7, 2.0, n_traj)[:, None]
+    q0 = np.array([0.7, 1.0, 1.3, 2.0])[:n_traj, None]  # |E| well away from 0 (q0 = pi/2)
     r = k.integrate(
         q0,
         np.zeros((n_traj, 1)),

@@ -87,14 +87,18 @@ def parameters(ham, params, n):
     return np.ascontiguousarray(out), len(syms)
 
 
-def output_times(t_eval, save_every, t0, dt, steps):
+def output_times(t_eval, save_every, t0, dt, steps, n=1, dim=1):
     """(times, out_k, out_theta): the requested output times as step index and
     fraction of a step. Times on the step grid (to a few ulps) are snapped onto
-    it, so that they are the states of the steps themselves."""
+    it, so that they are the states of the steps themselves. The memory of the
+    n trajectories' saved states is checked before anything is allocated."""
     if t_eval is not None and save_every is not None:
         raise InputError("give either save_every or t_eval, not both")
     if save_every is not None:
         every = _as_int(save_every, "save_every", 1)
+        n_out = steps // every + 1
+        # the states, and the times with their step indices and fractions
+        check_memory(trajectory_bytes(n, n_out, dim) + 24 * n_out, "the saved trajectories")
         k = np.arange(0, steps + 1, every, dtype=np.int64)
         return t0 + dt * k, k, np.zeros(len(k))
     if t_eval is None:
@@ -105,6 +109,7 @@ def output_times(t_eval, save_every, t0, dt, steps):
         raise InputError(f"t_eval must be a 1-D array of times, got {type(t_eval).__name__}") from None
     if t.ndim != 1:
         raise InputError(f"t_eval must be a 1-D array of times, got shape {t.shape}")
+    check_memory(trajectory_bytes(n, len(t), dim) + 24 * len(t), "the saved trajectories")
     if not np.all(np.isfinite(t)):
         raise InputError("t_eval contains NaN or inf")
     s = (t - t0) / dt  # in steps, increasing in the direction of integration
@@ -150,9 +155,7 @@ def integrate_arguments(
     tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
     solver_code = kernel._solver(solver)
     par, stride = parameters(kernel.hamiltonian, params, q.shape[0])
-    t_out, out_k, out_theta = output_times(t_eval, save_every, t0, dt, steps)
-    if t_out is not None:
-        check_memory(trajectory_bytes(q.shape[0], len(t_out), kernel.dim), "the saved trajectories")
+    t_out, out_k, out_theta = output_times(t_eval, save_every, t0, dt, steps, q.shape[0], kernel.dim)
     can = kernel.scheme.packets(solver)
     if packets and not can:
         raise InputError(
