@@ -200,8 +200,9 @@ def build_times(scheme_name):
                 for mode in ("symbolic", "autodiff"):
                     t0 = time.perf_counter()
                     src = generate(ham, sch.parts, mode).source
+                    from symgen.integrators.ctables import c_tables
                     t1 = time.perf_counter()
-                    build.build(src, (f"SG_SCHEME_{sch.macro}",))
+                    build.build(src + "\n" + c_tables(sch), ())
                     t2 = time.perf_counter()
                     print(f"| {label} | {mode} | {t1 - t0:.2f} | {t2 - t1:.2f} |")
         finally:
