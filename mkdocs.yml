@@ -62,6 +62,7 @@ nav:
   - User guide:
       - Getting started: guide/getting-started.md
       - Schemes: guide/schemes.md
+      - "Ensembles, parameters, output times": engine.md
       - Events and crossings: guide/events.md
       - Variational equations, Lyapunov exponents, MEGNO: guide/variational.md
       - Ray tracing and rendering: guide/ray-tracing.md

@@ -201,6 +201,7 @@ def build_times(scheme_name):
                     t0 = time.perf_counter()
                     src = generate(ham, sch.parts, mode).source
                     from symgen.integrators.ctables import c_tables
+
                     t1 = time.perf_counter()
                     build.build(src + "\n" + c_tables(sch), ())
                     t2 = time.perf_counter()

@@ -1,7 +1,8 @@
 """Every file in examples/ runs: the scene files load and render (small), the
 scripts run with a small image size; the Kerr scene file agrees with the
-built-in Kerr scene."""
+built-in Kerr scene; the ensemble example equals separate calls."""
 
+import importlib.util
 import pathlib
 import runpy
 import sys
@@ -42,3 +43,26 @@ def test_kerr_scene_file_is_the_builtin_kerr_scene():
     assert np.array_equal(f.status, b.status)
     sky = f.status == "sky"
     assert np.max(np.abs(f.exit[sky] - b.exit[sky])) < 1e-6
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_ensemble_over_a_parameter():
+    """examples/ensemble_params.py: one call over 16 values of lam equals the
+    16 separate calls, and the energy of every member is kept to round-off."""
+    ex = _load("ensemble_params")
+    r, lam, e0, e1 = ex.main(n=16, steps=400, verbose=False)
+    assert np.all(r.status == "ok") and r.info["packets"]
+    assert np.max(np.abs(e1 / e0 - 1)) < 1e-13
+    k = symgen.compile(symgen.models.henon_heiles(), scheme="gl8", hessian=False)
+    for i in (0, 7, 15):
+        one = k.integrate(
+            [0.1, -0.05], [0.25, 0.15], 0.05, 400, params={"lam": lam[i]}, solver="fixed_point", t_eval=r.t
+        )
+        np.testing.assert_allclose(r.q_traj[i], one.q_traj, rtol=1e-14, atol=1e-15)
+    assert np.ptp(r.q[:, 0]) > 1e-3  # lam changes the orbits
