@@ -51,7 +51,7 @@ def test_converged_columns(pendulum_report):
             assert r["newton_std"] >= 0
             # real evaluations per step follow from the mean iterations
             s = REGISTRY[name]
-            if name.startswith("gl"):
+            if s.family == "gauss":
                 st = s.stages
                 assert r["evals_per_step"] == pytest.approx(2 * st * r["newton_mean"] + st, rel=1e-12)
             else:

@@ -182,3 +182,47 @@ def test_schemes_table():
     assert set(rows) >= {"euler", "s2", "s4", "s4-9", "gl4", "rk4", "s2-sym", "s4-sym", "gl2", "gl6"}
     assert rows["gl4"]["implicit"] and not rows["rk4"]["implicit"]
     assert rows["s4"]["paper_formula"] == "18n"
+
+
+@pytest.mark.parametrize("name", [n for n, s in REGISTRY.items() if s.family == "gauss"])
+def test_gauss_legendre_declaration_to_50_digits(name, tmp_path):
+    """The declared tableau (symgen/integrators/gauss.py) satisfies, in 50-digit
+    arithmetic, the order conditions B(2s) and C(s) and the symplecticity
+    condition b_i a_ij + b_j a_ji = b_i b_j to 1e-45, and the kernel's C tables
+    are the nearest doubles (hi) and the remainders (lo) of those values."""
+    import subprocess
+
+    import mpmath
+
+    from symgen.build import compiler
+    from symgen.integrators.ctables import c_tables
+    from symgen.integrators.scheme import value
+
+    co = REGISTRY[name].coefficients
+    s = len(co["b"])
+    tiny = mpmath.mpf("1e-45")
+    with mpmath.workdps(50):
+        a = [[value(v) for v in row] for row in co["a"]]
+        b, c = [value(v) for v in co["b"]], [value(v) for v in co["c"]]
+        for k in range(1, 2 * s + 1):  # B(2s): the quadrature is exact to degree 2s - 1
+            assert abs(sum(b[i] * c[i] ** (k - 1) for i in range(s)) - mpmath.mpf(1) / k) < tiny
+        for k in range(1, s + 1):  # C(s): stage order s
+            for i in range(s):
+                assert abs(sum(a[i][j] * c[j] ** (k - 1) for j in range(s)) - c[i] ** k / k) < tiny
+        for i in range(s):
+            for j in range(s):
+                assert abs(b[i] * a[i][j] + b[j] * a[j][i] - b[i] * b[j]) < tiny
+    (tmp_path / "t.h").write_text(c_tables(REGISTRY[name]))
+    (tmp_path / "t.c").write_text(
+        '#include <stdio.h>\n#include "t.h"\nint main(void) { for (int i = 0; i < SG_GAUSS_S; i++) '
+        "for (int j = 0; j < SG_GAUSS_S; j++) "
+        'printf("%.17g %.17g\\n", sg_gl_a[i][j], sg_gl_alo[i][j]); return 0; }\n'
+    )
+    cc, _ = compiler()
+    subprocess.run([cc, f"-I{tmp_path}", str(tmp_path / "t.c"), "-o", str(tmp_path / "t")], check=True)
+    out = subprocess.run([str(tmp_path / "t")], check=True, capture_output=True, text=True).stdout.split()
+    with mpmath.workdps(50):
+        for k, (hi, lo) in enumerate(zip(out[0::2], out[1::2])):
+            exact = a[k // s][k % s]
+            assert float(hi) == float(exact)
+            assert abs(mpmath.mpf(float(hi)) + mpmath.mpf(float(lo)) - exact) < mpmath.mpf("1e-30")
