@@ -339,7 +339,9 @@ def kerr(
     g = r * (r - (m - root)) / (r + 6 * m)
     objects = [
         SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky),
-        SceneObject("captured", r - (m + root), None),
+        # r = r_+ is the ellipsoid (x^2 + y^2)/(r_+^2 + a^2) + z^2/r_+^2 = 1 (r_+^2 + a^2 = 2 M r_+):
+        # no square root of the coordinates in the event function, evaluated every step
+        SceneObject("captured", (x**2 + y**2) / (2 * m * (m + root)) + z**2 / (m + root) ** 2 - 1, None),
     ]
     info = {"sky_radius": float(sky_radius), "check": _check_kerr}
     traced = time_transformed(reduced, g)
