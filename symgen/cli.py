@@ -84,12 +84,17 @@ def _is_path(name):
     return name.endswith(".toml") or "/" in name or os.sep in name or os.path.exists(name)
 
 
-def load_scene_arg(name, sky=None):
+def load_scene_arg(name, sky=None, disk=False):
     """The scene `symgen render NAME` means: a built-in scene, or a .toml scene file."""
     from symgen.tracing import scenes as scn
 
     if name in scn.BUILTIN:
-        return scn.BUILTIN[name](**({"sky": sky} if sky else {}))
+        kw = {"sky": sky} if sky else {}
+        if disk:
+            if name != "kerr":
+                raise InputError(f"--disk is an option of the kerr scene, not of {name}")
+            kw["disk"] = True
+        return scn.BUILTIN[name](**kw)
     if _is_path(name):
         from symgen.tracing.scenefile import load_scene
 
@@ -121,7 +126,7 @@ def cmd_render(args):
     from symgen.render.render import render
     from symgen.tracing.camera import Camera
 
-    scene = load_scene_arg(args.scene, args.sky)
+    scene = load_scene_arg(args.scene, args.sky, args.disk)
     if args.param:
         scene = scene.with_params(**dict(args.param))
     if args.size:
@@ -231,6 +236,11 @@ def _main(argv):
     r.add_argument("--dt", type=float, help="the integrator's step (default: the scene's, for its scheme)")
     r.add_argument("--newton-tol", type=float, help="tolerance of the implicit solve (default: the scene's)")
     r.add_argument("--sky", help="equirectangular sky image (default: procedural, or the scene file's)")
+    r.add_argument(
+        "--disk",
+        action="store_true",
+        help="kerr: add a thin Novikov-Thorne disk from the ISCO to 20M (maps: --fits/--npz)",
+    )
     r.add_argument(
         "--param",
         type=_param,

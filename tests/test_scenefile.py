@@ -48,6 +48,8 @@ def _load(tmp_path, text):
 
 
 def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
     if isinstance(v, str):
         return f'"{v}"'
     if isinstance(v, list):
@@ -179,3 +181,29 @@ def test_cli_render_scene_file_honours_sky_and_param(tmp_path):
     assert np.all(rgb[status == "sky"] == (255, 0, 0))
     assert cli(["render", str(f), "--param", "c=0.3", "-o", str(out), "-q"]) == 0
     assert cli(["render", str(f), "--param", "k=0.3", "-o", str(out), "-q"]) == 2
+
+
+def test_transparent_masked_object_is_crossed(tmp_path):
+    """A transparent disk between two radii in a scene file: crossings recorded, the
+    rays go on to the sky; with transparent = false the same rays end on it."""
+    ring = 'name = "ring"\ng = "z"\nmask = "(rr - 1) * (4 - rr)"\ndirection = 0\n'
+    text = _text(
+        over={
+            "camera": "position = [0, 0, 3]\nlook_at = [0, 0, 0]\nup = [1, 0, 0]\nfov_deg = 60\n"
+            "width = 9\nheight = 9\n",
+            "objects2": ring + "transparent = true\n",
+        }
+    )
+    import dataclasses
+
+    sc = _load(tmp_path, text)
+    sc = dataclasses.replace(sc, info={**sc.info, "max_crossings": 4})
+    o, d = sc.camera.origins(81), sc.camera.directions()
+    clear = symgen.trace(sc, o, d)
+    assert "ring" not in set(clear.status)
+    k = [ob.name for ob in sc.objects].index("ring")
+    crossed = (clear.crossings.index == k).any(axis=1)
+    assert 0 < crossed.sum() < 81
+    sc2 = _load(tmp_path, text.replace("transparent = true", "transparent = false"))
+    hit = symgen.trace(sc2, o, d).status == "ring"
+    assert np.array_equal(hit, crossed)

@@ -180,10 +180,17 @@ class RenderImage:
         return save_npz(self, path)
 
     def save_map(
-        self, name: str, path: str | os.PathLike, cmap: str = "magma", log: bool = False, label: str | None = None
+        self,
+        name: str,
+        path: str | os.PathLike,
+        cmap: str = "magma",
+        log: bool = False,
+        label: str | None = None,
+        center: float | None = None,
     ) -> str:
-        """A PNG of one of ``maps`` with a colour bar (NaN pixels grey), atomically."""
-        from matplotlib.colors import LogNorm, Normalize
+        """A PNG of one of ``maps`` with a colour bar (NaN pixels grey), atomically.
+        center: the value at the middle of the colour map (e.g. 1 for a redshift)."""
+        from matplotlib.colors import LogNorm, Normalize, TwoSlopeNorm
 
         if name not in self.maps:
             raise KeyError(f"no map {name!r}; this image has: {', '.join(self.maps) or 'none'}")
@@ -200,6 +207,8 @@ class RenderImage:
             lo, hi = (1.0, 10.0) if log else (0.0, 1.0)
         hi = hi if hi > lo else lo * 10 if log else lo + 1
         norm = LogNorm(vmin=lo, vmax=hi) if log else Normalize(vmin=lo, vmax=hi)
+        if center is not None and not log and lo < center < hi:
+            norm = TwoSlopeNorm(vmin=lo, vcenter=center, vmax=hi)
         im = ax.imshow(np.ma.masked_invalid(data), cmap=cm, norm=norm, interpolation="nearest", origin="upper")
         fig.colorbar(im, ax=ax).set_label(label or name)
         ax.set_title(_title(label or name, self.meta), fontsize=10)

@@ -30,6 +30,9 @@ def shade(scene, rays):
                 rgb[sel] = obj.shade(scene, rays, sel)
             else:
                 rgb[sel] = obj.shade(scene, rays.position[sel], rays.direction[sel])
+    light = scene.info.get("light")  # emission along the way (a transparent disk)
+    if light is not None:
+        rgb = light(scene, rays, rgb)
     failed = np.isin(rays.status, FAILED)
     return np.where(failed[:, None], apply_status_colours(rgb, rays.status), rgb)
 

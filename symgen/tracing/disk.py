@@ -33,12 +33,15 @@ from symgen.tracing import kerr
 class ThinDisk:
     """inner: "isco" (of the disk's sense of rotation at the scene's spin) or a
     radius; outer: a radius; prograde: orbiting with the hole; emissivity:
-    "novikov-thorne" or a power law index q (I_em proportional to r^-q)."""
+    "novikov-thorne" or a power law index q (I_em proportional to r^-q);
+    opaque: True, rays end on the disk (they see its nearer face); False, an
+    optically thin disk: every crossing adds g^4 I_em and the ray goes on."""
 
     inner: object = "isco"
     outer: float = 20.0
     prograde: bool = True
     emissivity: object = "novikov-thorne"
+    opaque: bool = True
 
     def __post_init__(self):
         if self.inner != "isco" and not (
@@ -55,8 +58,9 @@ class ThinDisk:
             and self.outer > 0
         ):
             raise InputError(f"disk outer must be a radius > 0, got {self.outer!r}")
-        if not isinstance(self.prograde, bool):
-            raise InputError(f"disk prograde must be True or False, got {self.prograde!r}")
+        for name in ("prograde", "opaque"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"disk {name} must be True or False, got {getattr(self, name)!r}")
         e = self.emissivity
         if e != "novikov-thorne" and not (isinstance(e, numbers.Real) and not isinstance(e, bool) and math.isfinite(e)):
             raise InputError(f"disk emissivity must be 'novikov-thorne' or a power-law index, got {e!r}")
@@ -105,7 +109,8 @@ class ThinDisk:
 
 def colour(intensity, reference, decades=3.0):
     """Linear RGB of intensities on a perceptual colour map (matplotlib's inferno),
-    logarithmic over `decades` below `reference`."""
+    logarithmic over `decades` below `reference` (the scenes pass 4 times the peak
+    emitted flux: Doppler boosting g^4 lifts the approaching side above it)."""
     import matplotlib
 
     x = np.log10(np.maximum(np.asarray(intensity, dtype=float), 1e-300) / reference) / decades + 1

@@ -142,11 +142,15 @@ def scene_from_data(data, path):
         fn = {"sky": scenes.shade_sky, "black": None}.get(shade) or scenes.shade_checker(
             schema.value("objects", obj, "checker_size", where)
         )
+        mask = schema.value("objects", obj, "mask", where)
         objects.append(
             scenes.SceneObject(
                 schema.value("objects", obj, "name", where),
                 parse_expression(schema.value("objects", obj, "g", where), tsym),
                 fn,
+                mask=None if mask is None else parse_expression(mask, tsym),
+                transparent=schema.value("objects", obj, "transparent", where),
+                direction=schema.value("objects", obj, "direction", where),
             )
         )
     return scenes.Scene(

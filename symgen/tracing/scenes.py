@@ -19,6 +19,8 @@ from symgen.model.implicit import KerrSchildR
 from symgen.outcomes import FAILED
 from symgen.tracing import kerr as kerr_facts
 from symgen.tracing.camera import Camera
+from symgen.tracing.disk import ThinDisk
+from symgen.tracing.disk import colour as disk_colour
 from symgen.tracing.shading import checker
 from symgen.tracing.sky import sky_from_spec
 from symgen.tracing.start import null_start, optical_start
@@ -34,12 +36,16 @@ class SceneObject:
     zero. Rays that end on it get the status `status` (default: `name`;
     objects may share one). shade(scene, positions, directions) gives linear
     RGB (N, 3); None shades black; a shade function with ``wants_rays = True``
-    is called as shade(scene, rays, selection)."""
+    is called as shade(scene, rays, selection). mask, transparent and
+    direction make it an object a ray can cross (docs: Events and crossings)."""
 
     name: str
     expr: sp.Expr
     shade: Callable | None = None
     status: str | None = None
+    mask: sp.Expr | None = None  # a crossing counts only where mask > 0 (a disk between two radii)
+    transparent: bool = False  # True: crossings are recorded (Rays.crossings) and the ray goes on
+    direction: int = -1  # -1: g falling through zero (opaque objects), +1 rising, 0 both
 
 
 @dataclass
@@ -292,6 +298,13 @@ def _check_kerr(scene):
     """A Kerr scene's runtime parameters: |a| < M and the camera outside the horizon."""
     values = scene.parameters()
     M, a = kerr_facts.check_spin(values["M"], values["a"])
+    if "disk" in scene.info:
+        r_in, r_out = values["r_in"], values["r_out"]
+        r_ph = kerr_facts.photon_orbit(M, a, scene.info["disk"].prograde)
+        if not r_ph < r_in < r_out:
+            raise InputError(
+                f"the disk needs photon orbit r = {r_ph:.6g} < r_in < r_out, got r_in = {r_in:.6g}, r_out = {r_out:.6g}"
+            )
 
     pos = np.asarray(scene.camera.position, dtype=float)
     r_cam = float(kerr_facts.radius(*pos, a))
@@ -311,6 +324,7 @@ def kerr(
     sky: object = None,
     dt: float | None = None,
     max_steps: int = 4000,
+    disk: ThinDisk | bool | None = None,
 ) -> Scene:
     """A Kerr black hole in Cartesian Kerr-Schild coordinates (outgoing form,
     spin along +z: the hole turns counter-clockwise seen from +z).
@@ -324,7 +338,16 @@ def kerr(
     hole, where rays on the prograde photon orbit (r = 1.07M at a = 0.998)
     made the fixed-point iteration fail. Integrator: gl8, dt = 0.75,
     fixed-point iteration to 1e-9, as for Schwarzschild (docs/guide/kerr.md: the
-    accuracy it gives). The horizon object "captured" is r = r_+."""
+    accuracy it gives). The horizon object "captured" is r = r_+.
+
+    disk: None, True (an opaque Novikov-Thorne disk from the ISCO to r = 20M)
+    or a `symgen.tracing.disk.ThinDisk`: a thin disk in the equatorial plane
+    (status "disk" where opaque), shaded by its observed bolometric intensity
+    g^4 I_em on a perceptual colour map; render() then also gives the maps
+    "intensity", "redshift" (g), "hit_radius" (r), "image_order" (equatorial
+    crossings before the ray met the disk: 0 the direct image, 1 the first
+    ring, ...) and "disk_crossings". The disk's edges are the runtime
+    parameters r_in and r_out (an ISCO edge follows M and a in with_params)."""
     M, a = kerr_facts.check_spin(M, a)
     camera = _camera(
         camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=60, width=400, height=400)
@@ -344,6 +367,29 @@ def kerr(
         SceneObject("captured", (x**2 + y**2) / (2 * m * (m + root)) + z**2 / (m + root) ** 2 - 1, None),
     ]
     info = {"sky_radius": float(sky_radius), "check": _check_kerr}
+    if disk is not None and disk is not False:
+        disk = ThinDisk() if disk is True else disk
+        if not isinstance(disk, ThinDisk):
+            raise InputError(f"disk must be None, True or a symgen.tracing.disk.ThinDisk, got {disk!r}")
+        r_in, r_out = disk.radii(M, a)
+        e_in, e_out = sp.symbols("r_in r_out")
+        reduced = Hamiltonian(
+            reduced.expr, reduced.q, reduced.p, name=reduced.name, params={**reduced.params, e_in: r_in, e_out: r_out}
+        )
+        objects += [
+            SceneObject(
+                "disk",
+                z,
+                _shade_disk(disk) if disk.opaque else None,
+                mask=disk.mask(r, e_in, e_out),
+                transparent=not disk.opaque,
+                direction=0,
+            ),
+            SceneObject("equator", z, None, transparent=True, direction=0),
+        ]
+        info.update(disk=disk, maps=_disk_maps, derive=_derive_disk, max_crossings=16)
+        if not disk.opaque:
+            info["light"] = _disk_light
     traced = time_transformed(reduced, g)
     start = null_start(full, time=3, orientation=-1, metric=kerr_facts.metric)
     scene = Scene(
@@ -366,6 +412,95 @@ def kerr(
     )
     _check_kerr(scene)
     return scene
+
+
+def _derive_disk(scene, changed):
+    """An ISCO inner edge follows M and a (unless r_in itself is set)."""
+    d = scene.info["disk"]
+    v = scene.parameters()
+    if d.inner == "isco" and "r_in" not in changed and ({"M", "a"} & set(changed)):
+        return {"r_in": float(kerr_facts.isco(v["M"], v["a"], d.prograde))}
+    return {}
+
+
+def _disk_hits(scene, rays):
+    """Per ray: (the state where it met the disk first, or NaN; the number of
+    equatorial crossings before that; the number of disk crossings; the
+    observations {intensity (summed over the crossings), redshift, hit_radius}
+    of the first one)."""
+    v = scene.parameters()
+    disk = scene.info["disk"]
+    ut = float(kerr_facts.static_ut(np.asarray(scene.camera.position), v["M"], v["a"])[0])
+    names = [o.name for o in scene.objects]
+    k_disk, k_eq = names.index("disk"), names.index("equator")
+    n = len(rays.status)
+    rec = rays.crossings
+    out = {k: np.full(n, np.nan) for k in ("intensity", "redshift", "hit_radius", "image_order", "disk_crossings")}
+    idx = rec.index if rec is not None else np.full((n, 0), -1)
+    t = rec.t if rec is not None else np.zeros((n, 0))
+    is_disk = idx == k_disk
+    count = is_disk.sum(axis=1)
+    if disk.opaque:  # the ray ends on the disk: its final state is the hit
+        hit = rays.object == "disk"
+        q, p = rays.q, rays.p
+        t_hit = np.where(is_disk.any(axis=1), np.nanmax(np.where(is_disk, t, -np.inf), axis=1), np.inf)
+        count = hit.astype(int)
+    else:
+        hit = count > 0
+        first = np.argmax(is_disk, axis=1)
+        q = rec.q[np.arange(n), first] if rec is not None else rays.q
+        p = rec.p[np.arange(n), first] if rec is not None else rays.p
+        t_hit = np.where(hit, t[np.arange(n), first] if t.shape[1] else np.inf, np.inf)
+    out["disk_crossings"] = count.astype(float)
+    if not np.any(hit):
+        return out
+    obs = disk.observe(q[hit], p[hit], v["M"], v["a"], ut)
+    for key in ("redshift", "hit_radius"):
+        out[key][hit] = obs[key]
+    if disk.opaque:
+        out["intensity"][hit] = obs["intensity"]
+    else:  # every crossing of the thin disk adds its g^4 I_em
+        total = np.zeros(n)
+        for j in range(idx.shape[1]):
+            sel = idx[:, j] == k_disk
+            if np.any(sel):
+                total[sel] += disk.observe(rec.q[sel, j], rec.p[sel, j], v["M"], v["a"], ut)["intensity"]
+        out["intensity"][hit] = total[hit]
+    # the same plane crossing is one equator crossing too: count those strictly before
+    tol = 1e-9 * (1 + np.abs(np.where(np.isfinite(t_hit), t_hit, 0)))
+    before = (idx == k_eq) & (t < (t_hit - tol)[:, None])
+    out["image_order"][hit] = before.sum(axis=1)[hit]
+    return out
+
+
+def _disk_maps(scene, rays):
+    return _disk_hits(scene, rays)
+
+
+def _disk_light(scene, rays, rgb):
+    """An optically thin disk over what the rays end on: its colour, blended by
+    its brightness on the colour scale."""
+    v = scene.parameters()
+    disk = scene.info["disk"]
+    m = _disk_hits(scene, rays)
+    lit = np.isfinite(m["intensity"]) & (m["intensity"] > 0)
+    if np.any(lit):
+        ref = 4 * disk.peak(v["M"], v["a"])
+        col = disk_colour(m["intensity"][lit], ref)
+        alpha = np.clip(np.log10(m["intensity"][lit] / ref) / 3 + 1, 0, 1)[:, None]
+        rgb[lit] = (1 - alpha) * rgb[lit] + alpha * col
+    return rgb
+
+
+def _shade_disk(disk):
+    def shade(scene, rays, sel):
+        v = scene.parameters()
+        ut = float(kerr_facts.static_ut(np.asarray(scene.camera.position), v["M"], v["a"])[0])
+        obs = disk.observe(rays.q[sel], rays.p[sel], v["M"], v["a"], ut)
+        return disk_colour(obs["intensity"], 4 * disk.peak(v["M"], v["a"]))
+
+    shade.wants_rays = True
+    return shade
 
 
 # --- the mirage ------------------------------------------------------------------

@@ -115,6 +115,12 @@ def _sky(v):
     raise ValueError('must be "procedural", an image path or a table {type = ..., ...}')
 
 
+def _boolean(v):
+    if not isinstance(v, bool):
+        raise ValueError("must be true or false")
+    return v
+
+
 def _disk_edge(v):
     if v == "isco":
         return v
@@ -251,6 +257,33 @@ SCHEMA = [
     ),
     Key(
         "objects", "checker_size", "number", 1.0, 'the checker\'s square size (shade = "checker" only)', _positive(), 0
+    ),
+    Key(
+        "objects",
+        "mask",
+        "expression",
+        None,
+        "a crossing counts only where mask > 0 (e.g. a disk between two radii); default none",
+        _string,
+        2,
+    ),
+    Key(
+        "objects",
+        "transparent",
+        "boolean",
+        False,
+        "true: crossings are recorded and the ray goes on (it never ends here, and is not shaded by it)",
+        _boolean,
+        "yes",
+    ),
+    Key(
+        "objects",
+        "direction",
+        "integer",
+        -1,
+        "which crossings count: -1 g falling through zero (from the free side), +1 rising, 0 both",
+        _choice(-1, 0, 1),
+        2,
     ),
 ]
 

@@ -30,16 +30,32 @@ def scene_kernel(scene, scheme, mode, hessian=True):
         scene.traced.expr,
         tuple(scene.traced.q),
         tuple(scene.traced.p),
-        tuple(o.expr for o in scene.objects),
+        tuple((o.expr, getattr(o, "mask", None)) for o in scene.objects),
         scheme,
         mode,
         hessian,
     )
     if key not in _kernels:
-        _kernels[key] = Kernel(
-            scene.traced, scheme=scheme, mode=mode, events=[o.expr for o in scene.objects], hessian=hessian
-        )
+        _kernels[key] = Kernel(scene.traced, scheme=scheme, mode=mode, events=object_events(scene), hessian=hessian)
     return _kernels[key]
+
+
+def object_events(scene):
+    """The scene's objects as kernel events (docs: Events and crossings): opaque
+    ones end a ray where g falls through zero, transparent ones are recorded and
+    the ray goes on; direction and terminal are run-time settings of the kernel."""
+    from symgen.model.events import Event
+
+    return [
+        Event(
+            o.expr,
+            direction=getattr(o, "direction", -1),
+            terminal=not getattr(o, "transparent", False),
+            mask=getattr(o, "mask", None),
+            name=o.name,
+        )
+        for o in scene.objects
+    ]
 
 
 def kernel_for(scene, scheme, mode, solver="auto"):
@@ -102,6 +118,7 @@ class Rays:
     steps: np.ndarray
     energy_error: np.ndarray
     object: np.ndarray | None = None  # the object's own name where status is its shared status
+    crossings: object = None  # EventRecord: the objects' counted crossings (docs: Events and crossings)
 
 
 def _as_rays(a, name):
@@ -152,9 +169,13 @@ def trace(
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
     params = scene.parameters()
+    events = object_events(scene)
     res = k.trace(
         q0,
         p0,
+        direction=[e.direction for e in events],
+        terminal=[e.terminal for e in events],
+        max_crossings=int(scene.info.get("max_crossings", 0)),
         dt=scene_dt if dt is None else dt,
         max_steps=scene.max_steps if max_steps is None else max_steps,
         params=params,
@@ -188,4 +209,5 @@ def trace(
         steps=res.steps,
         energy_error=err,
         object=objects,
+        crossings=res.events,
     )
