@@ -243,7 +243,7 @@ def test_builtin_scenes_generate_without_sympy_diff(no_sympy_diff):
 
 
 # --------------------------------------------------------------------------
-# (d) unsupported functions: the same error in both modes
+# (d) unsupported functions: refused by Hamiltonian(), for both modes alike
 # --------------------------------------------------------------------------
 
 
@@ -255,12 +255,10 @@ def test_builtin_scenes_generate_without_sympy_diff(no_sympy_diff):
         (lambda q: sp.gamma(q), "gamma"),
     ],
 )
-@pytest.mark.parametrize("mode", MODES)
-def test_unsupported_function_is_named(make, fname, mode):
+def test_unsupported_function_is_named(make, fname):
     q, p = sp.symbols("q p")
-    ham = symgen.Hamiltonian(p**2 / 2 + make(q), [q], [p])
     with pytest.raises(UnsupportedFunctionError, match=rf"\b{fname}\b"):
-        symgen.compile(ham, scheme="rk4", mode=mode)
+        symgen.Hamiltonian(p**2 / 2 + make(q), [q], [p])
 
 
 def test_autodiff_supports_exactly_the_printer_functions():

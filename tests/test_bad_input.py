@@ -11,6 +11,7 @@ import sympy as sp
 
 import symgen
 from symgen import Camera, ExpressionTooLargeError, HamiltonianError, InputError, UnsupportedFunctionError, scenes
+from symgen.codegen import budget
 from symgen.model import hamiltonian
 from symgen.tracing.scenefile import load_scene
 
@@ -158,9 +159,16 @@ CASES = [
     # --- too large ------------------------------------------------------------------
     (
         "huge-expression",
-        lambda k: H1(p**2 / 2 + _deep(14)),
+        lambda k: H1(p**2 / 2 + _deep(20)),
         ExpressionTooLargeError,
-        r"H has \d+ operations, more than the limit of 20000; .*Simplify H.*MAX_OPS",
+        r"H has 3145728 operations, more than the limit of 2000000; .*Simplify H.*MAX_OPS",
+    ),
+    (
+        "over-codegen-budget",
+        lambda k: symgen.compile(H1(p**2 / 2 + _deep(14))),
+        ExpressionTooLargeError,
+        r"H has 49152 operations to print unrolled, more than the code-generation budget of 20000 "
+        r"\(symgen\.codegen\.budget\.MAX_UNROLLED_OPS\)",
     ),
     # --- compile() arguments ----------------------------------------------------------
     (
@@ -582,21 +590,25 @@ def test_empty_batch_is_fine(kern):
 
 # --- the size limit ----------------------------------------------------------------------
 def test_huge_expression_is_refused_quickly():
+    # counted over the 63 distinct subexpressions, not the 3 million of the tree
     t0 = time.perf_counter()
-    with pytest.raises(ExpressionTooLargeError, match=r"49152 operations"):
-        H1(p**2 / 2 + _deep(14))
-    assert time.perf_counter() - t0 < 5.0
+    with pytest.raises(ExpressionTooLargeError, match=r"H has 3145728 operations"):
+        H1(p**2 / 2 + _deep(20))
+    with pytest.raises(ExpressionTooLargeError, match=r"49152 operations to print unrolled"):
+        symgen.compile(H1(p**2 / 2 + _deep(14)))
+    assert time.perf_counter() - t0 < 2.0
 
 
-def test_size_limit_is_checked_at_compile_and_can_be_raised(monkeypatch):
+def test_size_limits_can_be_lowered_and_raised(monkeypatch):
     ham = H1(p**2 / 2 + sum(sp.cos(i * q) for i in range(1, 12)))
+    monkeypatch.setattr(budget, "MAX_UNROLLED_OPS", 10)
+    with pytest.raises(ExpressionTooLargeError, match=r"more than the code-generation budget of 10 "):
+        symgen.compile(ham)  # the budget is read when code is generated
     monkeypatch.setattr(hamiltonian, "MAX_OPS", 10)
-    with pytest.raises(ExpressionTooLargeError, match=r"more than the limit of 10"):
-        symgen.compile(ham)  # built before the limit was lowered: refused at compile
-    with pytest.raises(ExpressionTooLargeError, match=r"limit of 10"):
+    with pytest.raises(ExpressionTooLargeError, match=r"more than the limit of 10;"):
         H1(p**2 / 2 + sum(sp.cos(i * q) for i in range(1, 12)))
-    monkeypatch.setattr(hamiltonian, "MAX_OPS", 10**6)
-    assert H1(p**2 / 2 + _deep(14)).dim == 1  # the user may raise the limit
+    monkeypatch.setattr(hamiltonian, "MAX_OPS", 10**7)
+    assert H1(p**2 / 2 + _deep(20)).dim == 1  # the user may raise the limit
 
 
 def test_sum_to_a_large_power_does_not_hang_structure_analysis():

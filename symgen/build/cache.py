@@ -41,22 +41,24 @@ def cache_key(source: str, defines: tuple) -> str:
 
 def source_key(ham, parts, mode, events) -> str:
     """Hash of everything the generated source depends on: the expressions (and
-    split), the variables, the parameter names, the parts, the mode, the events
-    and the code generator's own files."""
+    split), the variables and parameters by role (q[i], p[i], par[k]), the parts,
+    the mode, the events and the code generator's own files."""
+    from symgen.codegen.fingerprint import expression_digest, role_names
+
+    names = role_names(ham)
+    digest = lambda e: expression_digest(e, names) if isinstance(e, sp.Basic) else repr(e)
     h = hashlib.sha256()
     items = [
         VERSION,
         mode,
         repr(tuple(parts)),
-        sp.srepr(ham.expr),
-        repr([str(s) for s in ham.q]),
-        repr([str(s) for s in ham.p]),
-        repr([str(s) for s in ham.params]),
-        sp.srepr(tuple(ham.parts())) if any(t in parts for t in (1, 2)) else "",
+        digest(ham.expr),
+        f"{len(ham.q)} {len(ham.params)}",
+        "split " + " ".join(digest(e) for e in ham.split) if ham.split is not None else "",
         # (g, mask) pairs: a mask changes the code, and so the key
         repr(
             [
-                tuple(None if x is None else sp.srepr(x) for x in (e if isinstance(e, tuple) else (e, None)))
+                tuple(None if x is None else digest(x) for x in (e if isinstance(e, tuple) else (e, None)))
                 for e in events
             ]
         ),

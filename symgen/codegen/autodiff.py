@@ -38,6 +38,7 @@ from sympy.logic.boolalg import Boolean
 
 from symgen.codegen import cprint
 from symgen.errors import UnsupportedFunctionError
+from symgen.model.functions import FUNCTIONS, SUPPORTED
 
 # Cost of one dual operation as (constant, coefficient of n, coefficient of m)
 # for (sg_d1, sg_d2); templates/sg_dual.h gives the same numbers.
@@ -100,30 +101,13 @@ def _tc_flops(name, arg=None):
     return TC_FLOPS[name]
 
 
-# sympy function -> sg_dual.h name
-UNARY = {
-    "exp": "exp",
-    "log": "log",
-    "sin": "sin",
-    "cos": "cos",
-    "tan": "tan",
-    "asin": "asin",
-    "acos": "acos",
-    "atan": "atan",
-    "sinh": "sinh",
-    "cosh": "cosh",
-    "tanh": "tanh",
-    "asinh": "asinh",
-    "acosh": "acosh",
-    "atanh": "atanh",
-    "erf": "erf",
-    "Abs": "abs",
-    "sign": "sign",
-}
-BINARY = {"atan2": "atan2"}
+# sympy function -> sg_dual.h name, from the one table of supported functions;
+# Min and Max select a branch by value (sg_dX_min/max), Piecewise by condition
+UNARY = {f.name: f.dual for f in FUNCTIONS.values() if f.dual and f.arity == 1}
+BINARY = {f.name: f.dual for f in FUNCTIONS.values() if f.dual and f.arity == 2}
 SELECT = {"Min": "min", "Max": "max"}
 HANDLED = set(UNARY) | set(BINARY) | set(SELECT) | {"Piecewise"}
-assert HANDLED == cprint.SUPPORTED_FUNCTIONS, "autodiff must support exactly cprint's functions"
+assert HANDLED == SUPPORTED, "autodiff must support exactly the functions of symgen.model.functions"
 
 _printer = cprint._printer
 

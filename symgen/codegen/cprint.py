@@ -17,79 +17,21 @@ import re
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from symgen.codegen import derivatives, reciprocals
-from symgen.errors import ExpressionTooLargeError, UnsupportedFunctionError
-from symgen.model import hamiltonian
+from symgen.codegen import budget, derivatives, reciprocals
+from symgen.errors import UnsupportedFunctionError
+from symgen.model.functions import SUPPORTED
+from symgen.model.validate import scan
 
-# Functions the C printer and the dual-number header both implement.
-SUPPORTED_FUNCTIONS = {
-    "exp",
-    "log",
-    "sin",
-    "cos",
-    "tan",
-    "asin",
-    "acos",
-    "atan",
-    "atan2",
-    "sinh",
-    "cosh",
-    "tanh",
-    "asinh",
-    "acosh",
-    "atanh",
-    "Abs",
-    "sign",
-    "Piecewise",
-    "Min",
-    "Max",
-    "erf",
-}
-# sympy operations that occur inside expressions without being functions of H
-_STRUCTURAL = {
-    "Add",
-    "Mul",
-    "Pow",
-    "ExprCondPair",
-    "And",
-    "Or",
-    "Not",
-    "StrictGreaterThan",
-    "StrictLessThan",
-    "GreaterThan",
-    "LessThan",
-    "Equality",
-    "Unequality",
-    "BooleanTrue",
-    "BooleanFalse",
-}
+# Functions the C printer and the dual-number header both implement (the one
+# table is symgen.model.functions).
+SUPPORTED_FUNCTIONS = SUPPORTED
 
 
 def check_supported(expr, what="H"):
-    """Raise UnsupportedFunctionError naming every function the C code cannot evaluate."""
-    bad = set()
-    for f in expr.atoms(sp.Function):
-        name = type(f).__name__
-        if getattr(type(f), "symgen_implicit", False):  # symgen.model.implicit: printed explicitly
-            check_supported(type(f).explicit_form(*f.args), what)
-        elif name not in SUPPORTED_FUNCTIONS:
-            bad.add(name)
-    for node in sp.preorder_traversal(expr):
-        if isinstance(node, (sp.Derivative, sp.Integral, sp.Sum, sp.Product, sp.Subs)):
-            bad.add(type(node).__name__)
-    if bad:
-        raise UnsupportedFunctionError(
-            f"{what} uses {', '.join(sorted(bad))}, which symgen cannot print to C; "
-            f"supported functions: {', '.join(sorted(SUPPORTED_FUNCTIONS))}. "
-            "Rewrite H with these (e.g. sympy's .rewrite) or substitute a numeric value"
-        )
-    nops = sp.count_ops(expr)
-    if nops > hamiltonian.MAX_OPS:
-        raise ExpressionTooLargeError(
-            f"{what} has {nops} operations, more than the limit of {hamiltonian.MAX_OPS}; compiling it "
-            "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
-            "or raise symgen.model.hamiltonian.MAX_OPS"
-        )
+    """Raise UnsupportedFunctionError naming every function the C code cannot
+    evaluate (and HamiltonianError for constants a double cannot hold), and
+    ExpressionTooLargeError above the code-generation budget."""
+    budget.check(scan(expr, what).operations, what)
 
 
 def c_names(ham):
@@ -127,13 +69,32 @@ class SymgenCPrinter(C99CodePrinter):
     def _print_Float(self, expr):
         return repr(float(expr))
 
+    # Integers and fractions whose parts a double holds exactly print as they are
+    # (one correctly rounded division in C); larger ones as the correctly rounded
+    # double of their value (C would overflow p.0 or q.0 to inf: inf/inf = NaN).
+    # Values beyond the double range are refused by symgen.model.validate.
+    def _print_Integer(self, expr):
+        n = int(expr)
+        return str(n) if abs(n) <= _EXACT else repr(float(n))
+
+    def _print_Rational(self, expr):
+        p, q = int(expr.p), int(expr.q)
+        if abs(p) <= _EXACT and q <= _EXACT:
+            return f"{p}.0/{q}.0"
+        return repr(p / q)
+
     def _print_NumberSymbol(self, expr):  # pi, E, ...: literals, no M_PI macros
         return repr(float(expr))
 
     _print_Pi = _print_Exp1 = _print_GoldenRatio = _print_EulerGamma = _print_NumberSymbol
 
 
+_EXACT = 2**53
 _printer = SymgenCPrinter()
+# every function of the table prints: as a libm call or by a rule of the printer
+assert all(f in _printer.known_functions or hasattr(_printer, f"_print_{f}") for f in SUPPORTED), (
+    "the C printer must print every function of symgen.model.functions"
+)
 
 
 def count_flops(exprs):

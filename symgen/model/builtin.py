@@ -3,6 +3,8 @@ exact solutions. Each function returns a fresh symgen.Hamiltonian."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import sympy as sp
 
 from symgen.errors import InputError
@@ -95,6 +97,33 @@ def kerr_schild(M: float = 1.0, a: float = 0.9) -> Hamiltonian:
     return Hamiltonian(H, [x, y, z, t], [px, py, pz, pt], params={m: M, s: a}, name="kerr_schild")
 
 
+def nbody(masses: Sequence[float] = (1.0, 1.0, 1.0), G: float = 1.0) -> Hamiltonian:
+    """Newtonian N bodies in 3 dimensions, Cartesian (inertial, e.g. barycentric)
+    coordinates: q = (x_0, y_0, z_0, x_1, ...), p the momenta,
+
+        H = sum_i |p_i|^2 / (2 m_i) - sum_{i<j} G m_i m_j / |q_i - q_j|.
+
+    The masses m_0, m_1, ... and G are runtime parameters. Its pair sum is a
+    family of repeated terms: symgen generates it as a loop (docs/codegen.md)."""
+    n = len(masses)
+    if n < 2:
+        raise InputError(f"nbody needs at least 2 masses, got {n}")
+    q = sp.symbols(f"x0:{n}, y0:{n}, z0:{n}")
+    p = sp.symbols(f"px0:{n}, py0:{n}, pz0:{n}")
+    q = [q[k * n + i] for i in range(n) for k in range(3)]  # x0 y0 z0 x1 ...
+    p = [p[k * n + i] for i in range(n) for k in range(3)]
+    m = sp.symbols(f"m0:{n}")
+    g = sp.Symbol("G")
+    kinetic = [p[3 * i + k] ** 2 / (2 * m[i]) for i in range(n) for k in range(3)]
+    pairs = [
+        -g * m[i] * m[j] / sp.sqrt(sp.Add(*[(q[3 * i + k] - q[3 * j + k]) ** 2 for k in range(3)]))
+        for i in range(n)
+        for j in range(i + 1, n)
+    ]
+    params = {**{m[i]: float(v) for i, v in enumerate(masses)}, g: float(G)}
+    return Hamiltonian(sp.Add(*kinetic, *pairs), q, p, params=params, name=f"nbody{n}")
+
+
 def mirage(a: float = 0.85, b: float = 0.3, c: float = 0.03) -> Hamiltonian:
     """Paper eq. 12-13: H = 1/2 n(x,y,z) |p|^2, n = a - b z^3 + c cos(3 pi x).
     b is the temperature term: the larger b, the stronger the mirage."""
@@ -126,6 +155,7 @@ BUILTIN = {
         optical,
         schwarzschild,
         kerr_schild,
+        nbody,
         mirage,
         fisheye,
     )

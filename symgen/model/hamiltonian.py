@@ -4,11 +4,14 @@ structure analysis that decides what code has to be generated."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import sympy as sp
 
 from symgen.errors import ExpressionTooLargeError, HamiltonianError, InputError
+from symgen.model import structure as _structure
+from symgen.model.structure import Structure
+from symgen.model.validate import check_constants as _free_of_complex  # noqa: F401  (scene files)
+from symgen.model.validate import scan
 
 
 def _as_symbol_list(items, what):
@@ -27,50 +30,20 @@ def _as_symbol_list(items, what):
     return items
 
 
-def _free_of_complex(expr, what):
-    for atom in expr.atoms(sp.Number, sp.NumberSymbol, type(sp.I), type(sp.zoo)):
-        if atom is sp.nan or atom.is_finite is False:
-            raise HamiltonianError(
-                f"{what} contains the non-finite constant {atom}; a Hamiltonian must be finite "
-                "(look for a division by zero or a limit sympy could not take)"
-            )
-        if atom.is_Number and abs(float(atom)) == float("inf"):
-            raise HamiltonianError(f"{what} contains the constant {atom}, too large for a double; rescale H")
-        if atom.is_real is False or atom == sp.I:
-            raise HamiltonianError(f"{what} contains the complex constant {atom}; a Hamiltonian must be real")
+# Operations of H written out as a tree above which Hamiltonian() refuses it: every
+# pass over H is linear in its distinct subexpressions, but sympy's own steps
+# (differentiation, printing) grow with the tree. What code generation accepts is
+# bounded separately, by symgen.codegen.budget.
+MAX_OPS = 2_000_000
 
 
-MAX_OPS = 20000  # operations in H; beyond this compile times become minutes
-
-
-def _check_size(expr, what):
-    nops = sp.count_ops(expr)
-    if nops > MAX_OPS:
+def _check_size(info, what):
+    if info.operations > MAX_OPS:
         raise ExpressionTooLargeError(
-            f"{what} has {nops} operations, more than the limit of {MAX_OPS}; compiling it "
-            "would take too long. Simplify H, introduce parameters for repeated sub-terms, "
+            f"{what} has {info.operations} operations, more than the limit of {MAX_OPS}; "
+            "Simplify H, introduce parameters for repeated sub-terms, "
             "or raise symgen.model.hamiltonian.MAX_OPS"
         )
-
-
-def _cheap_to_expand(exprs, max_power=16):
-    """False if expanding would multiply out a sum raised to a large power
-    ((x + p)**10**9 from a scene file would hang sympy.expand)."""
-    return not any(
-        isinstance(a, sp.Pow) and a.base.is_Add and a.exp.is_Integer and abs(a.exp) > max_power
-        for e in exprs
-        for a in sp.preorder_traversal(e)
-    )
-
-
-@dataclass(frozen=True)
-class Structure:
-    """What the code generator may exploit."""
-
-    separable: bool  # H = T(p) + V(q)
-    cyclic: tuple  # indices i with dH/dq_i == 0 (p_i is conserved)
-    kinetic: sp.Expr | None  # T(p) when separable
-    potential: sp.Expr | None
 
 
 class Hamiltonian:
@@ -122,13 +95,14 @@ class Hamiltonian:
             )
         self.params = self._check_params(params or {})
         self.dim = len(self.q)
-        _free_of_complex(expr, "H")
-        _check_size(expr, "H")  # before anything below that can be slow on a huge H
+        # one linear pass: constants, functions, size (before anything that can be slow)
+        self.scan = scan(expr, "H")
+        _check_size(self.scan, "H")
         self.expr = expr
-        self._check_free_symbols(expr, "H")
+        self._check_free_symbols(self.scan.symbols, "H")
         self.name = str(name)
         self.split = self._check_split(split)
-        self.structure = self._analyse()
+        self._structure = None
 
     # --- validation -----------------------------------------------------------
     def _check_params(self, params):
@@ -154,9 +128,9 @@ class Hamiltonian:
             out[sym] = val
         return out
 
-    def _check_free_symbols(self, expr, what):
+    def _check_free_symbols(self, symbols, what):
         known = set(self.q) | set(self.p) | set(self.params)
-        unknown = expr.free_symbols - known
+        unknown = set(symbols) - known
         if unknown:
             names = ", ".join(sorted(str(s) for s in unknown))
             raise HamiltonianError(
@@ -171,55 +145,44 @@ class Hamiltonian:
             ha, hb = split
         except (TypeError, ValueError):
             raise HamiltonianError("split must be a pair [HA, HB]") from None
-        ha, hb = sp.sympify(ha), sp.sympify(hb)
+        ha, hb = (sp.sympify(x) if isinstance(x, (int, float)) else x for x in (ha, hb))
         for part, nm in ((ha, "split HA"), (hb, "split HB")):
-            _free_of_complex(part, nm)
-            self._check_free_symbols(part, nm)
-        if sp.simplify(ha + hb - self.expr) != 0:
-            raise HamiltonianError("split parts do not add up to H: HA + HB - H is not zero")
+            if not isinstance(part, sp.Expr):
+                raise HamiltonianError(f"{nm} must be a sympy expression, got {type(part).__name__}")
+            info = scan(part, nm)
+            _check_size(info, nm)
+            self._check_free_symbols(info.symbols, nm)
+        where = _structure.nonzero_witness(ha + hb - self.expr, self.q + self.p, self.params)
+        if where is not None:
+            raise HamiltonianError(f"split parts do not add up to H: HA + HB - H is not zero {where}")
         return (ha, hb)
 
     # --- structure ------------------------------------------------------------
-    def _analyse(self):
-        e = self.expr
-        cyclic = tuple(i for i, qi in enumerate(self.q) if not e.has(qi))
-        t_part, v_part = [], []
-        mixed = False
-        terms = sp.Add.make_args(e)
-        both = [t for t in terms if t.has(*self.q) and t.has(*self.p)]
-        if both and e.is_polynomial(*self.p) and _cheap_to_expand(both):
-            # Only terms in both q and p can cancel on expansion; expanding all of
-            # H can blow up (nested powers of q) and hang before any size check.
-            terms = [t for t in terms if t not in both] + list(sp.Add.make_args(sp.expand(sp.Add(*both))))
-        for term in terms:
-            has_q = any(term.has(s) for s in self.q)
-            has_p = any(term.has(s) for s in self.p)
-            if has_q and has_p:
-                mixed = True
-                break
-            (v_part if has_q else t_part).append(term)
-        if mixed:
-            return Structure(False, cyclic, None, None)
-        return Structure(True, cyclic, sp.Add(*t_part), sp.Add(*v_part))
+    @property
+    def structure(self) -> Structure:
+        """What the code generator may exploit (separable? cyclic coordinates?),
+        decided in bounded time on first use (symgen.model.structure)."""
+        if self._structure is None:
+            self._structure = _structure.analyse(self.expr, self.q, self.p, self.params, self.scan.symbols)
+        return self._structure
 
     def parts(self) -> tuple[sp.Expr, sp.Expr]:
         """(HA, HB) used by the splitting schemes.
 
         Default split: if H = T(p) + V(q), HA = T and HB = V (then s2 is
-        Stormer-Verlet). Otherwise the additive terms of H are grouped by the
-        momentum they contain first: HA holds the terms with p[0] (the paper's
-        splitting "in momentum components"), HB the rest; if that leaves HB
-        empty, H is split as (H/2, H/2)."""
+        Stormer-Verlet). Otherwise the additive terms of H (after distributing
+        constant factors, and expanded where symgen.model.structure allows it)
+        are grouped by the momentum they contain first: HA holds the terms with
+        p[0] (the paper's splitting "in momentum components"), HB the rest; if
+        that leaves HB empty, H is split as (H/2, H/2)."""
         if self.split is not None:
             return self.split
         st = self.structure
         if st.separable and st.kinetic != 0 and st.potential != 0:
             return (st.kinetic, st.potential)
-        terms = (
-            sp.Add.make_args(sp.expand(self.expr))
-            if self.expr.is_polynomial(*self.p) and _cheap_to_expand([self.expr])
-            else sp.Add.make_args(self.expr)
-        )
+        terms = _structure.terms_of(self.expr, frozenset(self.q + self.p))
+        if self.expr.is_polynomial(*self.p) and _structure.expansion_terms(self.expr) <= _structure.EXPAND_TERMS:
+            terms = sp.Add.make_args(sp.expand(self.expr))
         ha = [t for t in terms if t.has(self.p[0])]
         hb = [t for t in terms if not t.has(self.p[0])]
         if ha and hb:

@@ -517,7 +517,7 @@ def _check_separable(ham, name):
     if not (ham.structure.separable and not ha.has(*ham.q) and not hb.has(*ham.p)):
         raise InputError(
             f"scheme {name!r} is explicit and needs a separable H = T(p) + V(q), split as "
-            f"(T, V) with both parts nonzero; {ham.name} is not: use gl4 or s4-sym, "
+            f"(T, V) with both parts nonzero; {ham.name} is not ({ham.structure.reason}): use gl4 or s4-sym, "
             f"which work for any H"
         )
 

@@ -1,0 +1,51 @@
+"""Fingerprints of expressions for the source cache, in time linear in their
+distinct subexpressions (sympy.srepr, which writes the whole tree in sorted
+order, took 5 s for an N = 40 body H and 8 s for a deep shared expression)."""
+
+from __future__ import annotations
+
+import hashlib
+
+import sympy as sp
+
+_COMMUTATIVE = (sp.Add, sp.Mul)
+
+
+def expression_digest(expr, names: dict) -> str:
+    """Hex digest of expr's structure, with the symbols in `names` (Symbol ->
+    str, e.g. q[0], p[1], par[2]) written by their role, not by the user's name.
+    Other symbols (slots, bound variables) are written with their name and
+    assumptions. Sums and products are hashed as multisets of their terms."""
+    memo = {}
+    stack = [(expr, False)]
+    while stack:
+        e, ready = stack.pop()
+        if e in memo:
+            continue
+        if e.is_Atom:
+            if e.is_Symbol:
+                text = "S:" + (names[e] if e in names else f"{e.name}{sorted(e.assumptions0.items())}")
+            else:
+                text = f"{type(e).__name__}:{sp.srepr(e)}"
+            memo[e] = hashlib.sha256(text.encode()).digest()
+            continue
+        if not ready:
+            stack.append((e, True))
+            stack.extend((a, False) for a in e.args if a not in memo)
+            continue
+        kids = [memo[a] for a in e.args]
+        if isinstance(e, _COMMUTATIVE):
+            kids.sort()
+        h = hashlib.sha256(type(e).__name__.encode())
+        for k in kids:
+            h.update(k)
+        memo[e] = h.digest()
+    return memo[expr].hex()
+
+
+def role_names(ham) -> dict:
+    """The symbols of a Hamiltonian by role: q[i], p[i], par[k]."""
+    out = {s: f"q[{i}]" for i, s in enumerate(ham.q)}
+    out.update({s: f"p[{i}]" for i, s in enumerate(ham.p)})
+    out.update({s: f"par[{k}]" for k, s in enumerate(ham.param_symbols())})
+    return out
