@@ -43,7 +43,7 @@ def source_key(ham, parts, mode, events) -> str:
     """Hash of everything the generated source depends on: the expressions (and
     split), the variables and parameters by role (q[i], p[i], par[k]), the parts,
     the mode, the events and the code generator's own files."""
-    from symgen.codegen.fingerprint import expression_digest, role_names
+    from symgen.codegen.fingerprint import expression_digest, generator_options, role_names
 
     names = role_names(ham)
     digest = lambda e: expression_digest(e, names) if isinstance(e, sp.Basic) else repr(e)
@@ -62,6 +62,7 @@ def source_key(ham, parts, mode, events) -> str:
                 for e in events
             ]
         ),
+        generator_options(),
     ]
     items += [text for _, text in generator_sources()]
     for it in items:

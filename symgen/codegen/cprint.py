@@ -13,14 +13,16 @@ the user's symbol names are replaced before printing and never reach C.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from symgen.codegen import budget, derivatives, reciprocals
+from symgen.codegen import budget, derivatives, loops, reciprocals, repeated
 from symgen.errors import UnsupportedFunctionError
 from symgen.model.functions import SUPPORTED
-from symgen.model.validate import scan
+from symgen.model.structure import terms_of
+from symgen.model.validate import scan, tree_operations
 
 # Functions the C printer and the dual-number header both implement (the one
 # table is symgen.model.functions).
@@ -29,9 +31,8 @@ SUPPORTED_FUNCTIONS = SUPPORTED
 
 def check_supported(expr, what="H"):
     """Raise UnsupportedFunctionError naming every function the C code cannot
-    evaluate (and HamiltonianError for constants a double cannot hold), and
-    ExpressionTooLargeError above the code-generation budget."""
-    budget.check(scan(expr, what).operations, what)
+    evaluate (and HamiltonianError for constants a double cannot hold)."""
+    scan(expr, what)
 
 
 def c_names(ham):
@@ -122,9 +123,29 @@ SIGNATURE = "const double *restrict q, const double *restrict p, const double *r
 UNUSED = "    (void)q; (void)p; (void)par;"
 
 
-def part_functions(expr, q, p, tag, hessian=True):
+@dataclass(frozen=True)
+class _Kit:
+    """What symgen.codegen.loops prints straight-line code with."""
+
+    body: object
+    signature: str
+    unused: str
+    lane: object  # a scalar line -> the same line at lane l of nl
+    par_lanes: bool  # parameters are per lane (par[k * nl + l]) in lane code
+
+
+def part_functions(expr, q, p, tag, hessian=True, par=()):
     """C source of sg_H_<tag>, sg_grad_<tag>, sg_hess_<tag> for one expression,
-    already in symgen's names. Returns (source, flops dict)."""
+    already in symgen's names (par: the parameter symbols par[k], in order).
+    Families of repeated terms (symgen.codegen.repeated) are printed as loops;
+    what is printed unrolled is bounded by symgen.codegen.budget.
+    Returns (source, flops dict)."""
+    fams, rest = repeated.families(terms_of(expr, frozenset(q) | frozenset(p)), q, p, par)
+    unrolled = sum(tree_operations(t) for t in rest) + sum(tree_operations(f.template) for f in fams)
+    budget.check(unrolled, {0: "H", 1: "HA", 2: "HB"}.get(tag, "H"))
+    if fams:
+        kit = _Kit(_body, SIGNATURE, UNUSED, _lane_line, "par" in _LANE_REF.pattern)
+        return loops.part_functions(fams, rest, q, p, tag, kit, hessian=hessian)
     d = len(q)
     out = []
     flops = {}
@@ -169,6 +190,10 @@ def part_functions(expr, q, p, tag, hessian=True):
 
 
 _LANE_REF = re.compile(r"(?<![\w\]])(q|p|dq|dp|par)\[(\d+)\]")
+
+
+def _lane_line(line):
+    return _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * nl + l]", line)
 
 
 def lanes_function(body_lines, tag=0):

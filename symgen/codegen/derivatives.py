@@ -48,10 +48,28 @@ class _Chain:
         return _clean(out.xreplace(self.back))
 
 
+def _sparse_diff(expr, variables):
+    """{v: d expr / d v} for the v of `variables` that expr depends on, summing
+    the derivatives of each additive term over the variables that term contains
+    (sympy.diff of a whole sum differentiates every term for every variable:
+    d times the work for d variables). With implicit functions: their factored
+    chain rule (_Chain), for the variables expr contains."""
+    want = set(variables)
+    if implicit_applications(expr):
+        c = _Chain(expr)
+        free = expr.free_symbols
+        return {v: d for v in variables if v in free for d in [c.diff(v)] if d != 0}
+    acc = {}
+    for t in sp.Add.make_args(expr):
+        for v in t.free_symbols & want:
+            acc.setdefault(v, []).append(t.diff(v))
+    return {v: _clean(sp.Add(*ts)) for v, ts in acc.items()}
+
+
 def gradient(expr, q, p):
     """(dH/dq, dH/dp) as lists of sympy expressions."""
-    c = _Chain(expr)
-    return ([c.diff(s) for s in q], [c.diff(s) for s in p])
+    g = _sparse_diff(expr, (*q, *p))
+    return [g.get(s, sp.S.Zero) for s in q], [g.get(s, sp.S.Zero) for s in p]
 
 
 def hessian_blocks(expr, q, p):
@@ -61,12 +79,17 @@ def hessian_blocks(expr, q, p):
     the lower ones filled by reference, halving the work."""
     dq, dp = gradient(expr, q, p)
     d = len(q)
-    hqq = [[None] * d for _ in range(d)]
-    hpp = [[None] * d for _ in range(d)]
-    cq, cp = [_Chain(e) for e in dq], [_Chain(e) for e in dp]
+    zero = sp.S.Zero
+    hqq = [[zero] * d for _ in range(d)]
+    hpp = [[zero] * d for _ in range(d)]
+    hqp = [[zero] * d for _ in range(d)]
+    col = {s: j for j, s in enumerate(q)}
+    colp = {s: j for j, s in enumerate(p)}
     for i in range(d):
-        for j in range(i, d):
-            hqq[i][j] = hqq[j][i] = cq[i].diff(q[j])
-            hpp[i][j] = hpp[j][i] = cp[i].diff(p[j])
-    hqp = [[cq[i].diff(p[j]) for j in range(d)] for i in range(d)]
+        for v, h in _sparse_diff(dq[i], q[i:]).items():
+            hqq[i][col[v]] = hqq[col[v]][i] = h
+        for v, h in _sparse_diff(dp[i], p[i:]).items():
+            hpp[i][colp[v]] = hpp[colp[v]][i] = h
+        for v, h in _sparse_diff(dq[i], p).items():
+            hqp[i][colp[v]] = h
     return hqq, hqp, hpp

@@ -8,6 +8,8 @@ import hashlib
 
 import sympy as sp
 
+from symgen.codegen import repeated
+
 _COMMUTATIVE = (sp.Add, sp.Mul)
 
 
@@ -49,3 +51,9 @@ def role_names(ham) -> dict:
     out.update({s: f"p[{i}]" for i, s in enumerate(ham.p)})
     out.update({s: f"par[{k}]" for k, s in enumerate(ham.param_symbols())})
     return out
+
+
+def generator_options() -> str:
+    """The code generator's settings that change the source it prints (read when a
+    key is made, so that a changed setting does not reuse another setting's C)."""
+    return f"min_terms={repeated.MIN_TERMS}"

@@ -14,11 +14,12 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from symgen.codegen import cprint
+from symgen.codegen import budget, cprint
 from symgen.errors import InputError
 from symgen.model.events import as_event
 from symgen.model.events import resolve as resolve_events
 from symgen.model.hamiltonian import Hamiltonian
+from symgen.model.validate import tree_operations
 from symgen.outcomes import c_enum
 
 MODES = ("symbolic", "autodiff")
@@ -59,14 +60,16 @@ def routines(ham: Hamiltonian, exprs: dict[int, sp.Expr], mode="symbolic", hessi
     names = cprint.c_names(ham)
     q = [names[s] for s in ham.q]
     p = [names[s] for s in ham.p]
+    par = [names[s] for s in ham.param_symbols()]
     out, flops = {}, {}
     for tag, e in exprs.items():
         if mode == "symbolic":
-            src, fl = cprint.part_functions(e, q, p, tag, hessian=hessian)
+            src, fl = cprint.part_functions(e, q, p, tag, hessian=hessian, par=par)
         else:  # dual numbers take plain expressions: implicit functions written out
             from symgen.codegen import autodiff
             from symgen.model.implicit import explicit
 
+            budget.check(tree_operations(e), PART_NAMES[tag])  # dual code is all unrolled
             src, fl = autodiff.part_functions(explicit(e), q, p, tag, hessian=hessian, full=autodiff.full_layout(ham))
         note = f", Hessian {fl['hess']}" if hessian else ""
         if mode == "autodiff":

@@ -148,6 +148,7 @@ def integrate_arguments(
     t_eval=None,
     packets=None,
 ) -> IntegrateArgs:
+    solver = kernel.solver if solver is None else solver  # the kernel's default (compile(solver=))
     q, p, single = _state_pair(q0, p0, kernel.dim)
     dt = _as_nonzero_float(dt, "dt")
     steps = _as_int(steps, "steps", 0)

@@ -94,13 +94,16 @@ class Kernel:
         scheme: str = "gl4",
         mode: str = "symbolic",
         events: Sequence[Event | sp.Expr | str] | None = None,
-        hessian: bool = True,
+        hessian: bool | str = "auto",
         generated: Generated | None = None,
+        solver: str | None = None,
     ) -> None:
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
-        if self.scheme.separable_only:
-            _check_separable(ham, self.scheme.name)
+        if solver is not None and solver not in SOLVERS:
+            raise InputError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
+        #: the implicit solver integrate() and trace() use when given none
+        self.solver = solver or "newton"
         if mode not in MODES:
             raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         self.mode = mode
@@ -113,9 +116,13 @@ class Kernel:
         # the generated source is cached under a hash of its inputs, so that a
         # kernel already built loads without running sympy at all
         # hessian=False: only fixed-point iteration and explicit schemes can run
-        self.hessian = bool(hessian)
+        self.hessian = needs_hessian(self.scheme, self.solver) if hessian == "auto" else _as_flag(hessian)
         key = build.source_key(ham, self.scheme.parts, mode, self.event_exprs) + ("" if self.hessian else "-nohess")
         cached = (generated.source, generated.flops) if generated is not None else build.load_source(key)
+        if self.scheme.requires_separable and (cached is None or generated is not None):
+            # a source stored under this key passed this check (same H, same generator):
+            # a cached kernel needs no structure analysis
+            _check_separable(ham, self.scheme.name)
         if cached is None:
             log.info("symgen: generating C for %s (%s, %s mode) with sympy", ham.name, self.scheme.name, mode)
             gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.event_specs)
@@ -138,12 +145,13 @@ class Kernel:
         return np.array(self.hamiltonian.param_vector(params) or [0.0], dtype=np.float64)
 
     def _solver(self, solver):
+        solver = self.solver if solver is None else solver
         if solver not in SOLVERS:
             raise InputError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
         if solver == "newton" and self.scheme.implicit and not self.hessian:
             raise InputError(
-                "this kernel was compiled without Hessians (hessian=False): "
-                "use solver='fixed_point' or compile with hessian=True"
+                "this kernel was compiled without Hessians (hessian=False, or solver='fixed_point' at "
+                "compile): use solver='fixed_point' or compile with hessian=True"
             )
         if solver == "fixed_point" and not self.scheme.fixed_point:
             able = ", ".join(n for n, s in schemes.REGISTRY.items() if s.fixed_point)
@@ -168,7 +176,7 @@ class Kernel:
         newton_maxiter: int = 50,
         newton_fixed: int | None = None,
         threads: int | None = None,
-        solver: str = "newton",
+        solver: str | None = None,
         guess: bool = True,
         t0: float = 0.0,
         t_eval: ArrayLike | None = None,
@@ -181,7 +189,8 @@ class Kernel:
 
         params: values by name or Symbol; each may be a number or an array of
         shape (N,), one value per trajectory. solver: "newton" (exact Jacobian)
-        or "fixed_point" (Gauss-Legendre only). newton_tol: None (default)
+        or "fixed_point" (Gauss-Legendre only); None: the kernel's
+        (compile(..., solver=...), default "newton"). newton_tol: None (default)
         iterates the implicit solves until the update stops shrinking at
         round-off level, which keeps the schemes symplectic to round-off; a
         number stops when the scaled update falls below it. guess: start
@@ -349,7 +358,7 @@ class Kernel:
         newton_fixed: int | None = None,
         threads: int | None = None,
         progress: Callable[[int, int], None] | None = None,
-        solver: str = "newton",
+        solver: str | None = None,
         packets: bool | None = None,
         guess: bool = True,
         static_chunk: int = 0,
@@ -426,7 +435,7 @@ class Kernel:
             _ffi.from_buffer("int[]", terms),
             *rec.c_args(_ffi),
         )
-        can_pack = self.scheme.family == "gauss" and self.scheme.packets(solver)
+        can_pack = self.scheme.family == "gauss" and self.scheme.packets(solver or self.solver)
         if packets and not can_pack:
             raise InputError("packets=True needs a Gauss-Legendre scheme with solver='fixed_point'")
         static_chunk = _as_int(static_chunk, "static_chunk", 0)
@@ -522,18 +531,36 @@ def _check_separable(ham, name):
         )
 
 
+def needs_hessian(scheme, solver="newton") -> bool:
+    """Whether a kernel of this scheme calls Hessians with this solver: only
+    implicit schemes solved by Newton's method do (explicit splittings and rk4
+    never; Gauss-Legendre by fixed-point iteration never)."""
+    return scheme.needs_hessian(solver)
+
+
+def _as_flag(value):
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"hessian must be 'auto', True or False, got {value!r}")
+    return bool(value)
+
+
 def compile(
     ham: Hamiltonian | Generated,
     scheme: str = "gl4",
     mode: str = "symbolic",
     events: Sequence[Event | sp.Expr | str] | None = None,
-    hessian: bool = True,
+    hessian: bool | str = "auto",
     fold_params: bool = False,
+    solver: str | None = None,
 ) -> Kernel:
     """Generate, compile (or fetch from the cache) and load a kernel. events:
     symgen.Event objects, or sympy expressions of the objects a ray can meet
-    (opaque where g falls to <= 0; see Kernel.trace and docs/guide/events.md). hessian=False
-    skips the Hessian code (fixed-point iteration and explicit schemes only).
+    (opaque where g falls to <= 0; see Kernel.trace and docs/guide/events.md). hessian: "auto"
+    (default) generates Hessian code only if something will call it: the implicit
+    schemes solved by Newton's method (see needs_hessian); True always, False never
+    (then only fixed-point iteration and explicit schemes run). solver: the
+    kernel's default implicit solver, "newton" (default) or "fixed_point"
+    (Gauss-Legendre): with "fixed_point" no Hessian code is generated.
     fold_params=True prints the parameters' values into the code as constants
     (then they cannot be changed without recompiling).
 
@@ -550,10 +577,16 @@ def compile(
                 f"source lacks (it has {list(gen.parts)}): generate(ham, {scheme!r})"
             )
         return Kernel(
-            gen.hamiltonian, scheme=scheme, mode=gen.mode, events=gen.events, hessian=gen.hessian, generated=gen
+            gen.hamiltonian,
+            scheme=scheme,
+            mode=gen.mode,
+            events=gen.events,
+            hessian=gen.hessian,
+            generated=gen,
+            solver=solver,
         )
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
     if fold_params:
         ham = ham.with_params_folded()
-    return Kernel(ham, scheme=scheme, mode=mode, events=events, hessian=hessian)
+    return Kernel(ham, scheme=scheme, mode=mode, events=events, hessian=hessian, solver=solver)
