@@ -18,7 +18,7 @@ from symgen.integrators.registry import REGISTRY
 MODES = ("symbolic", "autodiff")
 MODELS = ["harmonic", "kepler", "henon_heiles", "optical", "nonseparable_product", "schwarzschild", "mirage"]
 MIRAGE_SCHEMES = ["s2", "gl4", "rk4"]
-DERIV_SCHEME = "rk4"  # derivatives do not depend on the scheme; rk4 compiles fastest
+DERIV_SCHEME = "gl4"  # derivatives do not depend on the scheme; gl4 (Newton) has Hessian code
 
 
 def _in_two_threads(fn, items):
@@ -321,7 +321,7 @@ def _group_ham(names):
 @pytest.fixture(scope="session")
 def function_kernels():
     hams = [_group_ham(g)[0] for g in GROUPS]
-    return _in_two_threads(lambda h: symgen.compile(h, scheme="rk4", mode="autodiff"), hams)
+    return _in_two_threads(lambda h: symgen.compile(h, scheme="rk4", mode="autodiff", hessian=True), hams)
 
 
 def _reference(term, qv, pv):

@@ -336,6 +336,11 @@ class Kernel:
         evaluated by the compiled code (part 0 = H, 1 = HA, 2 = HB)."""
         if part not in self.scheme.parts:
             raise InputError(f"part {part} is not compiled for scheme {self.scheme.name}")
+        if hessian and not self.hessian:
+            raise InputError(
+                f"this {self.scheme.name} kernel has no Hessian code (compile(..., hessian=True) to get it, "
+                "or derivatives(..., hessian=False))"
+            )
         qa, _ = as_states(q, "q", self.dim)
         pa, _ = as_states(p, "p", self.dim)
         n, d = qa.shape

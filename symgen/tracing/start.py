@@ -57,7 +57,7 @@ def null_start(full, time, orientation=-1, metric: Callable | None = None):
         if "k" not in cache:
             from symgen.runtime.kernel import Kernel
 
-            cache["k"] = Kernel(full, scheme="rk4")
+            cache["k"] = Kernel(full, scheme="rk4", hessian=True)  # the metric from H's Hessian
         _, _, _, _, ginv = cache["k"].derivatives(where, np.zeros_like(where), params=params)
         return np.linalg.inv(ginv.reshape(-1, d, d))
 
