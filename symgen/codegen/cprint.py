@@ -141,7 +141,9 @@ def part_functions(expr, q, p, tag, hessian=True, par=()):
     what is printed unrolled is bounded by symgen.codegen.budget.
     Returns (source, flops dict)."""
     fams, rest = repeated.families(terms_of(expr, frozenset(q) | frozenset(p)), q, p, par)
-    unrolled = sum(tree_operations(t) for t in rest) + sum(tree_operations(f.template) for f in fams)
+    # the rest's terms, the additions joining them, and each family's template once
+    unrolled = sum(tree_operations(t) for t in rest) + max(len(rest) - 1, 0)
+    unrolled += sum(tree_operations(f.template) for f in fams)
     budget.check(unrolled, {0: "H", 1: "HA", 2: "HB"}.get(tag, "H"))
     if fams:
         kit = _Kit(_body, SIGNATURE, UNUSED, _lane_line, "par" in _LANE_REF.pattern)
