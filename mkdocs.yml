@@ -80,6 +80,7 @@ nav:
       - The cost counter: explanation/cost-counter.md
       - Derivative modes: explanation/derivative-modes.md
       - Numerics, and where the paper is wrong: explanation/numerics.md
+      - Code generation of large Hamiltonians: codegen.md
   - Performance:
       - How it is measured: performance/index.md
       - Derivatives: performance/derivatives.md

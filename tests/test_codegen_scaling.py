@@ -36,7 +36,7 @@ def rolled(nbody):
 
 @pytest.fixture(scope="module")
 def unrolled(nbody):
-    return symgen.compile(nbody, scheme="gl4", hessian=False)  # 10 < MIN_TERMS = 64
+    return symgen.compile(nbody, scheme="gl4", hessian=False)  # 10 and 15 terms < MIN_TERMS = 32
 
 
 def _state(seed, n=1):
@@ -45,15 +45,16 @@ def _state(seed, n=1):
 
 
 def test_pair_sum_is_found_as_one_family():
-    n = 12  # 66 pairs >= MIN_TERMS = 64
+    n = 12  # 66 pairs and 36 kinetic terms
     h = symgen.models.nbody([1.0] * n)
     q, p = h.q, h.p
-    fams, rest = repeated.families(terms_of(h.expr, frozenset(q + p)), q, p, h.param_symbols())
+    terms = terms_of(h.expr, frozenset(q + p))
+    fams, rest = repeated.families(terms, q, p, h.param_symbols(), min_terms=64)
     assert [len(f.rows) for f in fams] == [n * (n - 1) // 2]
     assert len(rest) == 3 * n  # the kinetic terms: a family of 36 < 64
     assert fams[0].rows[0] == (0, 1, 2, 3, 4, 5, 0, 1, n)  # x0..z1, m0, m1, G
-    fams, _ = repeated.families(terms_of(h.expr, frozenset(q + p)), q, p, h.param_symbols(), min_terms=36)
-    assert sorted(len(f.rows) for f in fams) == [36, 66]
+    fams, rest = repeated.families(terms, q, p, h.param_symbols())  # MIN_TERMS = 32
+    assert sorted(len(f.rows) for f in fams) == [36, 66] and rest == []
 
 
 def test_loops_are_generated(rolled, unrolled):
@@ -154,7 +155,7 @@ def test_repeated_terms_do_not_count_against_the_budget(monkeypatch):
     monkeypatch.setattr(budget, "MAX_UNROLLED_OPS", 1000)
     h = symgen.models.nbody([1.0] * 12)
     assert h.scan.operations > 1000
-    # unrolled: 36 kinetic terms (3 operations each) and the pair template once
+    # unrolled: the kinetic and the pair templates once each
     gen = symgen.generate(h, (0,), hessian=False)
     assert "sg_fam0_0" in gen.source
     x = sp.symbols("x0:12")

@@ -24,8 +24,9 @@ import sympy as sp
 
 # Smallest family printed as a loop. One point's gradient through the loop was
 # 9-10 % slower than unrolled code at 15-190 pair terms (docs/codegen.md), while
-# unrolled code generation grows much faster: small families stay unrolled.
-MIN_TERMS = 64
+# unrolled code generation grows much faster (10 bodies, 45 pair terms: 5 s
+# unrolled, 1.3 s as a loop): families below this size stay unrolled.
+MIN_TERMS = 32
 
 
 @dataclass(frozen=True)
