@@ -42,8 +42,9 @@ cold build of a gl8 fixed-point kernel in a fresh process and an empty cache
 codegen: compile() without the C compiler's time;
 cc: the C compiler; the generated source's size; a cached load: compile() in a
 new process once the cache holds the kernel), kl6 with hessian=True (the old
-default) against hessian="auto", and heyoka's JIT of heyoka.model.nbody (N)
-(taylor_adaptive construction, compact_mode False and True).
+default) against hessian="auto" (N = 6), and heyoka's JIT of heyoka.model.nbody (N)
+(taylor_adaptive construction, compact_mode True; False up to N = 10, or with
+--full-jit).
 
 --quick (CI smoke test): T = 2000 days, 16 copies, level 1e-6, one round, the
 scaling table for N = 4 only; heyoka is skipped with a message when it is not
@@ -408,7 +409,7 @@ def scaling(args, res):
             "cached_load_s": warm["compile"],
             "cached": warm["cached"],
         }
-        if n <= 10:  # the old default against auto for an explicit scheme
+        if n <= 6:  # the old default against auto for an explicit scheme (True takes minutes above)
             for h in ("True", "auto"):
                 with tempfile.TemporaryDirectory(prefix="symgen-nbody-") as d:
                     os.chmod(d, 0o700)
@@ -493,7 +494,7 @@ def main(argv=None):
     ap.add_argument("--scaling", default="6,10,20,40")
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--no-integration", action="store_true")
-    ap.add_argument("--full-jit", action="store_true", help="also heyoka's non-compact JIT at N = 40")
+    ap.add_argument("--full-jit", action="store_true", help="also heyoka's non-compact JIT above N = 10")
     args = ap.parse_args(argv)
     if args.quick:
         args.days, args.ensemble, args.levels, args.repeats, args.scaling = 2000.0, 16, "1e-6", 1, "4"
@@ -523,10 +524,12 @@ def main(argv=None):
         "ensemble": args.ensemble,
         "threads": os.cpu_count() or 1,
     }
+    res["load_average_start"] = os.getloadavg()
     if not args.no_integration:
         integration(args, res)
     if not args.no_scaling:
         scaling(args, res)
+    res["load_average_end"] = os.getloadavg()
     text = markdown(res)
     print(text)
     if args.out:
