@@ -392,6 +392,8 @@ def scaling(args, res):
     rows = []
     try:
         import heyoka as hy
+
+        hy.llvm_state.set_diskcache_enabled(False)
     except ImportError:
         hy = None
     for n in args.scaling:
@@ -420,6 +422,7 @@ def scaling(args, res):
                 if n >= 40 and not cm and not args.full_jit:
                     continue  # minutes of LLVM: reported with --full-jit
                 sys_ = hy.model.nbody(n, masses=[1.0] * n)
+                hy.llvm_state.clear_memcache()  # a cold JIT (the disk cache is off for this process)
                 t0 = time.perf_counter()
                 hy.taylor_adaptive(sys_, state=np.zeros(6 * n), tol=1e-9, compact_mode=cm)
                 row[f"heyoka_jit_compact_{cm}_s"] = time.perf_counter() - t0
