@@ -22,14 +22,14 @@ def _scene(a, **kw):
 def test_hamiltonian_is_the_metric_and_schwarzschild_at_zero_spin():
     """d2H/dp2 of the compiled H is the inverse of kerr.metric (two independent
     writings of g), and at a = 0 H is eq. 11 with r_g = 2M."""
-    k = symgen.compile(models.kerr_schild(M, 0.7), scheme="rk4")
+    k = symgen.compile(models.kerr_schild(M, 0.7), scheme="rk4", hessian=True)
     rng = np.random.default_rng(3)
     q = np.column_stack([rng.uniform(-6, 6, (20, 3)), np.zeros(20)])
     p = rng.normal(size=(20, 4))
     _, _, _, _, hpp = k.derivatives(q, p)
     g = kerr.metric(q, M, 0.7)
     assert np.max(np.abs(np.einsum("nij,njk->nik", hpp, g) - np.eye(4))) < 1e-12
-    ks = symgen.compile(models.schwarzschild(2 * M, form="compact"), scheme="rk4")
+    ks = symgen.compile(models.schwarzschild(2 * M, form="compact"), scheme="rk4", hessian=True)
     e0 = k.energy(q, p, params={"a": 0.0})
     assert np.max(np.abs(e0 - ks.energy(q, p))) < 1e-12 * np.max(np.abs(e0))
 
