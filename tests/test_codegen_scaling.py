@@ -170,3 +170,18 @@ def test_repeated_terms_do_not_count_against_the_budget(monkeypatch):
         r"code-generation budget of 1000",
     ):
         symgen.generate(symgen.Hamiltonian(distinct, x, px), (0,), hessian=False)
+
+
+def test_hessians_are_compiled_when_first_needed():
+    ham = symgen.models.henon_heiles()
+    k = symgen.compile(ham, scheme="kl6")
+    assert not k.hessian
+    q, p = [[0.1, 0.2]], [[0.3, -0.1]]
+    _, _, hqq, hqp, hpp = k.derivatives(q, p)  # compiles a sibling with Hessian code
+    _, _, hqq4, hqp4, hpp4 = symgen.compile(ham, scheme="gl4").derivatives(q, p)
+    np.testing.assert_array_equal(hqq, hqq4)
+    np.testing.assert_array_equal(hpp, hpp4)
+    v = k.variational([0.0, 0.1], [0.39, 0.0], 0.1, 50)
+    assert np.all(np.isfinite(v.stm))
+    with pytest.raises(InputError, match="compiled with hessian=False"):
+        symgen.compile(ham, scheme="kl6", hessian=False).derivatives(q, p)

@@ -117,6 +117,8 @@ class Kernel:
         # kernel already built loads without running sympy at all
         # hessian=False: only fixed-point iteration and explicit schemes can run
         self.hessian = needs_hessian(self.scheme, self.solver) if hessian == "auto" else _as_flag(hessian)
+        self._hessian_auto = hessian == "auto"
+        self._sibling = None
         key = build.source_key(ham, self.scheme.parts, mode, self.event_exprs) + ("" if self.hessian else "-nohess")
         cached = (generated.source, generated.flops) if generated is not None else build.load_source(key)
         if self.scheme.requires_separable and (cached is None or generated is not None):
@@ -337,10 +339,7 @@ class Kernel:
         if part not in self.scheme.parts:
             raise InputError(f"part {part} is not compiled for scheme {self.scheme.name}")
         if hessian and not self.hessian:
-            raise InputError(
-                f"this {self.scheme.name} kernel has no Hessian code (compile(..., hessian=True) to get it, "
-                "or derivatives(..., hessian=False))"
-            )
+            return self._with_hessians().derivatives(q, p, params=params, part=part, hessian=True)
         qa, _ = as_states(q, "q", self.dim)
         pa, _ = as_states(p, "p", self.dim)
         n, d = qa.shape
@@ -490,7 +489,8 @@ class Kernel:
         vector (`tangent`, default a fixed random direction) renormalised every
         step, the largest Lyapunov exponent ``lyapunov`` and the mean MEGNO
         ``megno`` (``megno_traj``, ``lyapunov_traj`` at the saved steps).
-        Needs the Hessian of H: compile with hessian=True (the default).
+        Needs the Hessian of H: a kernel compiled with hessian="auto" (the default)
+        that has none compiles it on first use; hessian=False refuses.
         stm=False skips the matrix product (Lyapunov and MEGNO only).
 
         Example:
@@ -499,7 +499,7 @@ class Kernel:
             >>> v.megno, v.lyapunov      # about 2 and 0 on a regular orbit
         """
         return variational_mod.variational(
-            self,
+            self if self.hessian or not self._hessian_auto else self._with_hessians(),
             q0,
             p0,
             dt,
@@ -515,6 +515,22 @@ class Kernel:
             solver=solver,
             guess=guess,
         )
+
+    def _with_hessians(self) -> Kernel:
+        """This kernel with Hessian code, for the calls that need it (derivatives
+        with Hessians, variational equations): compiled on first use when this one
+        was compiled with hessian="auto" and did not need them; refused when it was
+        compiled with hessian=False."""
+        if not self._hessian_auto:
+            raise InputError(
+                f"this {self.scheme.name} kernel was compiled with hessian=False: compile with "
+                "hessian=True (or 'auto') for Hessians"
+            )
+        if self._sibling is None:
+            self._sibling = Kernel(
+                self.hamiltonian, self.scheme.name, self.mode, self.event_specs, hessian=True, solver=self.solver
+            )
+        return self._sibling
 
     @property
     def openmp(self) -> bool:
