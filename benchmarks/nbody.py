@@ -417,7 +417,7 @@ def scaling(args, res):
                     os.chmod(d, 0o700)
                     c = _cold(n, "kl6", h, d)
                 row[f"kl6_hessian_{h}_s"] = c["compile"]
-        if hy is not None:
+        if hy is not None and not args.no_jit:
             for cm in (False, True):
                 if n >= 40 and not cm and not args.full_jit:
                     continue  # minutes of LLVM: reported with --full-jit
@@ -498,6 +498,7 @@ def main(argv=None):
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--no-integration", action="store_true")
     ap.add_argument("--full-jit", action="store_true", help="also heyoka's non-compact JIT above N = 10")
+    ap.add_argument("--no-jit", action="store_true", help="skip heyoka's JIT in the scaling table")
     args = ap.parse_args(argv)
     if args.quick:
         args.days, args.ensemble, args.levels, args.repeats, args.scaling = 2000.0, 16, "1e-6", 1, "4"
