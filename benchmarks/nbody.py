@@ -290,7 +290,12 @@ def integration(args, res):
         best = None
         for name, t in tools.items():
             dt0 = {"kl6": 8.0, "gl8": 40.0}.get(name, 10.0) * (level / 1e-9) ** (1 / t.order)
-            dt, e1 = tune(lambda dt, t=t: rel_error(t.run(q[:1], v[:1], T, dt), ref[:1]), dt0, level, t.order, 1.6)
+            try:
+                dt, e1 = tune(lambda dt, t=t: rel_error(t.run(q[:1], v[:1], T, dt), ref[:1]), dt0, level, t.order, 1.6)
+            except RuntimeError as err:  # round-off of many steps: an error floor above the level
+                row[f"symgen_{name}"] = {"not_reached": str(err)}
+                log(f"symgen {name}: {err}")
+                continue
             eN = rel_error(t.run(q[:N_ERR], v[:N_ERR], T, dt), ref[:N_ERR])
             while eN > level:  # a copy is harder than the nominal system: shrink
                 dt *= 0.9
@@ -309,6 +314,9 @@ def integration(args, res):
             )
             if best is None or s1 < row[f"symgen_{best}"]["single_s"]:
                 best = name
+        if best is None:
+            rows.append(row)
+            continue
         row["symgen_best"] = best
         if hy is not None:
             tol, e1 = tune(lambda tol: rel_error(hy.single(q, v, T, tol), ref[:1]), level / 100, level, 1.0, 30.0)
@@ -448,6 +456,9 @@ def markdown(res):
         ]
         th = res["threads"]
         for r in res["levels"]:
+            if "symgen_best" not in r:
+                out.append(f"| {r['level']:g} | no symgen scheme reached it | - | - | - | - | - | - | - |")
+                continue
             b = r["symgen_best"]
             s = r[f"symgen_{b}"]
             h = r.get("heyoka")
