@@ -88,6 +88,7 @@ nav:
       - Against other integrators: performance/peers.md
       - Speed against error: performance/work-precision.md
       - Dask tile sizes: performance/dask.md
+      - N-body against heyoka.py: performance/nbody.md
   - Project:
       - Contributing: project/contributing.md
       - Changelog: project/changelog.md
