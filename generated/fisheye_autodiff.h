@@ -96,3 +96,10 @@ static inline void sg_hess(int part, const double *restrict q, const double *res
     default: for (int i = 0; i < SG_DIM * SG_DIM; i++) hqq[i] = hqp[i] = hpp[i] = __builtin_nan("");
     }
 }
+
+/* the domain of H (no condition: H is defined wherever the state is finite): symgen/codegen/domain.py */
+static inline int sg_in_domain(const double *restrict q, const double *restrict p, const double *restrict par)
+{
+    (void)q; (void)p; (void)par;
+    return 1;
+}

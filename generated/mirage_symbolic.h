@@ -311,3 +311,10 @@ static inline void sg_grad_lanes(int part, int nl, const double *restrict q, con
     default: for (int i = 0; i < SG_DIM * nl; i++) dq[i] = dp[i] = __builtin_nan("");
     }
 }
+
+/* the domain of H (no condition: H is defined wherever the state is finite): symgen/codegen/domain.py */
+static inline int sg_in_domain(const double *restrict q, const double *restrict p, const double *restrict par)
+{
+    (void)q; (void)p; (void)par;
+    return 1;
+}

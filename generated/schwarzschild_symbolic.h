@@ -279,3 +279,10 @@ static inline void sg_grad_lanes(int part, int nl, const double *restrict q, con
     default: for (int i = 0; i < SG_DIM * nl; i++) dq[i] = dp[i] = __builtin_nan("");
     }
 }
+
+/* the domain of H (1 condition): symgen/codegen/domain.py */
+static inline int sg_in_domain(const double *restrict q, const double *restrict p, const double *restrict par)
+{
+    (void)q; (void)p; (void)par;
+    return ((q[0]*q[0]) + (q[1]*q[1]) + (q[2]*q[2]) > 0);
+}

@@ -13,6 +13,7 @@ import time
 
 from symgen._version import __version__
 from symgen.errors import InputError, SymgenError
+from symgen.tools.args import OneLineParser, image_size, int_range, positive_float, threads_arg
 
 # what to try when pixels fail, by outcome (the summary line of `symgen render`)
 FAILURE_HINTS = {
@@ -21,16 +22,6 @@ FAILURE_HINTS = {
     "max_steps": "the rays ran out of steps: try a larger --dt or raise the scene's max_steps",
     "cancelled": "the render was interrupted",
 }
-
-
-def _size(text):
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"size must look like 400x300, got {text!r}") from None
-    if w < 1 or h < 1:
-        raise argparse.ArgumentTypeError("size must be positive")
-    return w, h
 
 
 def _param(text):
@@ -84,8 +75,9 @@ def _is_path(name):
     return name.endswith(".toml") or "/" in name or os.sep in name or os.path.exists(name)
 
 
-def load_scene_arg(name, sky=None, disk=False):
-    """The scene `symgen render NAME` means: a built-in scene, or a .toml scene file."""
+def load_scene_arg(name, sky=None, disk=False, allow_outside=False):
+    """The scene `symgen render NAME` means: a built-in scene, or a .toml scene file
+    (whose paths stay in its folder unless allow_outside)."""
     from symgen.tracing import scenes as scn
 
     if name in scn.BUILTIN:
@@ -98,7 +90,7 @@ def load_scene_arg(name, sky=None, disk=False):
     if _is_path(name):
         from symgen.tracing.scenefile import load_scene
 
-        scene = load_scene(name)
+        scene = load_scene(name, allow_outside=allow_outside)
         if sky:  # the file's own sky is replaced, as for the built-in scenes
             import dataclasses
 
@@ -126,7 +118,7 @@ def cmd_render(args):
     from symgen.render.render import render
     from symgen.tracing.camera import Camera
 
-    scene = load_scene_arg(args.scene, args.sky, args.disk)
+    scene = load_scene_arg(args.scene, args.sky, args.disk, args.allow_outside_paths)
     if args.param:
         scene = scene.with_params(**dict(args.param))
     if args.size:
@@ -135,7 +127,7 @@ def cmd_render(args):
     bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar()
     from symgen.render.distributed import client_for  # imports dask only with --scheduler
 
-    with client_for(args.scheduler) as client:
+    with client_for(args.scheduler, timeout=args.scheduler_timeout) as client:
         img = render(
             scene,
             scheme=args.scheme,
@@ -147,10 +139,13 @@ def cmd_render(args):
             dt=args.dt,
             newton_tol=args.newton_tol,
         )
-    img.save(args.output)
+    # '-o -': the PNG on standard output (a pipe or a file: written through, not replaced)
+    img.save("/dev/stdout" if args.output == "-" else args.output)
+    out = sys.stderr if args.output == "-" else sys.stdout  # the summary must not corrupt the PNG
     print(
         f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {img.meta['scheme']} ({args.mode}), "
-        f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items()))
+        f"{img.meta['seconds']:.2f} s; " + ", ".join(f"{k} {v}" for k, v in sorted(img.counts().items())),
+        file=out,
     )
     for path, save, what in ((args.fits, img.save_fits, "FITS"), (args.npz, img.save_npz, "numpy")):
         if path:
@@ -159,10 +154,10 @@ def cmd_render(args):
             print(f"{path}: per-pixel maps ({names}) and provenance, {what}")
     if args.error_map:
         img.save_error_map(args.error_map)
-        print(f"{args.error_map}: energy error map")
+        print(f"{args.error_map}: energy error map", file=out)
     if args.cost_map:
         img.save_cost_map(args.cost_map)
-        print(f"{args.cost_map}: cost map (Hamiltonian evaluations per pixel)")
+        print(f"{args.cost_map}: cost map (Hamiltonian evaluations per pixel)", file=out)
     summary = failure_summary(img.counts(), img.width * img.height)
     if summary:
         print(f"symgen: {summary}", file=sys.stderr)
@@ -222,19 +217,19 @@ def main(argv=None):
 
 
 def _main(argv):
-    ap = argparse.ArgumentParser(prog="symgen", description=__doc__)
+    ap = OneLineParser(prog="symgen", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symgen {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render", help="render a built-in scene or a scene file (.toml)")
     r.add_argument("scene", help="a built-in scene (symgen scenes lists them) or the path of a .toml scene file")
-    r.add_argument("--size", type=_size, help="WIDTHxHEIGHT (default: the scene's camera)")
+    r.add_argument("--size", type=image_size, help="WIDTHxHEIGHT (default: the scene's camera)")
     r.add_argument("--scheme", default=None, help="integrator (default: the scene's own)")
     r.add_argument("--mode", default="symbolic", choices=["symbolic", "autodiff"])
-    r.add_argument("--supersample", type=int, default=1)
-    r.add_argument("--threads", type=int)
-    r.add_argument("--dt", type=float, help="the integrator's step (default: the scene's, for its scheme)")
-    r.add_argument("--newton-tol", type=float, help="tolerance of the implicit solve (default: the scene's)")
+    r.add_argument("--supersample", type=int_range(1, 8), default=1)
+    r.add_argument("--threads", type=threads_arg)
+    r.add_argument("--dt", type=positive_float, help="the integrator's step (default: the scene's, for its scheme)")
+    r.add_argument("--newton-tol", type=positive_float, help="tolerance of the implicit solve (default: the scene's)")
     r.add_argument("--sky", help="equirectangular sky image (default: procedural, or the scene file's)")
     r.add_argument(
         "--disk",
@@ -248,7 +243,14 @@ def _main(argv):
         metavar="NAME=VALUE",
         help="set a runtime parameter of the scene (repeatable), e.g. --param a=0.5 for kerr",
     )
-    r.add_argument("-o", "--output", default="render.png")
+    r.add_argument(
+        "-o", "--output", default="render.png", help="the PNG (default render.png); '-' writes it to standard output"
+    )
+    r.add_argument(
+        "--allow-outside-paths",
+        action="store_true",
+        help="let a scene file name files outside its own folder (a sky image)",
+    )
     r.add_argument(
         "--fits", help="also write every per-pixel map with provenance as FITS here (pip install 'symgen[fits]')"
     )
@@ -262,6 +264,13 @@ def _main(argv):
         help="render the tiles on a Dask cluster: tcp://HOST:8786, a scheduler file "
         "(.json), or local[:N] for N worker processes here (pip install 'symgen[dask]')",
     )
+    r.add_argument(
+        "--scheduler-timeout",
+        type=positive_float,
+        default=10.0,
+        metavar="SECONDS",
+        help="give up connecting to the scheduler after this long (default 10)",
+    )
     r.set_defaults(func=cmd_render)
 
     s = sub.add_parser("scenes", help="list the built-in scenes")
@@ -269,12 +278,12 @@ def _main(argv):
 
     g = sub.add_parser("generate", help="write the generated C of the built-in models")
     g.add_argument("directory", nargs="?", default="generated")
-    g.add_argument("--modes", nargs="+", default=["symbolic", "autodiff"])
+    g.add_argument("--modes", nargs="+", default=["symbolic", "autodiff"], choices=["symbolic", "autodiff"])
     g.set_defaults(func=cmd_generate)
 
     f = sub.add_parser("figures", help="render the documentation's pictures (paper Fig. 2, 3, 4, 6)")
     f.add_argument("--out", default="docs")
-    f.add_argument("--size", type=int, default=400)
+    f.add_argument("--size", type=int_range(16, 4096), default=400)
     f.set_defaults(func=cmd_figures)
 
     c = sub.add_parser("cache", help="the compiled-kernel cache")
@@ -292,10 +301,17 @@ def _main(argv):
         _stderr_messages()
     try:
         code = args.func(args)
-    except SymgenError as e:
-        print(f"symgen: error: {e}", file=sys.stderr)
+    except (SymgenError, OSError) as e:  # user errors: one line, no traceback
+        print(f"symgen: error: {_one_line(e)}", file=sys.stderr)
         return 2
     return code or 0
+
+
+def _one_line(e: BaseException) -> str:
+    if not isinstance(e, OSError):
+        return str(e)
+    text = f"{e.filename}: {e.strerror or e}" if e.filename else str(e)
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":

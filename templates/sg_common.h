@@ -57,6 +57,14 @@ static inline int sg_all_finite(const double *x, int n)
     return 1;
 }
 
+/* A state a trajectory may go on from: finite, and inside H's domain (the
+ * generated sg_in_domain: log, sqrt, ... arguments, step functions > 0); a
+ * state can leave the domain and stay finite (H = p^2/2 + log q for q < 0). */
+static inline int sg_state_ok(const double *q, const double *p, const double *par)
+{
+    return sg_all_finite(q, SG_DIM) && sg_all_finite(p, SG_DIM) && sg_in_domain(q, p, par);
+}
+
 /* Solve A x = b in place (b becomes x) by LU with partial pivoting; A (n x n,
  * row-major) is overwritten. Returns 0 when A is singular. */
 static inline int sg_lu_solve(int n, double *a, double *b)

@@ -577,6 +577,36 @@ static inline sg_d1 sg_d1_max(const sg_d1 *a, const sg_d1 *b) { return b->v > a-
 static inline sg_d2 sg_d2_max(const sg_d2 *a, const sg_d2 *b) { return b->v > a->v ? *b : *a; }
 
 /* ------------------------------------------------------------------------ */
+/* duals off the stack                                                      */
+
+/* When a function's duals would take more than symgen/autodiff.py STACK_BUDGET
+ * of stack (many variables: a sg_d2 of 2d = 100 variables is 41 kB), the
+ * generated code keeps them in an array from here instead: one per thread and
+ * type, allocated on first use and grown as needed, kept for the next call.
+ * NULL when memory runs out (the caller then returns NaN: non_finite). */
+#include <stdlib.h>
+#define SG_DUAL_ARENA(T)                                                               \
+    static inline T *T##_arena(long count)                                             \
+    {                                                                                  \
+        static __thread T *a = NULL;                                                   \
+        static __thread long cap = 0;                                                  \
+        if (count > cap) {                                                             \
+            T *b = (T *)realloc(a, (size_t)count * sizeof(T));                         \
+            if (!b) return NULL;                                                       \
+            a = b;                                                                     \
+            cap = count;                                                               \
+        }                                                                              \
+        return a;                                                                      \
+    }
+SG_DUAL_ARENA(sg_d1)
+SG_DUAL_ARENA(sg_d2)
+
+static inline void sg_nan_fill(double *x, int n)
+{
+    for (int i = 0; i < n; i++) x[i] = __builtin_nan("");
+}
+
+/* ------------------------------------------------------------------------ */
 /* results in the layout of sg_grad and sg_hess                             */
 
 static inline void sg_d1_gradient(const sg_d1 *r, double *dq, double *dp)

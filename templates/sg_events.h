@@ -186,7 +186,7 @@ void sg_integrate_events(long n, const double *q0, const double *p0, const doubl
         for (k = 0; k < steps; k++) {
             memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
             st = sg_step(q1, p1, pr, dt, &opts, &c, &ctx, mem1);
-            if (st == SG_OK && !(sg_all_finite(q1, SG_DIM) && sg_all_finite(p1, SG_DIM))) st = SG_NON_FINITE;
+            if (st == SG_OK && !sg_state_ok(q1, p1, par)) st = SG_NON_FINITE;
             if (st != SG_OK) break;
             sg_events(q1, p1, pr, g1);
             double qt[SG_DIM], pt[SG_DIM];

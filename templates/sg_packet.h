@@ -54,13 +54,14 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
         for (;;) {
             int active = 0;
             for (int l = 0; l < W; l++) {
-                if (!run[l] && !*cancel) {   /* refill the lane with the next ray */
+                while (!run[l] && !*cancel) {   /* refill the lane with the next ray */
                     long i;
 #ifdef _OPENMP
 #pragma omp atomic capture
 #endif
                     i = next++;
-                    if (i < n) {
+                    if (i >= n) break;
+                    {
                         ray[l] = i; run[l] = 1; steps[l] = 0; cnt[l] = (sg_counters){0, 0, 0};
                         locating[l] = 0; h[l] = dt;
                         R[l] = sg_rec_of(i, cap, x_count, x_index, x_dir, x_s, x_q, x_p);
@@ -71,6 +72,19 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                         sg_events(q0 + i * D, p0 + i * D, par, gs);
                         sg_init_sides(q0 + i * D, p0 + i * D, par, gs, side[l]);
                         for (int k = 0; k < NE; k++) g0[k * W + l] = gs[k];
+                        int s0, e0 = sg_start_inside(&E, q0 + i * D, p0 + i * D, par, gs, &s0);
+                        if (e0 != -1) {   /* it ends where it starts, at step 0: the lane stays free */
+                            memcpy(q_out + i * D, q0 + i * D, D * sizeof(double));
+                            memcpy(p_out + i * D, p0 + i * D, D * sizeof(double));
+                            n_grad[i] = n_hess[i] = n_newton[i] = n_steps[i] = 0;
+                            status[i] = s0;
+                            event[i] = e0 >= 0 ? e0 : -1;
+                            run[l] = 0;
+#ifdef _OPENMP
+#pragma omp atomic
+#endif
+                            (*done)++;
+                        }
                     }
                 }
                 active += run[l];
@@ -84,7 +98,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
                 int fin = -2, evk = -1;
                 sg_lane_get(q1, W, l, D, qb); sg_lane_get(p1, W, l, D, pb);
                 for (int k = 0; k < NE; k++) ga[k] = g0[k * W + l];
-                if (st[l] == SG_OK && !(sg_all_finite(qb, D) && sg_all_finite(pb, D))) st[l] = SG_NON_FINITE;
+                if (st[l] == SG_OK && !sg_state_ok(qb, pb, par)) st[l] = SG_NON_FINITE;
                 if (st[l] != SG_OK) {
                     fin = st[l];
                     sg_lane_get(q, W, l, D, qa); sg_lane_get(p, W, l, D, pa);

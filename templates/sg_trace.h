@@ -175,6 +175,26 @@ static int sg_locate(int k, double sgn, double *q, double *p, const double *par,
 
 #include "sg_events.h"
 
+/* A ray that starts where it may not go: in the stop region of an opaque object
+ * (g_k < 0 for an object that stops rays where g falls, its mask > 0: the ray
+ * ends on that object at step 0, *st = SG_EVENT, returns k); with a non-finite
+ * g or outside H's domain (*st = SG_NON_FINITE, returns -2); else -1. Traced on,
+ * such a ray would be reported as whatever it met next (a ray started outside
+ * the sky sphere was "captured"). */
+static inline int sg_start_inside(const sg_event_cfg *E, const double *q, const double *p, const double *par,
+                                  const double *g0, int *st)
+{
+    for (int k = 0; k < SG_NEVENTS; k++)
+        if (!isfinite(g0[k])) { *st = SG_NON_FINITE; return -2; }
+    if (!sg_state_ok(q, p, par)) { *st = SG_NON_FINITE; return -2; }
+    for (int k = 0; k < SG_NEVENTS; k++)
+        if (E->term[k] && E->dir[k] == -1 && g0[k] < 0.0 && sg_event_mask(k, q, p, par) > 0.0) {
+            *st = SG_EVENT;
+            return k;
+        }
+    return -1;
+}
+
 /* Trace n rays. status: SG_EVENT (event[i] = the terminal object that ended
  * it), SG_MAX_STEPS, SG_NEWTON_FAILED, SG_NON_FINITE. ev_dir, ev_term: each
  * object's direction and whether it is opaque (sg_events.h); every counted
@@ -218,11 +238,13 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
         memset(mem, 0, sizeof mem);
         sg_events(q, p, par, g0);
         sg_init_sides(q, p, par, g0, side);
-        for (k = 0; k < max_steps; k++) {
+        const int inside = sg_start_inside(&E, q, p, par, g0, &st); /* ends at step 0 */
+        if (inside >= 0) ev = inside;
+        for (k = 0; inside == -1 && k < max_steps; k++) {
             if ((k & 255) == 255 && *cancel) break;
             memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
             int s = sg_step(q1, p1, par, dt, &opts, &c, &ctx, mem1);
-            if (s == SG_OK && !(sg_all_finite(q1, SG_DIM) && sg_all_finite(p1, SG_DIM))) s = SG_NON_FINITE;
+            if (s == SG_OK && !sg_state_ok(q1, p1, par)) s = SG_NON_FINITE;
             if (s != SG_OK) { st = s; break; }
             sg_events(q1, p1, par, g1);
             double qt[SG_DIM], pt[SG_DIM], sx;

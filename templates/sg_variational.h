@@ -294,7 +294,7 @@ void sg_variational(long n, const double *q0, const double *p0, const double *pa
         for (k = 0; k < steps; k++) {
             memcpy(qt, q, sizeof q); memcpy(pt, p, sizeof p); memcpy(memt, mem, sizeof mem);
             st = sg_tangent_step(qt, pt, pr, dt, &opts, &c, &ctx, memt, M);
-            if (st == SG_OK && !(sg_all_finite(qt, D) && sg_all_finite(pt, D) && sg_all_finite(M, N * N)))
+            if (st == SG_OK && !(sg_state_ok(qt, pt, par) && sg_all_finite(M, N * N)))
                 st = SG_NON_FINITE;
             if (st != SG_OK) break;
             double r = 0.0;

@@ -253,7 +253,12 @@ CASES = [
     ),
     ("parameter-text", lambda k: _integ(k, params={"lam": "0.2"}), InputError, r"parameter lam must be a real number"),
     ("params-list", lambda k: _integ(k, params=[0.2]), InputError, r"params must be a dict"),
-    ("threads-zero", lambda k: _integ(k, threads=0), InputError, r"threads must be >= 1"),
+    (
+        "threads-zero",
+        lambda k: _integ(k, threads=0),
+        InputError,
+        r"threads must be an integer from 1 to \d+ .*got (0|-3)",
+    ),
     ("newton_tol-zero", lambda k: _integ(k, newton_tol=0.0), InputError, r"newton_tol must be finite and > 0"),
     ("newton_maxiter-zero", lambda k: _integ(k, newton_maxiter=0), InputError, r"newton_maxiter must be >= 1"),
     (
@@ -341,7 +346,11 @@ SCENE_CASES = [
     ("bh-dt-text", lambda: scenes.schwarzschild(dt="x"), r"scene dt must be a finite number"),
     ("bh-max_steps-zero", lambda: scenes.schwarzschild(max_steps=0), r"max_steps must be an integer >= 1, got 0"),
     ("bh-max_steps-float", lambda: scenes.schwarzschild(max_steps=1.5), r"max_steps must be an integer"),
-    ("bh-sky-missing-file", lambda: scenes.schwarzschild(sky="/nonexistent/sky.png"), r"sky: sky image not found"),
+    (
+        "bh-sky-missing-file",
+        lambda: scenes.schwarzschild(sky="/nonexistent/sky.png"),
+        r"cannot read sky image '/nonexistent/sky.png': it does not exist or is not a readable regular file",
+    ),
     ("bh-sky-not-an-image", lambda: scenes.schwarzschild(sky="/etc/hostname"), r"sky: .*not an image"),
     ("mirage-ground-above", lambda: scenes.mirage(ground=0.3), r"ground must be below the camera \(< 0\)"),
     (
@@ -425,7 +434,11 @@ RENDER_CASES = [
         r"origins \(2, 3\) and directions \(3, 3\) differ",
     ),
     ("trace-solver", lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0, 0]], solver="xx"), r"unknown solver 'xx'"),
-    ("trace-threads", lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0, 0]], threads=-3), r"threads must be >= 1"),
+    (
+        "trace-threads",
+        lambda s: symgen.trace(s, [[0, 0, 0]], [[1, 0, 0]], threads=-3),
+        r"threads must be an integer from 1 to \d+ .*got (0|-3)",
+    ),
 ]
 
 
@@ -517,7 +530,8 @@ SCENEFILE_CASES = [
     ("complex-in-object", _toml(objects='name = "sky"\ng = "sqrt(-1) - x"\n'), r"complex constant I"),
     ("division-by-zero", _toml(objects='name = "sky"\ng = "1/0 - x"\n'), r"non-finite constant zoo"),
     ("wrong-argument-count", _toml(objects='name = "sky"\ng = "atan2(x)"\n'), r"bad call atan2"),
-    ("sky-not-an-image", 'sky = "/etc/hostname"\n' + _toml(), r"sky: .*not an image"),
+    ("sky-not-an-image", 'sky = "scene.toml"\n' + _toml(), r"sky: .*not an image"),
+    ("sky-outside-the-folder", 'sky = "/etc/hostname"\n' + _toml(), r"outside the scene file's folder"),
 ]
 
 

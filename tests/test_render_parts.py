@@ -7,6 +7,7 @@ import os
 import numpy as np
 import pytest
 
+from symgen.errors import InputError
 from symgen.render import (
     STATUS_COLOURS,
     Camera,
@@ -276,7 +277,7 @@ def test_image_sky_texel_centres_wrap_and_poles(tmp_path):
 
 
 def test_image_sky_errors(tmp_path):
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(InputError, match="cannot read sky image .*does not exist or is not a readable regular"):
         ImageSky(tmp_path / "missing.png")
     bad = tmp_path / "notes.png"
     bad.write_text("this is not an image\n")
@@ -297,7 +298,7 @@ def test_sky_from_spec(tmp_path):
     assert isinstance(sky_from_spec(p), ImageSky)
     assert isinstance(sky_from_spec({"type": "image", "path": str(p)}), ImageSky)
     assert sky_from_spec(sky) is sky
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(InputError, match="cannot read sky image"):
         sky_from_spec(str(tmp_path / "nope.jpg"))
     with pytest.raises(ValueError):
         sky_from_spec({"type": "fractal"})

@@ -63,6 +63,7 @@ def source_key(ham, parts, mode, events) -> str:
             ]
         ),
         generator_options(),
+        repr([sp.srepr(g) for g in getattr(ham, "positive", ())]),  # the domain check's step functions
     ]
     items += [text for _, text in generator_sources()]
     for it in items:

@@ -33,11 +33,13 @@ at the value): second derivatives cost O(n^2) per operation of H.
 
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.logic.boolalg import Boolean
 
 from symgen.codegen import cprint
-from symgen.errors import UnsupportedFunctionError
+from symgen.errors import ExpressionTooLargeError, UnsupportedFunctionError
 from symgen.model.functions import FUNCTIONS, SUPPORTED
 
 # Cost of one dual operation as (constant, coefficient of n, coefficient of m)
@@ -396,6 +398,57 @@ class DualCode:
             self.lines.append(f"{self.indent}const {self.T} {target} = {name};")
 
 
+# Duals declared as locals live on the C stack: with 2 d = 100 variables one sg_d2
+# holds 5151 doubles (41 kB) and a 50-dof H's Hessian function needed more than a
+# thread's stack (it crashed the process). Above STACK_BUDGET bytes of duals a
+# function keeps them in a per-thread heap arena (sg_dual.h, sg_dX_arena) instead;
+# above ARENA_LIMIT, or a single dual above DUAL_LIMIT (it is still returned by
+# value, on the stack), autodiff mode is refused.
+STACK_BUDGET = 256 << 10
+ARENA_LIMIT = 1 << 30
+DUAL_LIMIT = 1 << 20
+_DECL = re.compile(r"^(\s*)const (sg_d[12]) (\w+) = (.*);$")
+
+
+def _dual_bytes(T, n, m):
+    return 8 * (1 + n + (m if T == "sg_d2" else 0))
+
+
+def _off_the_stack(lines, T, n, m, outputs):
+    """The dual declarations of a function body moved into the thread's arena when
+    they would take more than STACK_BUDGET of stack; lines unchanged otherwise."""
+    names = [mo.group(3) for mo in map(_DECL.match, lines) if mo and mo.group(2) == T]
+    size = _dual_bytes(T, n, m)
+    total = size * len(names)
+    if size > DUAL_LIMIT or total > ARENA_LIMIT:
+        raise ExpressionTooLargeError(
+            f"autodiff mode would need {len(names)} dual numbers of {size} bytes ({total / 1e6:.0f} MB per "
+            f"thread) for {n // 2} degrees of freedom; the limits are {DUAL_LIMIT >> 10} kB per dual (about "
+            f"{_max_dof(T)} degrees of freedom) and {ARENA_LIMIT >> 20} MB per thread: use mode='symbolic'"
+        )
+    if total <= STACK_BUDGET:
+        return lines
+    index = {name: k for k, name in enumerate(names)}
+    ref = re.compile(r"\b(" + "|".join(map(re.escape, names)) + r")\b")
+    out = [
+        f"    {T} *const A = {T}_arena({len(names)});   /* {total} bytes of duals: off the stack */",
+        f"    if (!A) {{ {outputs} return; }}",
+    ]
+    for line in lines:
+        mo = _DECL.match(line)
+        if mo and mo.group(2) == T:
+            line = f"{mo.group(1)}A[{index[mo.group(3)]}] = {mo.group(4)};"
+        out.append(ref.sub(lambda r: f"A[{index[r.group(1)]}]", line))
+    return out
+
+
+def _max_dof(T):
+    n = 2
+    while _dual_bytes(T, n + 2, (n + 2) * (n + 3) // 2) <= DUAL_LIMIT:
+        n += 2
+    return n // 2
+
+
 def part_functions(expr, q, p, tag, hessian=True, full=False):
     """sg_H_<tag>, sg_grad_<tag>, sg_hess_<tag> for one expression in symgen's
     names, the derivatives by dual numbers (full: the header defines
@@ -411,8 +464,16 @@ def part_functions(expr, q, p, tag, hessian=True, full=False):
     g = DualCode(expr, q, p, order=1)
     flops["grad"] = g.flops
     out.append(f"static inline void sg_grad_{tag}({sig},\n    double *restrict dq, double *restrict dp)\n{{\n{unused}")
-    out.extend(g.lines)
-    out.append("    sg_d1_gradient(&r, dq, dp);\n}\n")
+    out.extend(
+        _off_the_stack(
+            g.lines + ["    sg_d1_gradient(&r, dq, dp);"],
+            "sg_d1",
+            g.n,
+            g.m,
+            "sg_nan_fill(dq, SG_DIM); sg_nan_fill(dp, SG_DIM);",
+        )
+    )
+    out.append("}\n")
     # No sg_grad_lanes: inside an `omp simd` loop over the rays of a packet gcc
     # 12 does not vectorise the dual code (it ran slower, 40 against 27 ns per
     # Schwarzschild gradient, than templates/sg_packet.h's gather / scalar call
@@ -425,8 +486,17 @@ def part_functions(expr, q, p, tag, hessian=True, full=False):
             f"static inline void sg_hess_{tag}({sig},\n"
             f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{unused}"
         )
-        out.extend(h.lines)
-        out.append("    sg_d2_hessian(&r, hqq, hqp, hpp);\n}\n")
+        out.extend(
+            _off_the_stack(
+                h.lines + ["    sg_d2_hessian(&r, hqq, hqp, hpp);"],
+                "sg_d2",
+                h.n,
+                h.m,
+                "sg_nan_fill(hqq, SG_DIM * SG_DIM); sg_nan_fill(hqp, SG_DIM * SG_DIM); "
+                "sg_nan_fill(hpp, SG_DIM * SG_DIM);",
+            )
+        )
+        out.append("}\n")
     return "\n".join(out), flops
 
 

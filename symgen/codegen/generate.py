@@ -51,7 +51,7 @@ def expressions(ham: Hamiltonian, parts=(0,)) -> dict[int, sp.Expr]:
     out = {}
     for tag in sorted(parts):
         cprint.check_supported(exprs[tag], PART_NAMES[tag])
-        out[tag] = sp.sympify(exprs[tag]).xreplace(names)
+        out[tag] = sp.sympify(exprs[tag], strict=True).xreplace(names)
     return out
 
 
@@ -91,6 +91,9 @@ def source(ham: Hamiltonian, routine_src: dict[int, str], mode="symbolic", hessi
     chunks = [head, *(routine_src[t] for t in parts), cprint.dispatchers(list(parts), hessian=hessian)]
     if mode == "symbolic":
         chunks.append(cprint.lanes_dispatcher(list(parts)))
+    from symgen.codegen.domain import domain_function
+
+    chunks.append(domain_function(ham))
     if events:
         chunks.append(cprint.events_function(ham, events))
     return "\n".join(chunks)

@@ -46,6 +46,16 @@ def _check_size(info, what):
         )
 
 
+def _as_expr(e, what):
+    """A sympy expression given as one (or a Python number); text is refused, never
+    passed to sympify (which evaluates it as Python)."""
+    if isinstance(e, (bool, str, bytes)) or not isinstance(e, (int, float, sp.Expr)):
+        raise HamiltonianError(
+            f"{what} must be a sympy expression built from the Hamiltonian's symbols, got {type(e).__name__} {e!r:.60}"
+        )
+    return sp.sympify(e, strict=True)
+
+
 class Hamiltonian:
     """H(q, p; params) given as a sympy expression.
 
@@ -112,6 +122,10 @@ class Hamiltonian:
         taken = set(self.q + self.p)
         taken_names = {str(s) for s in taken}
         for k, v in params.items():
+            if isinstance(k, str) and not k.isidentifier():
+                raise HamiltonianError(
+                    f"parameter name {k!r} is not an identifier; use a sympy Symbol or a name such as 'omega' or 'r_g'"
+                )
             sym = sp.Symbol(k) if isinstance(k, str) else k
             if not isinstance(sym, sp.Symbol):
                 raise HamiltonianError(f"parameter key {k!r} is not a sympy Symbol or a name")
@@ -145,7 +159,7 @@ class Hamiltonian:
             ha, hb = split
         except (TypeError, ValueError):
             raise HamiltonianError("split must be a pair [HA, HB]") from None
-        ha, hb = (sp.sympify(x) if isinstance(x, (int, float)) else x for x in (ha, hb))
+        ha, hb = _as_expr(ha, "split HA"), _as_expr(hb, "split HB")
         for part, nm in ((ha, "split HA"), (hb, "split HB")):
             if not isinstance(part, sp.Expr):
                 raise HamiltonianError(f"{nm} must be a sympy expression, got {type(part).__name__}")

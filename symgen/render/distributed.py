@@ -484,38 +484,100 @@ def render_many(
 
 
 # --- connecting (the CLI's --scheduler) -----------------------------------------------
-def connect(address):
+CONNECT_TIMEOUT = 10.0  # seconds to reach a scheduler (a local cluster gets at least LOCAL_START_TIMEOUT)
+LOCAL_START_TIMEOUT = 120.0
+
+
+def _within(timeout, what, fn):
+    """fn() in a helper thread, given up after timeout seconds: a server that accepts
+    the connection and never answers made distributed.Client wait forever, whatever
+    its own timeout said."""
+    box = {}
+
+    def run():
+        try:
+            box["value"] = fn()
+        except BaseException as e:
+            box["error"] = e
+
+    t = threading.Thread(target=run, daemon=True, name="symgen-connect")
+    t.start()
+    t.join(timeout)
+    if t.is_alive():
+        raise InputError(
+            f"{what}: no answer within {timeout:g} s (is a Dask scheduler running there? "
+            "--scheduler-timeout / connect(timeout=) sets how long to wait)"
+        )
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def _scheduler_file_address(path):
+    import json
+
+    from symgen.files import read_limited
+
+    data = read_limited(path, 1 << 20, "Dask scheduler file")
+    try:
+        address = json.loads(data)["address"]
+        if not isinstance(address, str):
+            raise TypeError
+    except (ValueError, KeyError, TypeError):
+        raise InputError(f"Dask scheduler file {path!r} is not a scheduler file (JSON with an 'address')") from None
+    return address
+
+
+def connect(address, timeout: float = CONNECT_TIMEOUT):
     """A distributed.Client for a scheduler address ("tcp://host:8786", a scheduler
     file *.json), or "local" / "local:N" for a LocalCluster of N single-threaded
-    worker processes on this machine (default: one per core)."""
+    worker processes on this machine (default: one per core). Every step is bounded
+    in time: InputError after `timeout` seconds without an answer."""
+    from symgen.runtime.checks import _as_positive_float, thread_limit
+
+    timeout = _as_positive_float(timeout, "timeout")
     distributed = _require_distributed()
     address = str(address)
     if address == "local" or address.startswith("local:"):
         n = address.partition(":")[2]
+        limit = thread_limit()
         try:
             n = int(n) if n else (os.cpu_count() or 1)
         except ValueError:
-            raise InputError(f"--scheduler local:N needs an integer N, got {address!r}") from None
-        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = distributed.Client(cluster)
-        client._symgen_cluster = cluster  # closed with the client by client_for
-        return client
+            n = None
+        if n is None or not 1 <= n <= limit:
+            raise InputError(f"--scheduler local:N needs an integer N from 1 to {limit}, got {address!r}")
+
+        def start():
+            cluster = distributed.LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+            client = distributed.Client(cluster)
+            client._symgen_cluster = cluster  # closed with the client by client_for
+            return client
+
+        return _within(max(timeout, LOCAL_START_TIMEOUT), f"starting {n} local Dask workers", start)
+    if address.endswith(".json"):
+        where = f"the Dask scheduler of {address}"
+        address = _scheduler_file_address(address)
+    else:
+        where = f"the Dask scheduler at {address}"
     try:
-        if address.endswith(".json"):
-            return distributed.Client(scheduler_file=address, timeout="10s")
-        return distributed.Client(address, timeout="10s")
-    except (OSError, TimeoutError) as e:
-        raise InputError(f"cannot reach the Dask scheduler at {address}: {e}") from e
+        return _within(timeout, f"cannot reach {where}", lambda: distributed.Client(address, timeout=f"{timeout}s"))
+    except (OSError, TimeoutError, ValueError) as e:
+        if isinstance(e, InputError):
+            raise
+        raise InputError(f"cannot reach {where}: {' '.join(str(e).split())}") from e
 
 
 @contextlib.contextmanager
-def client_for(address):
+def client_for(address, timeout: float = CONNECT_TIMEOUT):
     """with client_for(args.scheduler) as client: None (and no dask import) for a
-    None address, else connect(address), closed on exit."""
+    None address, else connect(address, timeout), closed on exit."""
     if address is None:
         yield None
         return
-    client = connect(address)
+    client = connect(address, timeout=timeout)
     try:
         yield client
     finally:

@@ -35,6 +35,12 @@ def render(
     rendering. client: a Dask client or scheduler address (symgen[dask]): the
     rows are traced in tiles of tile_rows rows, one task per tile. scheme, dt,
     newton_tol: None takes the scene's (Scene.integration)."""
+    from symgen.runtime.checks import check_render_memory, check_threads
+
+    check_threads(threads)
+    cam = getattr(scene, "camera", None)  # not a Scene: the renderers say what is wrong
+    if cam is not None:
+        check_render_memory(cam.height, cam.width, supersample, tile_rows)  # before any work
     if client is not None:  # tiles on a Dask cluster (the optional extra symgen[dask])
         return render_distributed(
             scene,

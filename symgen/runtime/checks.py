@@ -114,7 +114,10 @@ def trajectory_bytes(n: int, n_out: int, dim: int) -> int:
 
 
 def available_memory() -> int | None:
-    """Bytes of memory the system can still give (MemAvailable), None if unknown."""
+    """Bytes of memory the system can still give (MemAvailable), None if unknown;
+    $SYMGEN_MAX_MEMORY if set."""
+    if os.environ.get("SYMGEN_MAX_MEMORY"):
+        return memory_limit()[0]
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
@@ -139,3 +142,119 @@ def check_memory(nbytes: int, what: str, fraction: float = 0.8) -> None:
             "save fewer states (a larger save_every, fewer t_eval times) or "
             "integrate fewer trajectories per call"
         )
+
+
+# --- resources, checked before the work starts ------------------------------------------------
+MEMORY_ENV = "SYMGEN_MAX_MEMORY"
+_UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+
+
+def _parse_bytes(text: str) -> int:
+    t = text.strip().upper().removesuffix("B").removesuffix("I")
+    unit = t[-1:] if t[-1:] in _UNITS else ""
+    try:
+        v = float(t[: len(t) - len(unit)])
+    except ValueError:
+        v = float("nan")
+    if not (v > 0 and np.isfinite(v)):
+        raise InputError(f"{MEMORY_ENV} must be a positive size such as 8G or 512M, got {text!r}")
+    return int(v * _UNITS[unit])
+
+
+def memory_limit() -> tuple[int | None, str]:
+    """(bytes, where the figure comes from): $SYMGEN_MAX_MEMORY if set, else the
+    kernel's MemAvailable (Linux), else physical memory; None if unknown."""
+    env = os.environ.get(MEMORY_ENV)
+    if env:
+        return _parse_bytes(env), f"${MEMORY_ENV}"
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024, "available memory"
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"), "physical memory"
+    except (ValueError, OSError, AttributeError):
+        return None, "unknown"
+
+
+def _size(n: float) -> str:
+    for unit, f in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= f:
+            return f"{n / f:.3g} {unit}"
+    return f"{int(n)} bytes"
+
+
+def check_memory_estimate(nbytes: float, what: str, advice: str):
+    """InputError before the work starts if `what` would need more memory than there is."""
+    avail, source = memory_limit()
+    if avail is not None and nbytes > avail:
+        raise InputError(
+            f"{what} needs about {_size(nbytes)} of memory, more than the {_size(avail)} of "
+            f"{source}; {advice} (or set {MEMORY_ENV} if the estimate is wrong)"
+        )
+
+
+MAX_THREADS_PER_CORE = 8
+
+
+def thread_limit() -> int:
+    """The largest thread count accepted: MAX_THREADS_PER_CORE per core this process may
+    use (OpenMP aborts the process when it cannot create the threads asked for)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(64, MAX_THREADS_PER_CORE * cores)
+
+
+def check_threads(threads, name="threads") -> int:
+    """threads as the C kernels take it (0: OpenMP's default, itself checked when
+    $OMP_NUM_THREADS sets it), refused above thread_limit()."""
+    limit = thread_limit()
+    if threads is None:
+        env = os.environ.get("OMP_NUM_THREADS", "").split(",")[0].strip()
+        if env:
+            if not env.isdigit() or not 1 <= int(env) <= limit:
+                raise InputError(f"OMP_NUM_THREADS must be an integer from 1 to {limit}, got {env!r}")
+        return 0
+    if isinstance(threads, bool) or not isinstance(threads, numbers.Integral) or not 1 <= threads <= limit:
+        raise InputError(
+            f"{name} must be an integer from 1 to {limit} ({MAX_THREADS_PER_CORE} per core "
+            f"of this machine, at least 64), got {threads!r}"
+        )
+    return int(threads)
+
+
+# A render keeps per-pixel results (rgb, exit, energy, evaluations, status) and, at the
+# end, their conversions (status text, the 8-bit sRGB image); each tile adds per-ray
+# arrays. Both measured by benchmarks/render_memory.py (docs/security.md).
+RENDER_BYTES_PER_PIXEL = 150
+RENDER_BYTES_PER_RAY = 580
+RENDER_FIXED_BYTES = 16 << 20
+DEFAULT_TILE_RAYS = 500_000
+
+
+def render_memory_estimate(height: int, width: int, supersample: int, tile_rows) -> int:
+    """Peak bytes of symgen.render for an image of height x width pixels."""
+    s2 = supersample * supersample
+    rows = tile_rows if tile_rows is not None else max(1, min(height, DEFAULT_TILE_RAYS // (width * s2)))
+    return (
+        RENDER_FIXED_BYTES
+        + height * width * RENDER_BYTES_PER_PIXEL
+        + min(rows, height) * width * s2 * RENDER_BYTES_PER_RAY
+    )
+
+
+def check_render_memory(height: int, width: int, supersample, tile_rows):
+    if not all(
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 1 for v in (height, width, supersample)
+    ) or (tile_rows is not None and not (isinstance(tile_rows, numbers.Integral) and tile_rows >= 1)):
+        return  # the arguments' own checks say what is wrong
+    check_memory_estimate(
+        render_memory_estimate(height, width, supersample, tile_rows),
+        f"rendering {width}x{height} pixels" + (f" at supersample {supersample}" if supersample > 1 else ""),
+        "render a smaller image (or fewer samples per pixel), or several smaller views (cameras) one after the other",
+    )

@@ -7,7 +7,7 @@ import os
 import threading
 import warnings
 
-from symgen.runtime.checks import C_INT_MAX, _as_int
+from symgen.runtime.checks import check_threads
 
 _workers = threading.local()
 
@@ -43,7 +43,8 @@ def _worker():
 
 def _run_cancellable(call, cancel, poll):
     """Run a long C call in a helper thread (cffi releases the GIL) so that this
-    thread can report progress and turn Ctrl-C into the kernel's cancel flag."""
+    thread can report progress and turn Ctrl-C, or an exception raised by the
+    progress callback, into the kernel's cancel flag (and wait for it to stop)."""
     from concurrent.futures import TimeoutError as FutureTimeout
 
     fut = _worker().submit(call)
@@ -55,11 +56,11 @@ def _run_cancellable(call, cancel, poll):
             except FutureTimeout:
                 if poll:
                     poll()
-    except KeyboardInterrupt:
-        cancel[0] = 1
+    except BaseException:  # Ctrl-C, or an exception from the progress callback:
+        cancel[0] = 1  # the kernel stops within a fraction of a second
         try:
             fut.result()
-        except BaseException:  # pragma: no cover - the interrupt is what the caller sees
+        except BaseException:  # pragma: no cover - the first exception is what the caller sees
             pass
         raise
     if poll:
@@ -67,9 +68,10 @@ def _run_cancellable(call, cancel, poll):
 
 
 def thread_count(threads) -> int:
-    """The nthreads argument of the C kernels (0: OpenMP's default)."""
+    """The nthreads argument of the C kernels (0: OpenMP's default), refused above
+    what OpenMP can start (it aborts the process instead of failing)."""
     global _openmp_started
-    n = 0 if threads is None else _as_int(threads, "threads", 1, C_INT_MAX)
+    n = check_threads(threads)
     if _forked_after_openmp and n != 1:
         warnings.warn(
             "this process was forked after OpenMP had run in its parent, where "

@@ -59,6 +59,7 @@ from symgen.integrators.registry import REGISTRY
 from symgen.model import builtin as models
 from symgen.runtime.kernel import compile as compile_kernel
 from symgen.tools import exact
+from symgen.tools.args import int_range
 from symgen.tools.exact import nonseparable_product_period, nonseparable_product_state
 from symgen.tracing.trace import trace
 
@@ -941,8 +942,8 @@ def add_bench_parser(subparsers):
     b.add_argument("--problems", nargs="+", choices=list(PROBLEMS), help="default: all")
     b.add_argument("--schemes", nargs="+", choices=list(REGISTRY), help="default: all (--quick: a few)")
     b.add_argument("--modes", nargs="+", choices=["symbolic", "autodiff"])
-    b.add_argument("--repeats", type=int, help="timing repeats per point (median)")
-    b.add_argument("--jobs", type=int, default=2, help="processes that compile the kernels first")
+    b.add_argument("--repeats", type=int_range(1, 1000), help="timing repeats per point (median)")
+    b.add_argument("--jobs", type=int_range(1, 64), default=2, help="processes that compile the kernels first")
     b.add_argument("--no-plots", action="store_true")
     b.set_defaults(func=cmd_bench)
     return b

@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike
 
 from symgen.integrators.registry import REGISTRY
 from symgen.runtime.kernel import compile as compile_kernel
+from symgen.tools.args import finite_float, int_range, positive_float
 from symgen.tracing.trace import trace
 
 if TYPE_CHECKING:
@@ -301,8 +302,10 @@ def resolve(target, q0=None, p0=None, dt=None, steps=None, params=None):
         case.p0 = np.atleast_2d(np.asarray(p0 if p0 is not None else case.p0, dtype=float))
         case.exact, case.reference = None, ""
     if dt is not None or steps is not None:  # exact(t) takes any end time
-        case.dt = float(dt or case.dt)
-        case.steps = int(steps or case.steps)
+        from symgen.runtime.checks import _as_int, _as_positive_float
+
+        case.dt = case.dt if dt is None else _as_positive_float(dt, "dt")  # dt=0 is refused, not the default
+        case.steps = case.steps if steps is None else _as_int(steps, "steps", 1)
     if params is not None:
         case.params = params
     if not case.reference:
@@ -614,13 +617,13 @@ def add_cost_parser(subparsers):
     c.add_argument("--q", nargs="+", metavar="NAME", help="coordinate names of --hamiltonian")
     c.add_argument("--p", nargs="+", metavar="NAME", help="momentum names of --hamiltonian")
     c.add_argument("--param", nargs="+", type=_param, default=[], metavar="NAME=VALUE")
-    c.add_argument("--q0", nargs="+", type=float, help="initial coordinates (one trajectory)")
-    c.add_argument("--p0", nargs="+", type=float, help="initial momenta")
-    c.add_argument("--dt", type=float)
-    c.add_argument("--steps", type=int)
+    c.add_argument("--q0", nargs="+", type=finite_float, help="initial coordinates (one trajectory)")
+    c.add_argument("--p0", nargs="+", type=finite_float, help="initial momenta")
+    c.add_argument("--dt", type=positive_float)
+    c.add_argument("--steps", type=int_range(1))
     c.add_argument("--schemes", nargs="+", choices=list(REGISTRY), help="default: all")
     c.add_argument("--modes", nargs="+", default=["symbolic"], choices=["symbolic", "autodiff"])
-    c.add_argument("--repeats", type=int, default=5, help="timing repeats (median)")
+    c.add_argument("--repeats", type=int_range(1, 1000), default=5, help="timing repeats (median)")
     c.add_argument("--out", help="also write the table to FILE.csv or FILE.json")
     c.set_defaults(func=cmd_cost)
     return c

@@ -1,6 +1,9 @@
 """Scenes from TOML files. Expressions are strings parsed by a small
 whitelisting translator of Python's own syntax tree into sympy: nothing in a
-scene file is ever evaluated as Python (no eval, no sympify of strings)."""
+scene file is ever evaluated as Python (no eval, no sympify of strings). A scene
+file is untrusted data: the paths it names (a sky image) resolve against its own
+folder and must stay inside it unless the caller passes allow_outside=True, and
+only regular files are read, with size limits (symgen.files)."""
 
 from __future__ import annotations
 
@@ -9,12 +12,14 @@ try:
 except ModuleNotFoundError:  # Python 3.10: the same parser as the tomli package (a dependency there)
     import tomli as tomllib
 import os
+import unicodedata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import sympy as sp
 
 from symgen.errors import InputError
+from symgen.files import confined, read_limited
 from symgen.model.expressions import (  # noqa: F401 (FUNCTIONS, CONSTANTS: the scene-file vocabulary)
     CONSTANTS,
     FUNCTIONS,
@@ -34,14 +39,11 @@ MAX_FILE_BYTES = 1_000_000
 def read_file(path):
     """The parsed TOML of a scene file (every read of a scene file goes through here)."""
     path = Path(path)
+    raw = read_limited(path, MAX_FILE_BYTES, "scene file")  # regular files only; st_size is not trusted
     try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise InputError(f"scene file {path} is larger than {MAX_FILE_BYTES} bytes")
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"scene file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read scene file {path}: {e}") from None
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise InputError(f"cannot read scene file {path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{path}: not valid TOML: {e}") from None
 
@@ -71,19 +73,48 @@ def _definitions(table, symbols):
     schema.value("definitions", {"*": table}, "*", "[definitions]")
     out = {}
     for name, text in table.items():
-        if name in symbols or name in CONSTANTS or name in FUNCTIONS:
+        name = unicodedata.normalize("NFKC", name)  # as expressions will read it
+        if name in symbols or name in CONSTANTS or name in FUNCTIONS or name in out:
             raise InputError(f"[definitions]: '{name}' is already a symbol, constant or function name")
         out[name] = parse_expression(text, {**symbols, **out})
     return out
 
 
-def load_scene(path: str | os.PathLike) -> Scene:
-    """Build a Scene from a TOML file (every key: docs/guide/scene-files.md)."""
+def load_scene(path: str | os.PathLike, allow_outside: bool = False) -> Scene:
+    """Build a Scene from a TOML file (every key: docs/guide/scene-files.md). Paths
+    in the file resolve against its folder; allow_outside=True lets them leave it."""
     path = Path(path)
-    return scene_from_data(read_file(path), path)
+    return scene_from_data(read_file(path), path, allow_outside)
 
 
-def scene_from_data(data, path):
+def _declared_names(names):
+    """The declared names as Python's parser reads them in expressions (NFKC: 'ﬁ'
+    is read as 'fi', a fullwidth 'ｚ' as 'z'); two names that become one are refused."""
+    seen = {}
+    for n in names:
+        norm = unicodedata.normalize("NFKC", n)
+        if norm in seen:
+            other = seen[norm]
+            if other == n:
+                raise InputError(f"[hamiltonian]: a name is used twice among q, p and params ({n!r})")
+            raise InputError(
+                f"[hamiltonian]: the names {other!r} and {n!r} are the same name {norm!r} once "
+                "Unicode-normalised (NFKC), as Python's parser reads them; rename one"
+            )
+        seen[norm] = n
+    return [unicodedata.normalize("NFKC", n) for n in names]
+
+
+def _sky_spec(sky, folder, allow_outside):
+    """The scene's sky entry with an image path confined to the scene's folder."""
+    if isinstance(sky, str) and sky.strip().lower() != "procedural":
+        return str(confined(sky, folder, allow_outside, "sky image"))
+    if isinstance(sky, dict) and str(sky.get("type", "procedural")).lower() == "image" and "path" in sky:
+        return {**sky, "path": str(confined(sky["path"], folder, allow_outside, "sky image"))}
+    return sky
+
+
+def scene_from_data(data, path, allow_outside: bool = False):
     """A Scene from the parsed TOML of the file at path (keys: sceneschema.SCHEMA)."""
     from symgen.tracing import scenes
     from symgen.tracing.camera import Camera
@@ -95,9 +126,10 @@ def scene_from_data(data, path):
     schema.check_keys("hamiltonian", hm)
     qn, pn = schema.value("hamiltonian", hm, "q"), schema.value("hamiltonian", hm, "p")
     params = schema.value("hamiltonian", hm, "params")
-    names = [str(n) for n in qn + pn + list(params)]
-    if len(set(names)) != len(names):
-        raise InputError("[hamiltonian]: a name is used twice among q, p and params")
+    names = _declared_names([str(n) for n in qn + pn + list(params)])
+    nq, npm = len(qn), len(pn)
+    qn, pn = names[:nq], names[nq : nq + npm]
+    params = dict(zip(names[nq + npm :], params.values()))
     symbols = {n: sp.Symbol(n) for n in names}
     defs = _definitions(_table(data, "definitions", False), symbols)
     H = Hamiltonian(
@@ -121,6 +153,7 @@ def scene_from_data(data, path):
     else:
         if opt["time"] is None:
             raise InputError("[integration]: start = 'null' needs 'time', the time coordinate (one of q)")
+        opt["time"] = unicodedata.normalize("NFKC", opt["time"])
         if opt["time"] not in qn:
             raise InputError(f"[integration]: time coordinate {opt['time']!r} is not in q = {qn}")
         ti = qn.index(opt["time"])
@@ -163,7 +196,7 @@ def scene_from_data(data, path):
         start,
         dt=opt["dt"],
         max_steps=opt["max_steps"],
-        sky=top["sky"],
+        sky=_sky_spec(top["sky"], path.parent, allow_outside),
         sky_lookup=opt["sky_lookup"],
         scheme=opt["scheme"],
         newton_tol=opt["newton_tol"],

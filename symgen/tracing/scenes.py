@@ -189,7 +189,10 @@ def time_transformed(ham: Hamiltonian, g: sp.Expr, name: str | None = None) -> H
     step size without breaking symplecticity."""
     if g is None:
         return ham
-    return Hamiltonian(g * ham.expr, ham.q, ham.p, params=ham.params, name=name or ham.name)
+    out = Hamiltonian(g * ham.expr, ham.q, ham.p, params=ham.params, name=name or ham.name)
+    # g <= 0 reverses or stops the rays: the kernels end a ray there (non_finite)
+    out.positive = (g, *getattr(ham, "positive", ()))
+    return out
 
 
 # --- shading -----------------------------------------------------------------

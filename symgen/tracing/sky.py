@@ -275,6 +275,10 @@ class ProceduralSky:
         return (t**3)[:, None] * self._star_rgb[idx]
 
 
+MAX_SKY_FILE_BYTES = 512 << 20  # bytes of an image file read into memory
+SKY_BYTES_PER_PIXEL = 135  # peak while decoding 8-bit RGB to linear float64 (130 measured, docs/security.md)
+
+
 class ImageSky:
     """Equirectangular sky image.
 
@@ -290,19 +294,30 @@ class ImageSky:
     """
 
     def __init__(self, path: str | os.PathLike, *, srgb: bool = True):
-        self.path = os.fspath(path)
-        if not os.path.exists(self.path):
-            raise FileNotFoundError(f"sky image not found: {self.path!r}")
-        if os.path.isdir(self.path):
-            raise ValueError(f"sky image path is a directory: {self.path!r}")
+        import io
+
         from PIL import Image, UnidentifiedImageError
 
+        from symgen.files import read_limited
+        from symgen.runtime.checks import check_memory_estimate as check_memory
+
+        self.path = os.fspath(path)
+        data = read_limited(self.path, MAX_SKY_FILE_BYTES, "sky image")  # regular files only
         try:
-            with Image.open(self.path) as img:
+            with Image.open(io.BytesIO(data)) as img:
+                w, h = img.size
+                # before decoding: a small compressed file can decode to gigabytes
+                check_memory(
+                    w * h * SKY_BYTES_PER_PIXEL,
+                    f"decoding the sky image {self.path!r} ({w}x{h})",
+                    "use a smaller image (e.g. scaled down to 4096x2048)",
+                )
                 img.load()
                 arr = self._to_float(img)
         except UnidentifiedImageError as exc:
             raise ValueError(f"{self.path!r} is not an image Pillow can read") from exc
+        except Image.DecompressionBombError as exc:
+            raise ValueError(f"sky image {self.path!r}: {exc}") from exc
         except (OSError, SyntaxError) as exc:  # truncated / corrupt files
             raise ValueError(f"cannot read sky image {self.path!r}: {exc}") from exc
         if arr.shape[0] < 1 or arr.shape[1] < 1:
