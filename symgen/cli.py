@@ -197,10 +197,23 @@ def cmd_cache(args):
         print(f"removed {build.cache_clear()} kernels")
 
 
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever sys.stderr is when a message comes (not the stream of the
+    first call: main() may run again with stderr replaced, as in tests)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
 def _stderr_messages():
     logger = logging.getLogger("symgen")
     if not any(getattr(h, "_symgen_cli", False) for h in logger.handlers):
-        h = logging.StreamHandler(sys.stderr)
+        h = _StderrHandler()
         h.setFormatter(logging.Formatter("%(message)s"))
         h._symgen_cli = True
         logger.addHandler(h)

@@ -43,7 +43,7 @@ def test_a_missing_scene_file_is_named_as_a_file(capsys, tmp_path):
     path = tmp_path / "mine.toml"
     assert cli.main(["render", str(path), "-q"]) == 2
     err = capsys.readouterr().err
-    assert f"scene file {path} does not exist" in err and "unknown scene" not in err
+    assert f"scene file '{path}': it does not exist" in err and "unknown scene" not in err
 
 
 def test_failed_pixels_give_a_summary_and_exit_1(capsys, tmp_path):
