@@ -114,6 +114,18 @@ def failure_summary(counts, total):
     return f"{n} of {total} pixels {worst}{more}; {FAILURE_HINTS[worst]}"
 
 
+def _save_to_stdout(img):
+    """'-o -': the PNG written through to standard output, whatever it is (a pipe, a
+    file, /dev/null); produced in a private temporary directory first."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="symgen-out-") as d:
+        path = img.save(os.path.join(d, "render.png"))
+        with open(path, "rb") as fh:
+            shutil.copyfileobj(fh, sys.stdout.buffer)
+    sys.stdout.buffer.flush()
+
+
 def cmd_render(args):
     from symgen.render.render import render
     from symgen.tracing.camera import Camera
@@ -140,7 +152,10 @@ def cmd_render(args):
             newton_tol=args.newton_tol,
         )
     # '-o -': the PNG on standard output (a pipe or a file: written through, not replaced)
-    img.save("/dev/stdout" if args.output == "-" else args.output)
+    if args.output == "-":
+        _save_to_stdout(img)
+    else:
+        img.save(args.output)
     out = sys.stderr if args.output == "-" else sys.stdout  # the summary must not corrupt the PNG
     print(
         f"{args.output}: {scene.name} {img.width}x{img.height}, scheme {img.meta['scheme']} ({args.mode}), "
