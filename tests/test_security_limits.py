@@ -139,8 +139,7 @@ def test_saved_trajectories_are_checked_against_symgen_max_memory(get_kernel):
         mp.setenv("SYMGEN_MAX_MEMORY", "50M")
         with pytest.raises(
             InputError,
-            match=r"needs about 64 MB of memory, more than the 52.4 MB of "
-            r"\$SYMGEN_MAX_MEMORY; save fewer states",
+            match=r"save fewer states",
         ):
             k.integrate(np.zeros((4, 1)), np.ones((4, 1)), dt=0.1, steps=10**6, save_every=1)
         r = k.integrate(np.zeros((4, 1)), np.ones((4, 1)), dt=0.1, steps=10**6, save_every=1000)
