@@ -106,8 +106,12 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
                 const long i = traj[l];
                 int s = st[l];
                 if (s == SG_OK) {
-                    for (int d = 0; d < D; d++)
-                        if (!isfinite(q[d * W + l]) || !isfinite(p[d * W + l])) s = SG_NON_FINITE;
+                    double ql[D], pl[D];
+                    for (int d = 0; d < D; d++) {
+                        ql[d] = q[d * W + l];
+                        pl[d] = p[d * W + l];
+                    }
+                    if (!sg_state_ok(ql, pl, par_s[l])) s = SG_NON_FINITE;   /* finite, in H's domain */
                 }
                 /* output times inside this step: a real step of theta dt from its start */
                 while (s == SG_OK && io[l] < r->n_out && r->out_k[io[l]] == k[l]) {
@@ -126,7 +130,7 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
                     }
 #endif
                     s = sg_step(qa, pa, par_s[l], theta * dt, &opts, &c[l], &ctx, ma);
-                    if (s == SG_OK && !(sg_all_finite(qa, D) && sg_all_finite(pa, D))) s = SG_NON_FINITE;
+                    if (s == SG_OK && !sg_state_ok(qa, pa, par_s[l])) s = SG_NON_FINITE;
                     if (s == SG_OK) sg_engine_out(r, i, io[l]++, qa, pa, 1, 0);
                 }
                 if (s != SG_OK) {   /* stop at the last good state */
