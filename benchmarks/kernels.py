@@ -189,7 +189,7 @@ def main(argv=None):
 
     print(f"\n== compile time of the eq. 11 ray kernel ({scheme}, fixed point: no Hessian) ==")
     code = (
-        "import time, symgen\nfrom symgen import scenes, tracing\nsc = scenes.schwarzschild()\n"
+        "import time, symgen\nfrom symgen import scenes\nfrom symgen.tracing import trace as tracing\nsc = scenes.schwarzschild()\n"
         "t=time.perf_counter()\n"
         "k, _ = tracing.kernel_for(sc, None, 'symbolic')\n"
         "print(time.perf_counter()-t, k.build_info['cached'], k.build_info['seconds'])\n"
