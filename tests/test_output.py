@@ -37,7 +37,7 @@ def test_npz_round_trip(tmp_path, image):
 
 
 def test_fits_maps_header_and_angles(tmp_path, image):
-    fits = pytest.importorskip("astropy.io.fits")
+    from astropy.io import fits
     from astropy.wcs import WCS
 
     path = image.save_fits(tmp_path / "k.fits")

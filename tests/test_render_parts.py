@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from symgen.errors import InputError
 from symgen.render import (
@@ -23,9 +24,6 @@ from symgen.render import (
     srgb_to_linear,
 )
 from symgen.tracing.sky import AXIS_COLOURS
-
-PIL = pytest.importorskip("PIL")
-from PIL import Image  # noqa: E402
 
 
 def angle(a, b):

@@ -233,7 +233,7 @@ def test_a_failing_progress_callback_cancels_the_kernel():
 
 
 def _needs_dask():
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (the test extra installs dask: a missing one fails)
 
 
 @pytest.fixture
