@@ -226,8 +226,7 @@ def integrate(
     t0=0.0,
 ):
     """Kernel.integrate with events (see there and docs/guide/events.md)."""
-    from symgen.outcomes import status_names
-    from symgen.runtime.result import Result
+    from symgen.runtime.result import Result, counted
 
     if isinstance(events, (Event, str, sp.Basic)):
         events = [events]
@@ -301,12 +300,7 @@ def integrate(
     res = Result(
         q=one(qo),
         p=one(po),
-        evaluations=one(cnt["grad"] + cnt["hess"]),
-        gradient_evaluations=one(cnt["grad"]),
-        hessian_evaluations=one(cnt["hess"]),
-        newton_iterations=one(cnt["newton"]),
-        steps=one(cnt["steps"]),
-        status=one(status_names(status)),
+        **counted(cnt, status, single),
         info={"scheme": kernel.scheme.name, "mode": kernel.mode, "dt": dt},
     )
     if every:

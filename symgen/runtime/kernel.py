@@ -23,7 +23,7 @@ from symgen.runtime import threads as threads_mod
 from symgen.runtime import variational as variational_mod
 from symgen.runtime.arguments import SOLVERS, integrate_arguments
 from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
-from symgen.runtime.result import Result
+from symgen.runtime.result import Result, counted
 from symgen.runtime.threads import _run_cancellable
 from symgen.runtime.variational import Variational
 
@@ -303,17 +303,11 @@ class Kernel:
             ),
         )
         self._lib.sg_integrate(run)
-        st = status_names(status)
         one = (lambda x: x[0]) if a.single else (lambda x: x)
         res = Result(
             q=one(qo),
             p=one(po),
-            evaluations=one(cnt["grad"] + cnt["hess"]),
-            gradient_evaluations=one(cnt["grad"]),
-            hessian_evaluations=one(cnt["hess"]),
-            newton_iterations=one(cnt["newton"]),
-            steps=one(cnt["steps"]),
-            status=one(st),
+            **counted(cnt, status, a.single),
             info={"scheme": self.scheme.name, "mode": self.mode, "dt": a.dt, "t0": a.t0, "packets": a.packets},
         )
         if a.t_out is not None:

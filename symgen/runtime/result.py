@@ -31,3 +31,19 @@ class Result:
     @property
     def ok(self) -> np.ndarray:
         return np.asarray(self.status) == "ok"
+
+
+def counted(counts: dict, status, single: bool = False) -> dict:
+    """The count and outcome fields every kernel result carries, from the C
+    counters (grad, hess, newton, steps) and status codes; scalars for a single state."""
+    from symgen.outcomes import status_names
+
+    one = (lambda a: a[0]) if single else (lambda a: a)
+    return {
+        "evaluations": one(counts["grad"] + counts["hess"]),
+        "gradient_evaluations": one(counts["grad"]),
+        "hessian_evaluations": one(counts["hess"]),
+        "newton_iterations": one(counts["newton"]),
+        "steps": one(counts["steps"]),
+        "status": one(status_names(status)),
+    }

@@ -88,7 +88,7 @@ def variational(
     guess=True,
 ):
     """Kernel.variational (see there)."""
-    from symgen.outcomes import status_names
+    from symgen.runtime.result import counted
 
     if not kernel.hessian:
         raise InputError(
@@ -162,12 +162,7 @@ def variational(
         lyapunov=one(lyap),
         megno=one(mm),
         megno_y=one(my),
-        evaluations=one(cnt["grad"] + cnt["hess"]),
-        gradient_evaluations=one(cnt["grad"]),
-        hessian_evaluations=one(cnt["hess"]),
-        newton_iterations=one(cnt["newton"]),
-        steps=one(cnt["steps"]),
-        status=one(status_names(status)),
+        **counted(cnt, status, single),
         info={"scheme": kernel.scheme.name, "mode": kernel.mode, "dt": dt},
     )
     if every:
