@@ -1,10 +1,10 @@
 /* The integration engine of Kernel.integrate: n trajectories, `steps` steps
- * of dt each (dt < 0: backward), on W lanes at once (W = 1: one trajectory
- * at a time; W = SG_W: SIMD packets, for the families with lane steps).
- * Threads pull trajectories from a shared counter one at a time; when a
- * lane's trajectory ends (all steps done, or failed) the lane takes the next
- * one. Lanes never mix: each trajectory's numbers and counts are those it
- * has alone.
+ * of dt each (dt < 0: backward) from t0, on W lanes at once (W = 1: one
+ * trajectory at a time; W = SG_W: SIMD packets, for the families with lane
+ * steps). Threads pull trajectories from a shared counter one at a time; when
+ * a lane's trajectory ends (all steps done, an event, or failed) the lane
+ * takes the next one. Lanes never mix: each trajectory's numbers and counts
+ * are those it has alone.
  *
  * Outputs: the states at the times t0 + (out_k[j] + out_theta[j]) dt,
  * j < n_out, sorted, 0 <= out_theta < 1 (out_theta = 0 only when out_k <= steps).
@@ -12,7 +12,15 @@
  * step k is a real step of theta dt from the state after k steps (for
  * Gauss-Legendre started from the collocation polynomial of step k), so it
  * has the order of the scheme; it costs one step's evaluations, which are
- * counted. The trajectory itself goes on from the full step. */
+ * counted. The trajectory itself goes on from the full step.
+ *
+ * Events (a kernel with SG_NEVENTS, run with events = 1; sg_events.h): after
+ * every step each lane compares the sides of its event functions at the
+ * step's ends and locates its own crossings inside the step with real steps
+ * of theta dt from the step's start, one trajectory's code (W = 1), so a lane
+ * records what its trajectory records alone. A terminal crossing ends the
+ * trajectory on the surface (status SG_EVENT); the output times of that step
+ * after the crossing, and all later ones, stay unwritten. */
 #ifndef SG_ENGINE_H
 #define SG_ENGINE_H
 
@@ -20,7 +28,7 @@ typedef struct {
     long n;
     const double *q0, *p0, *par;
     long par_stride;           /* 0: one parameter vector for all; SG_NPAR: one per trajectory */
-    double dt;
+    double t0, dt;
     long steps;
     long n_out;
     const long *out_k;
@@ -30,6 +38,15 @@ typedef struct {
     double *q_out, *p_out, *traj_q, *traj_p;   /* traj: n x n_out x SG_DIM */
     long *n_grad, *n_hess, *n_newton, *n_steps;
     int *status;
+    /* events (used when events != 0 and the kernel has SG_NEVENTS) */
+    int events;
+    const int *ev_dir, *ev_term;   /* per event: direction (+1, -1, 0), terminal (1, 0) */
+    long cap;                      /* crossings stored per trajectory */
+    long *x_count;                 /* n: crossings counted (also beyond cap) */
+    int *x_index, *x_dir;          /* n x cap */
+    double *x_t, *x_q, *x_p;       /* n x cap (x SG_DIM) */
+    int *ev_stop;                  /* n: the terminal event that ended it, -1 if none */
+    double *t_end;                 /* n: the time where it ended */
 } sg_run;
 
 /* lane l's state to output slot j of its trajectory */
@@ -40,6 +57,23 @@ static inline void sg_engine_out(const sg_run *r, long i, long j, const double *
     for (int d = 0; d < SG_DIM; d++) { tq[d] = q[d * W + l]; tp[d] = p[d * W + l]; }
 }
 
+/* The scheme memory of a step re-taken from lane l's step start: zero but
+ * the part the scheme keeps from step to step (keep: SG_MEM_NKEEP per lane). */
+static inline void sg_engine_mem0(const double *keep, int W, int l, double *m)
+{
+    for (int a = 0; a < SG_MEM; a++) m[a] = 0.0;
+    sg_lane_get(keep, W, l, SG_MEM_NKEEP, m + SG_MEM_KEEP);
+}
+
+#ifdef SG_NEVENTS
+/* A lane's events: the side of each surface, g at the step's start, the record */
+typedef struct {
+    signed char side[SG_NEVENTS];
+    double g0[SG_NEVENTS];
+    sg_event_rec R;
+} sg_lane_events;
+#endif
+
 SG_ALWAYS void sg_engine(const int W, const sg_run *r)
 {
     enum { D = SG_DIM };
@@ -48,6 +82,9 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
     sg_scheme_init(&ctx);
 #ifdef SG_LANES
     const int lanes = sg_lanes_usable(&opts);
+#endif
+#ifdef SG_NEVENTS
+    const sg_event_cfg E = {r->ev_dir, r->ev_term};
 #endif
     const double dt = r->dt;
     long next = 0;
@@ -63,6 +100,9 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
         long traj[SG_W], k[SG_W], io[SG_W];
         int run[SG_W], st[SG_W];
         sg_counters c[SG_W];
+#ifdef SG_NEVENTS
+        sg_lane_events ev[SG_W];
+#endif
         for (int l = 0; l < W; l++) { run[l] = 0; traj[l] = -1; h[l] = dt; }
         for (;;) {
             int active = 0;
@@ -82,6 +122,15 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
                     sg_lane_put(q, W, l, D, r->q0 + i * D);
                     sg_lane_put(p, W, l, D, r->p0 + i * D);
                     for (int m = 0; m < SG_MEM; m++) mem[m * W + l] = 0.0;
+                    if (r->events) { r->ev_stop[i] = -1; r->t_end[i] = r->t0; }
+#ifdef SG_NEVENTS
+                    if (r->events) {
+                        sg_lane_events *V = &ev[l];
+                        V->R = sg_rec_of(i, r->cap, r->x_count, r->x_index, r->x_dir, r->x_t, r->x_q, r->x_p);
+                        sg_events(r->q0 + i * D, r->p0 + i * D, par_s[l], V->g0);
+                        sg_init_sides(r->q0 + i * D, r->p0 + i * D, par_s[l], V->g0, V->side);
+                    }
+#endif
                     while (io[l] < r->n_out && r->out_k[io[l]] == 0 && r->out_theta[io[l]] == 0.0)
                         sg_engine_out(r, i, io[l]++, q, p, W, l);
                     if (r->steps > 0) { run[l] = 1; break; }
@@ -104,48 +153,71 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
             for (int l = 0; l < W; l++) {
                 if (!run[l]) continue;
                 const long i = traj[l];
+                const double *pr = par_s[l];
                 int s = st[l];
-                if (s == SG_OK) {
-                    double ql[D], pl[D];
-                    for (int d = 0; d < D; d++) {
-                        ql[d] = q[d * W + l];
-                        pl[d] = p[d * W + l];
-                    }
-                    if (!sg_state_ok(ql, pl, par_s[l])) s = SG_NON_FINITE;   /* finite, in H's domain */
+                double ql[D], pl[D], qa[D], pa[D], ma[SG_MEM];
+                sg_lane_get(q, W, l, D, ql);
+                sg_lane_get(p, W, l, D, pl);
+                if (s == SG_OK && !sg_state_ok(ql, pl, pr)) s = SG_NON_FINITE;   /* finite, in H's domain */
+                /* the step's start, from where the located and partial steps are taken */
+                sg_lane_get(qb, W, l, D, qa);
+                sg_lane_get(pb, W, l, D, pa);
+                sg_engine_mem0(keep, W, l, ma);
+                int stop = 0;          /* a terminal event ended it inside this step */
+                double th_stop = 1.0;  /* ... at this fraction of the step */
+                double qt[D], pt[D];
+#ifdef SG_NEVENTS
+                if (s == SG_OK && r->events) {
+                    double m1[SG_MEM], g1[SG_NEVENTS];
+                    sg_lane_get(mem, W, l, SG_MEM, m1);
+                    sg_events(ql, pl, pr, g1);
+                    /* t0 + k dt, not a running sum: no accumulated round-off in the times */
+                    s = sg_step_events(&E, &ev[l].R, ev[l].side, qa, pa, ma, m1, ev[l].g0, g1, pr, dt,
+                                       r->t0 + (double)k[l] * dt, &opts, &c[l], &ctx, qt, pt,
+                                       &r->ev_stop[i], &th_stop);
+                    if (s == SG_EVENT) { stop = 1; s = SG_OK; }
+                    memcpy(ev[l].g0, g1, sizeof g1);
                 }
-                /* output times inside this step: a real step of theta dt from its start */
-                while (s == SG_OK && io[l] < r->n_out && r->out_k[io[l]] == k[l]) {
+#endif
+                /* output times inside this step (up to a terminal crossing): a real
+                 * step of theta dt from its start */
+                while (s == SG_OK && io[l] < r->n_out && r->out_k[io[l]] == k[l] &&
+                       (!stop || r->out_theta[io[l]] <= th_stop)) {
                     const double theta = r->out_theta[io[l]];
-                    double qa[D], pa[D], ma[SG_MEM];
-                    sg_lane_get(qb, W, l, D, qa);
-                    sg_lane_get(pb, W, l, D, pa);
-                    for (int m = 0; m < SG_MEM; m++) ma[m] = 0.0;
-                    sg_lane_get(keep, W, l, SG_MEM_NKEEP, ma + SG_MEM_KEEP);
+                    double qo[D], po[D], mo[SG_MEM];
+                    memcpy(qo, qa, sizeof qo); memcpy(po, pa, sizeof po); memcpy(mo, ma, sizeof mo);
 #ifdef SG_FAMILY_GAUSS
                     if (opts.guess) {
                         double Z[SG_M];
                         sg_lane_get(mem + SG_MEM_Z * W, W, l, SG_M, Z);
-                        sg_gauss_partial_guess(&ctx, theta, Z, ma);
-                        ma[SG_MEM_FLAG] = 1.0;
+                        sg_gauss_partial_guess(&ctx, theta, Z, mo);
+                        mo[SG_MEM_FLAG] = 1.0;
                     }
 #endif
-                    s = sg_step(qa, pa, par_s[l], theta * dt, &opts, &c[l], &ctx, ma);
-                    if (s == SG_OK && !sg_state_ok(qa, pa, par_s[l])) s = SG_NON_FINITE;
-                    if (s == SG_OK) sg_engine_out(r, i, io[l]++, qa, pa, 1, 0);
+                    s = sg_step(qo, po, pr, theta * dt, &opts, &c[l], &ctx, mo);
+                    if (s == SG_OK && !sg_state_ok(qo, po, pr)) s = SG_NON_FINITE;
+                    if (s == SG_OK) sg_engine_out(r, i, io[l]++, qo, po, 1, 0);
                 }
                 if (s != SG_OK) {   /* stop at the last good state */
-                    for (int d = 0; d < D; d++) { q[d * W + l] = qb[d * W + l]; p[d * W + l] = pb[d * W + l]; }
+                    memcpy(ql, qa, sizeof ql); memcpy(pl, pa, sizeof pl);
+                } else if (stop) {  /* on the surface of the terminal event */
+                    memcpy(ql, qt, sizeof ql); memcpy(pl, pt, sizeof pl);
+                    s = SG_EVENT;
+                    k[l]++;   /* the crossing step counts */
                 } else {
                     k[l]++;
                     while (io[l] < r->n_out && r->out_k[io[l]] == k[l] && r->out_theta[io[l]] == 0.0)
                         sg_engine_out(r, i, io[l]++, q, p, W, l);
                     if (k[l] < r->steps) continue;
                 }
-                sg_lane_get(q, W, l, D, r->q_out + i * D);
-                sg_lane_get(p, W, l, D, r->p_out + i * D);
+                memcpy(r->q_out + i * D, ql, sizeof ql);
+                memcpy(r->p_out + i * D, pl, sizeof pl);
                 r->n_grad[i] = c[l].grad; r->n_hess[i] = c[l].hess; r->n_newton[i] = c[l].newton;
                 r->n_steps[i] = k[l];
                 r->status[i] = s;
+                if (r->events)
+                    r->t_end[i] = stop ? r->t0 + (double)(k[l] - 1) * dt + th_stop * dt
+                                       : r->t0 + (double)k[l] * dt;
                 run[l] = 0;
             }
         }

@@ -2,7 +2,7 @@
  * detected between the ends of every step and located inside it by the
  * locator of sg_trace.h (real steps of theta h from the step's start, so every
  * recorded state is a point of the numerical solution, as accurate as the
- * scheme). Used by sg_integrate_events (below) and by both trace loops.
+ * scheme). Used by the engine of Kernel.integrate (sg_engine.h) and by both trace loops.
  *
  * Each event has a side, g_k > 0 or g_k <= 0; a crossing is a change of side
  * between the two ends of a step: rising (to g_k > 0, direction +1) or falling
@@ -111,13 +111,13 @@ static int sg_finish_crossings(const sg_event_cfg *E, sg_event_rec *R, sg_crossi
 /* The events of one step (q, p, mem0) -> (q1, p1, mem1) of size h that
  * started at parameter s0; g0, g1: the event functions at its ends. Returns
  * SG_OK (the trajectory goes on from the step's end), SG_EVENT (a terminal
- * crossing: (qt, pt) is the state on it, *kt the event, *st_t its parameter)
- * or the failure of a located step. */
+ * crossing: (qt, pt) is the state on it, *kt the event, *theta_t the fraction
+ * of the step where it lies) or the failure of a located step. */
 static int sg_step_events(const sg_event_cfg *E, sg_event_rec *R, signed char *side,
                           const double *q, const double *p, const double *mem0, const double *mem1,
                           const double *g0, const double *g1, const double *par, double h, double s0,
                           const sg_options *o, sg_counters *c, const sg_scheme_ctx *ctx,
-                          double *qt, double *pt, int *kt, double *st_t)
+                          double *qt, double *pt, int *kt, double *theta_t)
 {
     int cand[SG_NEVENTS];
     double sgn[SG_NEVENTS];
@@ -136,82 +136,8 @@ static int sg_step_events(const sg_event_cfg *E, sg_event_rec *R, signed char *s
     if (t < 0) return SG_OK;
     memcpy(qt, X[t].q, sizeof X[t].q); memcpy(pt, X[t].p, sizeof X[t].p);
     *kt = X[t].k;
-    *st_t = s0 + X[t].theta * h;
+    *theta_t = X[t].theta;
     return SG_EVENT;
-}
-
-/* sg_integrate with events: `steps` steps of size dt (either sign) from t0;
- * par + i * par_stride are trajectory i's parameters (stride 0: shared). A
- * terminal event ends a trajectory (status SG_EVENT, ev_stop[i] = the event,
- * q_out/p_out the state on it); t_end[i]: the time where each trajectory
- * ended. Crossings go to the record arrays (x_*: n x cap, states n x cap x
- * SG_DIM); saved states after a terminal event are left as they are. */
-void sg_integrate_events(long n, const double *q0, const double *p0, const double *par, long par_stride,
-                         double t0, double dt, long steps, long save_every,
-                         double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
-                         const int *ev_dir, const int *ev_term, long cap,
-                         double *q_out, double *p_out, double *traj_q, double *traj_p,
-                         long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status,
-                         int *ev_stop, double *t_end, long *x_count, int *x_index, int *x_dir,
-                         double *x_t, double *x_q, double *x_p)
-{
-    const sg_options opts = {tol, maxiter, fixed, solver, guess};
-    const sg_event_cfg E = {ev_dir, ev_term};
-    sg_scheme_ctx ctx;
-    sg_scheme_init(&ctx);
-    const long nsave = save_every > 0 ? steps / save_every + 1 : 0;
-#ifdef _OPENMP
-    if (nthreads < 1) nthreads = omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
-#endif
-    for (long i = 0; i < n; i++) {
-        double q[SG_DIM], p[SG_DIM], q1[SG_DIM], p1[SG_DIM], mem[SG_MEM], mem1[SG_MEM];
-        double g0[SG_NEVENTS], g1[SG_NEVENTS];
-        signed char side[SG_NEVENTS];
-        const double *pr = par + i * par_stride;
-        sg_counters c = {0, 0, 0};
-        sg_event_rec R = sg_rec_of(i, cap, x_count, x_index, x_dir, x_t, x_q, x_p);
-        int st = SG_OK, kt = -1;
-        double tend = t0;
-        long k;
-        memcpy(q, q0 + i * SG_DIM, sizeof q);
-        memcpy(p, p0 + i * SG_DIM, sizeof p);
-        memset(mem, 0, sizeof mem);
-        if (nsave) {
-            memcpy(traj_q + i * nsave * SG_DIM, q, sizeof q);
-            memcpy(traj_p + i * nsave * SG_DIM, p, sizeof p);
-        }
-        sg_events(q, p, pr, g0);
-        sg_init_sides(q, p, pr, g0, side);
-        for (k = 0; k < steps; k++) {
-            memcpy(q1, q, sizeof q); memcpy(p1, p, sizeof p); memcpy(mem1, mem, sizeof mem);
-            st = sg_step(q1, p1, pr, dt, &opts, &c, &ctx, mem1);
-            if (st == SG_OK && !sg_state_ok(q1, p1, par)) st = SG_NON_FINITE;
-            if (st != SG_OK) break;
-            sg_events(q1, p1, pr, g1);
-            double qt[SG_DIM], pt[SG_DIM];
-            /* t0 + k dt, not a running sum: no accumulated round-off in the times */
-            st = sg_step_events(&E, &R, side, q, p, mem, mem1, g0, g1, pr, dt, t0 + (double)k * dt,
-                                &opts, &c, &ctx, qt, pt, &kt, &tend);
-            if (st == SG_EVENT) { memcpy(q, qt, sizeof q); memcpy(p, pt, sizeof p); k++; break; }
-            if (st != SG_OK) break;
-            memcpy(q, q1, sizeof q); memcpy(p, p1, sizeof p); memcpy(mem, mem1, sizeof mem);
-            memcpy(g0, g1, sizeof g0);
-            if (nsave && (k + 1) % save_every == 0) {
-                const long s = (k + 1) / save_every;
-                memcpy(traj_q + (i * nsave + s) * SG_DIM, q, sizeof q);
-                memcpy(traj_p + (i * nsave + s) * SG_DIM, p, sizeof p);
-            }
-        }
-        if (st != SG_EVENT) tend = t0 + (double)k * dt;
-        memcpy(q_out + i * SG_DIM, q, sizeof q);
-        memcpy(p_out + i * SG_DIM, p, sizeof p);
-        n_grad[i] = c.grad; n_hess[i] = c.hess; n_newton[i] = c.newton;
-        n_steps[i] = k;
-        status[i] = st;
-        ev_stop[i] = kt;
-        t_end[i] = tend;
-    }
 }
 
 #endif

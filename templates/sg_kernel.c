@@ -8,13 +8,13 @@
 #include <omp.h>
 #endif
 #include "sg_variational.h"
-#include "sg_engine.h"
 #ifdef SG_NEVENTS
 #include "sg_trace.h"
 #ifdef SG_FAMILY_GAUSS
 #include "sg_packet.h"
 #endif
 #endif
+#include "sg_engine.h"
 
 /* cffi declarations: keep in sync with symgen/runtime/kernel.py CDEF */
 int sg_dim(void) { return SG_DIM; }

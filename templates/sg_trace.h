@@ -247,9 +247,9 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
             if (s == SG_OK && !sg_state_ok(q1, p1, par)) s = SG_NON_FINITE;
             if (s != SG_OK) { st = s; break; }
             sg_events(q1, p1, par, g1);
-            double qt[SG_DIM], pt[SG_DIM], sx;
+            double qt[SG_DIM], pt[SG_DIM], th;
             s = sg_step_events(&E, &R, side, q, p, mem, mem1, g0, g1, par, dt, (double)k * dt,
-                               &opts, &c, &ctx, qt, pt, &ev, &sx);
+                               &opts, &c, &ctx, qt, pt, &ev, &th);
             if (s == SG_EVENT) { memcpy(q, qt, sizeof q); memcpy(p, pt, sizeof p); st = s; k++; break; }
             if (s != SG_OK) { st = s; break; }
             memcpy(q, q1, sizeof q); memcpy(p, p1, sizeof p); memcpy(mem, mem1, sizeof mem);

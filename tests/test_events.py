@@ -197,3 +197,144 @@ def test_bad_events_are_refused(get_kernel):
         k.integrate(np.ones((2, 1)), np.zeros((2, 1)), 0.1, 10, params={"omega": [1.0, 2.0, 3.0]}, events=[Event(q0)])
     with pytest.raises(InputError, match="empty"):
         k.integrate([1.0], [0.0], 0.1, 10, events=[])
+
+
+# --- events in the engine: packets, t0, t_eval, backward --------------------------------
+
+
+def _records_equal(a, b):
+    """The event records and outcomes of two runs: identical counts, the same
+    crossings to round-off."""
+    for f in ("count", "index", "direction"):
+        np.testing.assert_array_equal(getattr(a.events, f), getattr(b.events, f))
+    for f in ("t", "q", "p"):
+        np.testing.assert_allclose(getattr(a.events, f), getattr(b.events, f), rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(a.status, b.status)
+    np.testing.assert_array_equal(a.event, b.event)
+    np.testing.assert_allclose(a.t_end, b.t_end, rtol=1e-15, atol=0)
+    for f in ("gradient_evaluations", "newton_iterations", "steps"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    np.testing.assert_allclose(a.q, b.q, rtol=1e-14, atol=1e-15)
+    if a.t is not None:
+        np.testing.assert_allclose(a.q_traj, b.q_traj, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(a.p_traj, b.p_traj, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("scheme,solver", [("gl8", "fixed_point"), ("kl6", "newton"), ("rk4", "newton")])
+def test_events_in_packets_equal_one_trajectory_at_a_time(get_kernel, scheme, solver):
+    """13 Henon-Heiles orbits (a partial last packet, lane refill), a transparent
+    section and a terminal event that ends some orbits and not others, with t0
+    and output times: each lane locates its own crossings, and the record, the
+    outputs and the counts are those of one trajectory at a time."""
+    k = get_kernel("henon_heiles", scheme)
+    x, y = k.hamiltonian.q
+    n = 13
+    yy = np.linspace(-0.25, 0.4, n)
+    px = np.sqrt(2 * (1 / 8 - (yy**2 / 2 - yy**3 / 3)))
+    q0, p0 = np.stack([np.zeros(n), yy], 1), np.stack([px, np.zeros(n)], 1)
+    ev = [Event(x, direction=1, name="section"), Event(y - 0.45, direction=1, terminal=True, name="high")]
+    kw = dict(solver=solver, threads=1, events=ev, t0=2.0, t_eval=np.linspace(2.0, 152.0, 41), max_events=100)
+    a = k.integrate(q0, p0, 0.05, 3000, packets=True, **kw)
+    b = k.integrate(q0, p0, 0.05, 3000, packets=False, **kw)
+    assert a.info["packets"] and not b.info["packets"]
+    _records_equal(a, b)
+    stopped = a.status == "event"
+    assert 0 < stopped.sum() < n and np.all(a.event[stopped] == 1) and np.all(a.event[~stopped] == -1)
+    assert np.all(a.events.count[~stopped] > 10)
+    np.testing.assert_allclose(a.t_end[~stopped], 152.0, rtol=0, atol=1e-12)
+    # an orbit ended by the terminal event: its last record is the stop, on y = 0.45
+    i = int(np.argmax(stopped))
+    last = a.events.count[i] - 1
+    assert a.events.index[i, last] == 1 and a.events.t[i, last] == a.t_end[i]
+    assert abs(a.q[i, 1] - 0.45) < 1e-13
+    # outputs after the stop are not written, those before are
+    after = a.t > a.t_end[i]
+    assert np.all(np.isnan(a.q_traj[i, after])) and np.all(np.isfinite(a.q_traj[i, ~after]))
+
+
+def test_events_with_t0_and_t_eval_in_one_run(get_kernel):
+    """q = cos(t - t0): the crossings at t0 + pi/2 + k pi and the states at the
+    requested times, both from one run, against the exact solution."""
+    k = osc(get_kernel, "gl8")
+    t0 = 3.0
+    te = np.linspace(t0, t0 + 100.0, 57)
+    res = k.integrate(
+        [1.0], [0.0], 0.1, 1000, solver="fixed_point", t0=t0, t_eval=te, events=[Event(k.hamiltonian.q[0])]
+    )
+    n = res.events.count
+    assert n == 32
+    np.testing.assert_allclose(res.events.t[:n], t0 + np.pi / 2 + np.pi * np.arange(n), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(res.t, te)
+    np.testing.assert_allclose(res.q_traj[:, 0], np.cos(te - t0), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.p_traj[:, 0], -np.sin(te - t0), rtol=0, atol=1e-12)
+    # the outputs are those of the same run without events
+    plain = k.integrate([1.0], [0.0], 0.1, 1000, solver="fixed_point", t0=t0, t_eval=te)
+    np.testing.assert_allclose(res.q_traj, plain.q_traj, rtol=0, atol=1e-15)
+
+
+def test_terminal_event_inside_a_step_with_output_times(get_kernel):
+    """A terminal crossing between two output times of the same step: the
+    earlier output is written, the later one is not."""
+    k = osc(get_kernel, "gl8")
+    dt = 0.1
+    k0 = int(np.pi / 2 / dt)  # the step that holds pi/2
+    te = np.array([0.0, (k0 + 0.05) * dt, (k0 + 0.95) * dt, 2.0])
+    assert te[1] < np.pi / 2 < te[2]
+    res = k.integrate(
+        [1.0],
+        [0.0],
+        dt,
+        100,
+        solver="fixed_point",
+        t_eval=te,
+        events=[Event(k.hamiltonian.q[0], direction=-1, terminal=True)],
+    )
+    assert res.status == "event" and abs(res.t_end - np.pi / 2) < 1e-13
+    assert np.all(np.isfinite(res.q_traj[:2])) and np.all(np.isnan(res.q_traj[2:]))
+    assert abs(res.q_traj[1, 0] - np.cos(te[1])) < 1e-13
+
+
+@pytest.mark.parametrize("packets", [False, True])
+def test_backward_events_from_t0(get_kernel, packets):
+    """Backward from t0 = 5 with omega per trajectory: q = cos(w (t - 5)) vanishes
+    at t = 5 - (pi/2 + k pi) / w; a falling crossing backward in time is where
+    q rises forward (and the other way round)."""
+    k = osc(get_kernel, "gl8")
+    w = np.array([0.5, 1.0, 1.5, 2.0, 3.0])
+    res = k.integrate(
+        np.ones((5, 1)),
+        np.zeros((5, 1)),
+        -0.05,
+        400,
+        solver="fixed_point",
+        t0=5.0,
+        params={"omega": w},
+        packets=packets,
+        events=[Event(k.hamiltonian.q[0])],
+    )
+    assert res.info["packets"] == packets
+    for i, wi in enumerate(w):
+        n = res.events.count[i]
+        assert n == int((20 * wi - np.pi / 2) // np.pi) + 1
+        exact = 5.0 - (np.pi / 2 + np.pi * np.arange(n)) / wi
+        np.testing.assert_allclose(res.events.t[i, :n], exact, rtol=0, atol=1e-11)
+        # backward, q = cos(w (t - 5)) first falls through 0 (as t decreases)
+        assert np.all(res.events.direction[i, :n] == np.where(np.arange(n) % 2 == 0, -1, 1))
+
+
+def test_kepler_pericentres_of_an_ensemble_in_packets(get_kernel):
+    """Eccentricities 0.1 ... 0.7 in one call (packets): every orbit has period
+    2 pi; its pericentre passages are at 2 pi k, where r = 1 - e."""
+    k = get_kernel("kepler", "gl8")
+    x, y = k.hamiltonian.q
+    px, py = k.hamiltonian.p
+    e = np.array([0.1, 0.3, 0.5, 0.6, 0.7])
+    q0 = np.stack([1 - e, np.zeros(5)], 1)
+    p0 = np.stack([np.zeros(5), np.sqrt((1 + e) / (1 - e))], 1)
+    kw = dict(solver="fixed_point", events=[Event(x * px + y * py, direction=1)], threads=1)
+    res = k.integrate(q0, p0, 2 * np.pi / 1000, 5500, packets=True, **kw)
+    assert res.info["packets"] and np.all(res.events.count == 5)
+    for i in range(5):
+        np.testing.assert_allclose(res.events.t[i, :5], 2 * np.pi * np.arange(1, 6), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(np.hypot(*res.events.q[i, :5].T), 1 - e[i], rtol=0, atol=1e-10)
+    _records_equal(res, k.integrate(q0, p0, 2 * np.pi / 1000, 5500, packets=False, **kw))

@@ -64,6 +64,33 @@ def test_section_in_one_call_matches_the_restart_loop(get_kernel):
     np.testing.assert_allclose(ev.p[:n, 1], ref[:, 2], rtol=0, atol=1e-12)
 
 
+def test_section_of_an_ensemble_in_packets(get_kernel):
+    """Nine orbits in one call on SIMD packets: each orbit's section is the
+    one it has alone (same count, times and points to round-off), on the
+    section and on the energy surface."""
+    k = get_kernel("henon_heiles", "gl8")
+    ys = np.linspace(-0.25, 0.4, 9)
+    q0, p0 = map(np.array, zip(*(start(y) for y in ys)))
+    ev = [Event(k.hamiltonian.q[0], direction=1)]
+    kw = dict(solver="fixed_point", events=ev, max_events=200, threads=1)
+    res = k.integrate(q0, p0, 0.1, 4000, packets=True, **kw)
+    assert res.info["packets"]
+    for i in (0, 4, 8):
+        one = k.integrate(q0[i], p0[i], 0.1, 4000, packets=False, **kw)
+        n = one.events.count
+        assert res.events.count[i] == n and n > 30
+        np.testing.assert_allclose(res.events.t[i, :n], one.events.t[:n], rtol=1e-15, atol=0)
+        np.testing.assert_allclose(res.events.q[i, :n], one.events.q[:n], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(res.events.p[i, :n], one.events.p[:n], rtol=0, atol=1e-15)
+    m = res.events.count
+    assert np.all(m > 30)
+    on = np.concatenate([res.events.q[i, : m[i], 0] for i in range(9)])
+    assert np.max(np.abs(on)) < 1e-12
+    qs = np.concatenate([res.events.q[i, : m[i]] for i in range(9)])
+    ps = np.concatenate([res.events.p[i, : m[i]] for i in range(9)])
+    assert np.max(np.abs(k.energy(qs, ps) - E)) < 1e-12
+
+
 def test_poincare_example_runs(tmp_path):
     out = tmp_path / "section.png"
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))

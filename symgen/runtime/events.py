@@ -13,18 +13,7 @@ import sympy as sp
 from symgen.errors import InputError
 from symgen.model.events import Event, as_event
 from symgen.model.events import names as event_names
-from symgen.runtime.checks import _as_int, _newton_options, _state_pair
-
-C_EVENTS = """
-void sg_integrate_events(long n, const double *q0, const double *p0, const double *par, long par_stride,
-                         double t0, double dt, long steps, long save_every,
-                         double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
-                         const int *ev_dir, const int *ev_term, long cap,
-                         double *q_out, double *p_out, double *traj_q, double *traj_p,
-                         long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status,
-                         int *ev_stop, double *t_end, long *x_count, int *x_index, int *x_dir,
-                         double *x_t, double *x_q, double *x_p);
-"""
+from symgen.runtime.checks import _as_int
 
 
 @dataclass
@@ -155,158 +144,58 @@ def event_kernel(kernel, events):
     cache = kernel.__dict__.setdefault("_event_kernels", {})
     if key not in cache:
         cache[key] = type(kernel)(
-            kernel.hamiltonian, scheme=kernel.scheme.name, mode=kernel.mode, events=list(events), hessian=kernel.hessian
+            kernel.hamiltonian,
+            scheme=kernel.scheme.name,
+            mode=kernel.mode,
+            events=list(events),
+            hessian=kernel.hessian,
+            solver=kernel.solver,
         )
     return cache[key]
 
 
-def as_step(dt):
-    """dt: a finite nonzero number (negative: backward in time)."""
-    try:
-        v = float(dt)
-    except (TypeError, ValueError):
-        raise InputError(f"dt must be a number, got {dt!r}") from None
-    if isinstance(dt, (bool, str)) or not np.isfinite(v) or v == 0.0:
-        raise InputError(f"dt must be finite and nonzero, got {dt!r}")
-    return v
+class EventRun:
+    """The events of one Kernel.integrate call: the kernel whose compiled event
+    code is theirs, their run-time settings and the record arrays the engine
+    fills (templates/sg_engine.h), and what they add to the Result."""
 
-
-def param_rows(ham, params, n):
-    """(parameters, stride): one shared vector (stride 0), or one row per
-    trajectory when a value is an array of shape (n,)."""
-    params = params or {}
-    if not isinstance(params, dict):
-        raise InputError(f"params must be a dict {{name or Symbol: value}}, got {type(params).__name__}")
-    scalars, arrays = {}, {}
-    for k, v in params.items():
-        if isinstance(v, (list, tuple, np.ndarray)) and np.ndim(v) > 0:
-            arrays[k] = v
-        else:
-            scalars[k] = v
-    base = ham.param_vector(scalars)
-    if not arrays:
-        return np.array(base or [0.0], dtype=np.float64), 0
-    order = {str(s): i for i, s in enumerate(ham.params)}
-    table = np.tile(np.array(base, dtype=np.float64), (n, 1))
-    for k, v in arrays.items():
-        name = str(k)
-        if name not in order:
-            raise InputError(f"unknown parameter {k!r}; this Hamiltonian has: {', '.join(order) or 'none'}")
+    def __init__(self, kernel, events, max_events: int, n: int):
+        if isinstance(events, (Event, str, sp.Basic)):
+            events = [events]
         try:
-            a = np.asarray(v, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError(f"parameter {name} must be a number or an array of numbers, got {v!r}") from None
-        if a.shape != (n,):
-            raise InputError(
-                f"parameter {name} has shape {a.shape}; an array of values must have shape "
-                f"({n},): one value per trajectory"
-            )
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"parameter {name} contains NaN or inf")
-        table[:, order[name]] = a
-    return np.ascontiguousarray(table), table.shape[1]
+            self.specs = [as_event(e) for e in events]
+        except TypeError:
+            raise InputError(f"events must be a list of symgen.Event (or expressions), got {events!r}") from None
+        if not self.specs:
+            raise InputError("events is empty: give at least one Event, or events=None")
+        cap = _as_int(max_events, "max_events", 0, 2**31 - 1)
+        self.kernel = event_kernel(kernel, self.specs)
+        self.dirs, self.terms = settings(self.specs)
+        self.rec = Record(n, cap, kernel.dim)
+        self.stop = np.full(n, -1, dtype=np.int32)
+        self.t_end = np.zeros(n)
 
+    def c_fields(self, ffi) -> dict:
+        """The event fields of the engine's sg_run struct."""
+        cap, count, index, direction, t, q, p = self.rec.c_args(ffi)
+        return dict(
+            events=1,
+            ev_dir=ffi.from_buffer("int[]", self.dirs),
+            ev_term=ffi.from_buffer("int[]", self.terms),
+            cap=cap,
+            x_count=count,
+            x_index=index,
+            x_dir=direction,
+            x_t=t,
+            x_q=q,
+            x_p=p,
+            ev_stop=ffi.from_buffer("int[]", self.stop),
+            t_end=ffi.from_buffer("double[]", self.t_end),
+        )
 
-def integrate(
-    kernel,
-    q0,
-    p0,
-    dt,
-    steps,
-    events,
-    max_events=1000,
-    params=None,
-    save_every=None,
-    newton_tol=1e-14,
-    newton_maxiter=50,
-    newton_fixed=None,
-    threads=None,
-    solver="newton",
-    guess=True,
-    t0=0.0,
-):
-    """Kernel.integrate with events (see there and docs/guide/events.md)."""
-    from symgen.runtime.result import Result, counted
-
-    if isinstance(events, (Event, str, sp.Basic)):
-        events = [events]
-    try:
-        specs = [as_event(e) for e in events]
-    except TypeError:
-        raise InputError(f"events must be a list of symgen.Event (or expressions), got {events!r}") from None
-    if not specs:
-        raise InputError("events is empty: give at least one Event, or events=None")
-    k = event_kernel(kernel, specs)
-    q, p, single = _state_pair(q0, p0, kernel.dim)
-    dt = as_step(dt)
-    steps = _as_int(steps, "steps", 0)
-    cap = _as_int(max_events, "max_events", 0, 2**31 - 1)
-    every = 0 if save_every is None else _as_int(save_every, "save_every", 1)
-    try:
-        t0 = float(t0)
-    except (TypeError, ValueError):
-        raise InputError(f"t0 must be a number, got {t0!r}") from None
-    if not np.isfinite(t0):
-        raise InputError(f"t0 must be finite, got {t0!r}")
-    tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
-    n, d = q.shape
-    par, stride = param_rows(kernel.hamiltonian, params, n)
-    dirs, terms = settings(specs)
-    ffi = k._ffi
-    buf = lambda a: ffi.from_buffer("double[]", a) if a is not None else ffi.NULL
-    qo, po = np.empty_like(q), np.empty_like(p)
-    nsave = steps // every + 1 if every else 0
-    tq = np.full((n, nsave, d), np.nan) if every else None
-    tp = np.full((n, nsave, d), np.nan) if every else None
-    cnt = {c: np.zeros(n, dtype=np.int64) for c in ("grad", "hess", "newton", "steps")}
-    status = np.zeros(n, dtype=np.int32)
-    stop = np.full(n, -1, dtype=np.int32)
-    t_end = np.zeros(n)
-    rec = Record(n, cap, d)
-    lng = lambda a: ffi.from_buffer("long[]", a)
-    k._lib.sg_integrate_events(
-        n,
-        buf(q),
-        buf(p),
-        buf(par),
-        stride,
-        t0,
-        dt,
-        steps,
-        every,
-        tol,
-        maxiter,
-        fixed,
-        k._solver(solver),
-        int(bool(guess)),
-        k._threads(threads),
-        ffi.from_buffer("int[]", dirs),
-        ffi.from_buffer("int[]", terms),
-        cap,
-        buf(qo),
-        buf(po),
-        buf(tq),
-        buf(tp),
-        lng(cnt["grad"]),
-        lng(cnt["hess"]),
-        lng(cnt["newton"]),
-        lng(cnt["steps"]),
-        ffi.from_buffer("int[]", status),
-        ffi.from_buffer("int[]", stop),
-        buf(t_end),
-        *rec.c_args(ffi)[1:],
-    )
-    one = (lambda a: a[0]) if single else (lambda a: a)
-    res = Result(
-        q=one(qo),
-        p=one(po),
-        **counted(cnt, status, single),
-        info={"scheme": kernel.scheme.name, "mode": kernel.mode, "dt": dt},
-    )
-    if every:
-        res.t = t0 + dt * every * np.arange(nsave)
-        res.q_traj, res.p_traj = one(tq), one(tp)
-    res.events = rec.result(event_names(specs), single)
-    res.event = one(stop)
-    res.t_end = one(t_end)
-    return res
+    def attach(self, res, single: bool) -> None:
+        """Result.events (an EventRecord), .event and .t_end."""
+        one = (lambda a: a[0]) if single else (lambda a: a)
+        res.events = self.rec.result(event_names(self.specs), single)
+        res.event = one(self.stop)
+        res.t_end = one(self.t_end)

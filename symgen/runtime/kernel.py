@@ -46,7 +46,7 @@ typedef struct {
     long n;
     const double *q0, *p0, *par;
     long par_stride;
-    double dt;
+    double t0, dt;
     long steps;
     long n_out;
     const long *out_k;
@@ -56,6 +56,14 @@ typedef struct {
     double *q_out, *p_out, *traj_q, *traj_p;
     long *n_grad, *n_hess, *n_newton, *n_steps;
     int *status;
+    int events;
+    const int *ev_dir, *ev_term;
+    long cap;
+    long *x_count;
+    int *x_index, *x_dir;
+    double *x_t, *x_q, *x_p;
+    int *ev_stop;
+    double *t_end;
 } sg_run;
 void sg_integrate(const sg_run *r);
 int sg_has_packets(int solver);
@@ -75,7 +83,7 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
               double *x_s, double *x_q, double *x_p);
 """
 _ffi = cffi.FFI()
-_ffi.cdef(CDEF + CDEF_TRACE + events_mod.C_EVENTS + variational_mod.C_VARIATIONAL)
+_ffi.cdef(CDEF + CDEF_TRACE + variational_mod.C_VARIATIONAL)
 MODES = ("symbolic", "autodiff")
 
 
@@ -212,9 +220,10 @@ class Kernel:
         ``result.events`` (an EventRecord: count, index, direction, t, q, p per
         trajectory, room for max_events each); a terminal event ends its
         trajectory on the surface (status "event", ``result.event`` its index,
-        ``result.t_end`` the time). With events, dt may be negative and a
-        parameter may be an array of shape (N,); t0, t_eval and packets are not
-        combined with events yet.
+        ``result.t_end`` the time). Events combine with everything else: t0,
+        t_eval (the states at those times and the events, in one run), dt < 0,
+        per-trajectory parameters and packets (each lane locates its own
+        crossings: the same record as one trajectory at a time).
 
         Example:
             >>> k = symgen.compile(symgen.models.harmonic(), "gl8", hessian=False)
@@ -223,29 +232,6 @@ class Kernel:
             ...                 events=[symgen.Event(q, direction=-1)])
             >>> r.events.t[:2]          # pi/2 and 5 pi/2: q = cos t falls through 0
         """
-        if events is not None:
-            if t_eval is not None or t0 != 0.0 or packets:
-                raise InputError(
-                    "t0, t_eval and packets are not combined with events yet: "
-                    "integrate with events from t0 = 0 and save_every"
-                )
-            return events_mod.integrate(
-                self,
-                q0,
-                p0,
-                dt,
-                steps,
-                events,
-                max_events=max_events,
-                params=params,
-                save_every=save_every,
-                newton_tol=newton_tol,
-                newton_maxiter=newton_maxiter,
-                newton_fixed=newton_fixed,
-                threads=threads,
-                solver=solver,
-                guess=guess,
-            )
         a = integrate_arguments(
             self,
             q0,
@@ -264,6 +250,9 @@ class Kernel:
             packets=packets,
         )
         n, d = a.q.shape
+        # with events: the kernel with their compiled code (this one if it has it)
+        ev = events_mod.EventRun(self, events, max_events, n) if events is not None else None
+        kern = ev.kernel if ev else self
         n_out = len(a.out_k)
         qo, po = np.empty_like(a.q), np.empty_like(a.p)
         tq = np.full((n, n_out, d), np.nan) if a.t_out is not None else None
@@ -279,6 +268,7 @@ class Kernel:
                 p0=_buf(a.p),
                 par=_buf(a.par),
                 par_stride=a.par_stride,
+                t0=a.t0,
                 dt=a.dt,
                 steps=a.steps,
                 n_out=n_out,
@@ -300,9 +290,10 @@ class Kernel:
                 n_newton=c_long(cnt["newton"]),
                 n_steps=c_long(cnt["steps"]),
                 status=_ffi.from_buffer("int[]", status),
+                **(ev.c_fields(_ffi) if ev else {"events": 0}),
             ),
         )
-        self._lib.sg_integrate(run)
+        kern._lib.sg_integrate(run)
         one = (lambda x: x[0]) if a.single else (lambda x: x)
         res = Result(
             q=one(qo),
@@ -313,6 +304,8 @@ class Kernel:
         if a.t_out is not None:
             res.t = a.t_out
             res.q_traj, res.p_traj = one(tq), one(tp)
+        if ev:
+            ev.attach(res, a.single)
         return res
 
     def energy(self, q: ArrayLike, p: ArrayLike, params: Params | None = None) -> np.ndarray | float:

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from symgen.errors import InputError
-from symgen.runtime.checks import _as_int, _newton_options, _state_pair
-from symgen.runtime.events import as_step, param_rows
+from symgen.runtime.arguments import parameters
+from symgen.runtime.checks import _as_int, _as_nonzero_float, _newton_options, _state_pair
 
 C_VARIATIONAL = """
 int sg_has_tangent(void);
@@ -101,11 +101,11 @@ def variational(
         )
     q, p, single = _state_pair(q0, p0, kernel.dim)
     n, d = q.shape
-    dt = as_step(dt)
+    dt = _as_nonzero_float(dt, "dt")
     steps = _as_int(steps, "steps", 0)
     every = 0 if save_every is None else _as_int(save_every, "save_every", 1)
     tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
-    par, stride = param_rows(kernel.hamiltonian, params, n)
+    par, stride = parameters(kernel.hamiltonian, params, n)
     w0 = _tangents(tangent, n, d)
     ffi = kernel._ffi
     buf = lambda a: ffi.from_buffer("double[]", a) if a is not None else ffi.NULL
