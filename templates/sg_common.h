@@ -65,9 +65,9 @@ static inline int sg_state_ok(const double *q, const double *p, const double *pa
     return sg_all_finite(q, SG_DIM) && sg_all_finite(p, SG_DIM) && sg_in_domain(q, p, par);
 }
 
-/* Solve A x = b in place (b becomes x) by LU with partial pivoting; A (n x n,
- * row-major) is overwritten. Returns 0 when A is singular. */
-static inline int sg_lu_solve(int n, double *a, double *b)
+/* Solve A X = B in place (B, n x r row-major, becomes X) by LU with partial
+ * pivoting; A (n x n, row-major) is overwritten. Returns 0 when A is singular. */
+static inline int sg_lu_solve_many(int n, int r, double *a, double *b)
 {
     for (int k = 0; k < n; k++) {
         int piv = k;
@@ -76,25 +76,27 @@ static inline int sg_lu_solve(int n, double *a, double *b)
             if (fabs(a[i * n + k]) > best) { best = fabs(a[i * n + k]); piv = i; }
         if (!(best > 0.0)) return 0;
         if (piv != k) {
-            for (int j = 0; j < n; j++) {
-                double t = a[k * n + j]; a[k * n + j] = a[piv * n + j]; a[piv * n + j] = t;
-            }
-            double t = b[k]; b[k] = b[piv]; b[piv] = t;
+            for (int j = 0; j < n; j++) { double t = a[k * n + j]; a[k * n + j] = a[piv * n + j]; a[piv * n + j] = t; }
+            for (int j = 0; j < r; j++) { double t = b[k * r + j]; b[k * r + j] = b[piv * r + j]; b[piv * r + j] = t; }
         }
         for (int i = k + 1; i < n; i++) {
-            double f = a[i * n + k] / a[k * n + k];
+            const double f = a[i * n + k] / a[k * n + k];
             if (f == 0.0) continue;
             for (int j = k + 1; j < n; j++) a[i * n + j] -= f * a[k * n + j];
-            b[i] -= f * b[k];
+            for (int j = 0; j < r; j++) b[i * r + j] -= f * b[k * r + j];
         }
     }
-    for (int i = n - 1; i >= 0; i--) {
-        double s = b[i];
-        for (int j = i + 1; j < n; j++) s -= a[i * n + j] * b[j];
-        b[i] = s / a[i * n + i];
-    }
+    for (int i = n - 1; i >= 0; i--)
+        for (int j = 0; j < r; j++) {
+            double s = b[i * r + j];
+            for (int k = i + 1; k < n; k++) s -= a[i * n + k] * b[k * r + j];
+            b[i * r + j] = s / a[i * n + i];
+        }
     return 1;
 }
+
+/* A x = b: one right-hand side */
+static inline int sg_lu_solve(int n, double *a, double *b) { return sg_lu_solve_many(n, 1, a, b); }
 
 /* Stopping rule of the implicit solves (Newton and fixed point). nrm: the
  * update's max-norm scaled by max(1, |x|). Returns 1 converged, 0 go on, -1

@@ -12,7 +12,9 @@
  * convergence.
  * Explicit splittings: the product of the stages' shears (a drift
  * q += a h dT/dp(p) has the tangent dq += a h T_pp dp, a kick dp -= b h V_qq dq),
- * exactly symplectic as well. rk4: the tangent of each stage (not symplectic). */
+ * exactly symplectic as well. Compositions of semi-implicit Euler substeps:
+ * the product of the substeps' tangents (implicit, one D x D LU each),
+ * symplectic too. rk4: the tangent of each stage (not symplectic). */
 #ifndef SG_VARIATIONAL_H
 #define SG_VARIATIONAL_H
 
@@ -46,36 +48,6 @@ static void sg_matmul(int n, const double *A, const double *B, double *C)
 }
 
 #ifdef SG_GAUSS_S
-/* Solve A X = B (A: m x m, B: m x r, both row-major, overwritten; X in B) by
- * LU with partial pivoting. Returns 0 when A is singular. */
-static int sg_lu_solve_many(int m, int r, double *A, double *B)
-{
-    for (int k = 0; k < m; k++) {
-        int piv = k;
-        double best = fabs(A[k * m + k]);
-        for (int i = k + 1; i < m; i++)
-            if (fabs(A[i * m + k]) > best) { best = fabs(A[i * m + k]); piv = i; }
-        if (!(best > 0.0)) return 0;
-        if (piv != k) {
-            for (int j = 0; j < m; j++) { double t = A[k * m + j]; A[k * m + j] = A[piv * m + j]; A[piv * m + j] = t; }
-            for (int j = 0; j < r; j++) { double t = B[k * r + j]; B[k * r + j] = B[piv * r + j]; B[piv * r + j] = t; }
-        }
-        for (int i = k + 1; i < m; i++) {
-            const double f = A[i * m + k] / A[k * m + k];
-            if (f == 0.0) continue;
-            for (int j = k + 1; j < m; j++) A[i * m + j] -= f * A[k * m + j];
-            for (int j = 0; j < r; j++) B[i * r + j] -= f * B[k * r + j];
-        }
-    }
-    for (int i = m - 1; i >= 0; i--)
-        for (int j = 0; j < r; j++) {
-            double s = B[i * r + j];
-            for (int k = i + 1; k < m; k++) s -= A[i * m + k] * B[k * r + j];
-            B[i * r + j] = s / A[i * m + i];
-        }
-    return 1;
-}
-
 /* The Jacobian of the Gauss-Legendre step from (q0, p0) whose stage
  * increments are Z (sg_gauss_step's, kept in its memory at SG_MEM_Z). */
 static int sg_gauss_tangent(const double *q0, const double *p0, const double *Z, const double *par, double h,
@@ -114,36 +86,18 @@ static int sg_gauss_tangent(const double *q0, const double *p0, const double *Z,
 }
 #endif
 
-/* The scheme families (either the generated tables' SG_FAMILY_* or the
- * SG_SCHEME_* names) */
-#if defined(SG_FAMILY_SPLIT) || defined(SG_SCHEME_SV) || defined(SG_SCHEME_YOSHIDA4) || \
-    defined(SG_SCHEME_BM4) || defined(SG_SCHEME_YOSHIDA6) || defined(SG_SCHEME_KL6)
-#  define SG_TANGENT_SPLIT 1
-#  ifdef SG_NFLOWS
-#    define SG_TFLOWS SG_NFLOWS
-#    define SG_TPART(s) sg_flow_part[s]
-#    define SG_TCOEF(s) sg_flow_coef[s]
-#  else
-#    define SG_TFLOWS ((int)(sizeof sg_flows / sizeof sg_flows[0]))
-#    define SG_TPART(s) sg_flows[s].part
-#    define SG_TCOEF(s) sg_flows[s].coef
-#  endif
-#elif defined(SG_FAMILY_ERK) || defined(SG_SCHEME_RK4)
-#  define SG_TANGENT_ERK 1
-#endif
-
-#ifdef SG_TANGENT_SPLIT
+#ifdef SG_FAMILY_SPLIT
 /* The splitting step with the tangent of each drift and kick applied to M */
 static int sg_split_tangent_step(double *q, double *p, const double *par, double h, sg_counters *c, double *M)
 {
     enum { D = SG_DIM, N = SG_VN };
     double dq[D], dp[D], hqq[D * D], hqp[D * D], hpp[D * D];
     for (int i = 0; i < N * N; i++) M[i] = (i / N) == (i % N);
-    for (int s = 0; s < SG_TFLOWS; s++) {
-        const double a = SG_TCOEF(s);
+    for (int s = 0; s < SG_NFLOWS; s++) {
+        const double a = sg_flow_coef[s];
         if (a == 0.0) continue;
         const double ah = a * h;
-        const int part = SG_TPART(s);
+        const int part = sg_flow_part[s];
         sg_eval_grad(c, part, q, p, par, dq, dp);
         sg_eval_hess(c, part, q, p, par, hqq, hqp, hpp);
         if (part == SG_DRIFT) {   /* rows q of M += ah T_pp (rows p of M) */
@@ -168,28 +122,17 @@ static int sg_split_tangent_step(double *q, double *p, const double *par, double
 }
 #endif
 
-#ifdef SG_TANGENT_ERK
-#  ifdef SG_ERK_S
-#    define SG_TS SG_ERK_S
-#    define SG_TA(s, j) sg_erk_a[s][j]
-#    define SG_TB(s) sg_erk_b[s]
-#  else   /* the classical rk4 */
-static const double sg_t_rk4_a[4][4] = {{0, 0, 0, 0}, {0.5, 0, 0, 0}, {0, 0.5, 0, 0}, {0, 0, 1.0, 0}};
-static const double sg_t_rk4_b[4] = {1.0 / 6, 1.0 / 3, 1.0 / 3, 1.0 / 6};
-#    define SG_TS 4
-#    define SG_TA(s, j) sg_t_rk4_a[s][j]
-#    define SG_TB(s) sg_t_rk4_b[s]
-#  endif
+#ifdef SG_FAMILY_ERK
 /* Explicit Runge-Kutta with the tangent of each stage:
  * dk_s = F(Y_s) (I + h sum_j a_sj dk_j), M = I + h sum_s b_s dk_s */
 static int sg_erk_tangent_step(double *q, double *p, const double *par, double h, sg_counters *c, double *M)
 {
-    enum { D = SG_DIM, N = SG_VN, S = SG_TS };
+    enum { D = SG_DIM, N = SG_VN, S = SG_ERK_S };
     double kq[S][D], kp[S][D], qs[D], ps[D], F[N * N], dk[S][N * N], Y[N * N], dq[D], dp[D];
     for (int s = 0; s < S; s++) {
         for (int i = 0; i < D; i++) {
             double aq = 0.0, ap = 0.0;
-            for (int j = 0; j < s; j++) { aq += SG_TA(s, j) * kq[j][i]; ap += SG_TA(s, j) * kp[j][i]; }
+            for (int j = 0; j < s; j++) { aq += sg_erk_a[s][j] * kq[j][i]; ap += sg_erk_a[s][j] * kp[j][i]; }
             qs[i] = q[i] + h * aq; ps[i] = p[i] + h * ap;
         }
         sg_eval_grad(c, 0, qs, ps, par, dq, dp);
@@ -197,21 +140,87 @@ static int sg_erk_tangent_step(double *q, double *p, const double *par, double h
         sg_flow_jacobian(c, 0, qs, ps, par, F);
         for (int i = 0; i < N * N; i++) {
             double a = 0.0;
-            for (int j = 0; j < s; j++) a += SG_TA(s, j) * dk[j][i];
+            for (int j = 0; j < s; j++) a += sg_erk_a[s][j] * dk[j][i];
             Y[i] = ((i / N) == (i % N)) + h * a;
         }
         sg_matmul(N, F, Y, dk[s]);
     }
     for (int i = 0; i < D; i++) {
         double bq = 0.0, bp = 0.0;
-        for (int s = 0; s < S; s++) { bq += SG_TB(s) * kq[s][i]; bp += SG_TB(s) * kp[s][i]; }
+        for (int s = 0; s < S; s++) { bq += sg_erk_b[s] * kq[s][i]; bp += sg_erk_b[s] * kp[s][i]; }
         q[i] += h * bq; p[i] += h * bp;
     }
     for (int i = 0; i < N * N; i++) {
         double b = 0.0;
-        for (int s = 0; s < S; s++) b += SG_TB(s) * dk[s][i];
+        for (int s = 0; s < S; s++) b += sg_erk_b[s] * dk[s][i];
         M[i] = ((i / N) == (i % N)) + h * b;
     }
+    return SG_OK;
+}
+#endif
+
+#ifdef SG_FAMILY_COMPOSE
+/* The tangent of a semi-implicit Euler substep of part `part` applied to M
+ * (M <- T M), with the part's Hessian at the substep's implicit point: for
+ * sg_euler_p, p' = p - h H_q(q, p'), q' = q + h H_p(q, p') at (q, p'):
+ *     (I + h H_qp) dp' = dp - h H_qq dq,   dq' = dq + h (H_pq dq + H_pp dp');
+ * for the adjoint sg_euler_q at (q', p):
+ *     (I - h H_pq) dq' = dq + h H_pp dp,   dp' = dp - h (H_qq dq' + H_qp dp).
+ * Both are the substep applied to the quadratic Hamiltonian of the Hessian,
+ * a symplectic map, so T is symplectic for any symmetric Hessian. */
+static int sg_euler_tangent(int adjoint, int part, const double *q, const double *p, const double *par,
+                            double h, sg_counters *c, double *M)
+{
+    enum { D = SG_DIM, N = SG_VN };
+    double hqq[D * D], hqp[D * D], hpp[D * D], A[D * D], X[D * N], Y[D * N];
+    sg_eval_hess(c, part, q, p, par, hqq, hqp, hpp);
+    const double *Mq = M, *Mp = M + D * N;   /* rows q, rows p of M */
+    const double sg = adjoint ? -1.0 : 1.0;
+    for (int i = 0; i < D; i++)
+        for (int k = 0; k < D; k++)   /* euler_p: I + h H_qp; adjoint: I - h H_pq */
+            A[i * D + k] = (i == k) + sg * h * (adjoint ? hqp[k * D + i] : hqp[i * D + k]);
+    for (int i = 0; i < D; i++)
+        for (int j = 0; j < N; j++) {   /* the right-hand side */
+            double s = 0.0;
+            for (int k = 0; k < D; k++) s += (adjoint ? hpp[i * D + k] * Mp[k * N + j] : hqq[i * D + k] * Mq[k * N + j]);
+            X[i * N + j] = adjoint ? Mq[i * N + j] + h * s : Mp[i * N + j] - h * s;
+        }
+    if (!sg_lu_solve_many(D, N, A, X)) return SG_NEWTON_FAILED;
+    /* the explicit line: euler_p: dq' = dq + h (H_pq dq + H_pp dp'), X = dp';
+     * adjoint: dp' = dp - h (H_qq dq' + H_qp dp), X = dq' */
+    for (int i = 0; i < D; i++)
+        for (int j = 0; j < N; j++) {
+            double s = 0.0;
+            for (int k = 0; k < D; k++)
+                s += adjoint ? hqq[i * D + k] * X[k * N + j] + hqp[i * D + k] * Mp[k * N + j]
+                             : hqp[k * D + i] * Mq[k * N + j] + hpp[i * D + k] * X[k * N + j];
+            Y[i * N + j] = adjoint ? Mp[i * N + j] - h * s : Mq[i * N + j] + h * s;
+        }
+    /* adjoint: rows q <- X, rows p <- Y; else rows q <- Y, rows p <- X */
+    memcpy(M, adjoint ? X : Y, sizeof X);
+    memcpy(M + D * N, adjoint ? Y : X, sizeof X);
+    return SG_OK;
+}
+
+/* The composition's step (sg_compose_step's substeps, the same states) with
+ * each substep's tangent applied to M */
+static int sg_compose_tangent_step(double *q, double *p, const double *par, double h, const sg_options *o,
+                                   sg_counters *c, double *M)
+{
+    enum { D = SG_DIM, N = SG_VN };
+    for (int i = 0; i < N * N; i++) M[i] = (i / N) == (i % N);
+    for (int g = 0; g < SG_NGAMMA; g++)
+        for (int s = 0; s < SG_NBASE; s++) {
+            const double hs = h * sg_gamma[g] * sg_base_frac[s];
+            const int adj = sg_base_adjoint[s], part = sg_base_part[s];
+            double q0[D], p0[D];
+            memcpy(q0, q, sizeof q0); memcpy(p0, p, sizeof p0);
+            int st = adj ? sg_euler_q(part, q, p, par, hs, o, c) : sg_euler_p(part, q, p, par, hs, o, c);
+            if (st != SG_OK) return st;
+            /* the implicit point: (q, p') for euler_p, (q', p) for the adjoint */
+            st = sg_euler_tangent(adj, part, adj ? q : q0, adj ? p0 : p, par, hs, c, M);
+            if (st != SG_OK) return st;
+        }
     return SG_OK;
 }
 #endif
@@ -220,30 +229,21 @@ static int sg_erk_tangent_step(double *q, double *p, const double *par, double h
 static int sg_tangent_step(double *q, double *p, const double *par, double h, const sg_options *o,
                            sg_counters *c, const sg_scheme_ctx *ctx, double *mem, double *M)
 {
-#if defined(SG_GAUSS_S)
+#if defined(SG_FAMILY_GAUSS)
     double q0[SG_DIM], p0[SG_DIM];
     memcpy(q0, q, sizeof q0); memcpy(p0, p, sizeof p0);
     int st = sg_step(q, p, par, h, o, c, ctx, mem);
     if (st != SG_OK) return st;
     return sg_gauss_tangent(q0, p0, mem + SG_MEM_Z, par, h, ctx, c, M);
-#elif defined(SG_TANGENT_ERK)
+#elif defined(SG_FAMILY_ERK)
     (void)o; (void)ctx; (void)mem;
     return sg_erk_tangent_step(q, p, par, h, c, M);
-#elif defined(SG_TANGENT_SPLIT)
+#elif defined(SG_FAMILY_SPLIT)
     (void)o; (void)ctx; (void)mem;
     return sg_split_tangent_step(q, p, par, h, c, M);
 #else
-    (void)q; (void)p; (void)par; (void)h; (void)o; (void)c; (void)ctx; (void)mem; (void)M;
-    return -1;   /* not available for this scheme (symgen refuses before calling) */
-#endif
-}
-
-int sg_has_tangent(void)
-{
-#if defined(SG_GAUSS_S) || defined(SG_TANGENT_ERK) || defined(SG_TANGENT_SPLIT)
-    return 1;
-#else
-    return 0;
+    (void)ctx; (void)mem;
+    return sg_compose_tangent_step(q, p, par, h, o, c, M);
 #endif
 }
 

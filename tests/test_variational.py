@@ -24,7 +24,7 @@ def solver_of(scheme):
     return "fixed_point" if scheme.startswith("gl") else "newton"
 
 
-@pytest.mark.parametrize("scheme", ["gl8", "gl4", "kl6"])
+@pytest.mark.parametrize("scheme", ["gl8", "gl4", "kl6", "s4-sym", "euler"])
 def test_harmonic_stm_is_the_rotation(get_kernel, scheme):
     """q'' = -q: the exact STM over t is [[cos t, sin t], [-sin t, cos t]]; the
     discrete map is linear, so its STM is the map itself (to round-off) and
@@ -34,14 +34,14 @@ def test_harmonic_stm_is_the_rotation(get_kernel, scheme):
     v = k.variational([1.0], [0.0], T / n, n, solver=solver_of(scheme))
     R = np.array([[np.cos(T), np.sin(T)], [-np.sin(T), np.cos(T)]])
     assert v.status == "ok"
-    assert np.max(np.abs(v.stm - R)) < {"gl8": 1e-12, "gl4": 1e-9, "kl6": 1e-11}[scheme]
+    assert np.max(np.abs(v.stm - R)) < {"gl8": 1e-12, "gl4": 1e-9, "kl6": 1e-11, "s4-sym": 1e-7, "euler": 0.06}[scheme]
     # the map applied to the unit vectors
     cols = [k.integrate(e[:1], e[1:], T / n, n, solver=solver_of(scheme)) for e in np.eye(2)]
     Mmap = np.array([[c.q[0], c.p[0]] for c in cols]).T
     np.testing.assert_allclose(v.stm, Mmap, rtol=0, atol=1e-13)
 
 
-@pytest.mark.parametrize("scheme", ["gl8", "gl6", "kl6", "yoshida4"])
+@pytest.mark.parametrize("scheme", ["gl8", "gl6", "kl6", "yoshida4", "euler", "s2", "s4", "s4-9", "s2-sym", "s4-sym"])
 def test_stm_is_symplectic_to_round_off(get_kernel, scheme):
     k = get_kernel("henon_heiles", scheme)
     q0, p0 = hh_start(1 / 8, 0.1)
@@ -60,7 +60,7 @@ def test_rk4_stm_is_not_symplectic(get_kernel):
     assert np.max(np.abs(M.T @ J(2) @ M - J(2))) > 1e-6
 
 
-@pytest.mark.parametrize("scheme", ["gl8", "sv", "rk4"])
+@pytest.mark.parametrize("scheme", ["gl8", "sv", "rk4", "s4-sym", "euler"])
 def test_stm_agrees_with_finite_differences_of_the_flow_map(get_kernel, scheme):
     k = get_kernel("henon_heiles", scheme)
     q0, p0 = hh_start(1 / 8, -0.15)
@@ -78,6 +78,31 @@ def test_stm_agrees_with_finite_differences_of_the_flow_map(get_kernel, scheme):
     # the state itself is integrate's
     r = k.integrate(q0, p0, dt, n, solver=solver_of(scheme))
     np.testing.assert_allclose(v.q, r.q, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("scheme", ["euler", "s2", "s4-9", "s2-sym", "s4-sym"])
+def test_compositions_on_a_non_separable_h(get_kernel, scheme):
+    """H = n(q) |p|^2 / 2 (no part exactly solvable): the Euler substeps are
+    implicit in both parts; the STM of the compositions is symplectic relative
+    to its size (|M| grows to ~1e3 here) and agrees with finite differences."""
+    k = get_kernel("optical", scheme)
+    q0, p0 = np.array([0.3, -0.2]), np.array([0.6, 0.8])
+    dt, n, eps = 0.05, 2000, 1e-6
+    v = k.variational(q0, p0, dt, n)
+    M = v.stm
+    assert v.status == "ok" and np.max(np.abs(M)) > 100
+    assert np.max(np.abs(M.T @ J(2) @ M - J(2))) < 1e-14 * np.max(np.abs(M)) ** 2
+    np.testing.assert_array_equal(v.q, k.integrate(q0, p0, dt, n).q)  # the same substeps
+    n = 400  # finite differences: a shorter run, where their own error O(eps^2) stays small
+    M = k.variational(q0, p0, dt, n).stm
+    y0 = np.concatenate([q0, p0])
+    fd = np.empty((4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = eps
+        a, b = (k.integrate((y0 + s * e)[:2], (y0 + s * e)[2:], dt, n) for s in (1, -1))
+        fd[:, j] = (np.concatenate([a.q, a.p]) - np.concatenate([b.q, b.p])) / (2 * eps)
+    assert np.max(np.abs(fd)) > 10 and np.max(np.abs(M - fd)) < 1e-8 * np.max(np.abs(fd))
 
 
 def test_regular_orbit_megno_tends_to_2_and_lyapunov_to_0(get_kernel):
@@ -120,9 +145,6 @@ def test_variational_needs_hessians_and_a_supported_scheme(get_ham):
     k = symgen.compile(ham, "gl4", hessian=False)
     with pytest.raises(InputError, match="hessian=True"):
         k.variational([1.0], [0.0], 0.1, 10, solver="fixed_point")
-    k = symgen.compile(ham, "s2")
-    with pytest.raises(InputError, match="implemented for"):
-        k.variational([1.0], [0.0], 0.1, 10)
     k = symgen.compile(ham, "gl4")
     with pytest.raises(InputError, match="tangent"):
         k.variational([1.0], [0.0], 0.1, 10, tangent=[0.0, 0.0])

@@ -460,7 +460,7 @@ class Kernel:
         save_every: int | None = None,
         stm: bool = True,
         tangent: ArrayLike | None = None,
-        newton_tol: float = 1e-14,
+        newton_tol: float | None = None,
         newton_maxiter: int = 50,
         newton_fixed: int | None = None,
         threads: int | None = None,
@@ -472,7 +472,9 @@ class Kernel:
         of the whole run in the state order (q, p) (for the Gauss-Legendre
         schemes the derivative of the collocation map itself, symplectic to
         round-off; for the explicit splittings the product of the stages'
-        shears; for rk4 the tangent of its stages), and from a unit tangent
+        shears; for the Euler compositions the product of the substeps'
+        implicit tangents, symplectic too; for rk4 the tangent of its
+        stages), for every scheme, and from a unit tangent
         vector (`tangent`, default a fixed random direction) renormalised every
         step, the largest Lyapunov exponent ``lyapunov`` and the mean MEGNO
         ``megno`` (``megno_traj``, ``lyapunov_traj`` at the saved steps).

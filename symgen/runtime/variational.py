@@ -13,7 +13,6 @@ from symgen.runtime.arguments import parameters
 from symgen.runtime.checks import _as_int, _as_nonzero_float, _newton_options, _state_pair
 
 C_VARIATIONAL = """
-int sg_has_tangent(void);
 void sg_variational(long n, const double *q0, const double *p0, const double *par, long par_stride,
                     double dt, long steps, long save_every,
                     double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
@@ -22,7 +21,6 @@ void sg_variational(long n, const double *q0, const double *p0, const double *pa
                     double *traj_lyap, double *traj_megno,
                     long *n_grad, long *n_hess, long *n_newton, long *n_steps, int *status);
 """
-TANGENT_SCHEMES = ("gl2", "gl4", "gl6", "gl8", "sv", "yoshida4", "bm4", "yoshida6", "kl6", "rk4")
 
 
 @dataclass
@@ -80,7 +78,7 @@ def variational(
     save_every=None,
     stm=True,
     tangent=None,
-    newton_tol=1e-14,
+    newton_tol=None,
     newton_maxiter=50,
     newton_fixed=None,
     threads=None,
@@ -94,10 +92,6 @@ def variational(
         raise InputError(
             "variational equations need the Hessian of H: this kernel was compiled with "
             "hessian=False; compile it with symgen.compile(..., hessian=True)"
-        )
-    if not kernel._lib.sg_has_tangent():
-        raise InputError(
-            f"variational equations are implemented for {', '.join(TANGENT_SCHEMES)}, not {kernel.scheme.name}"
         )
     q, p, single = _state_pair(q0, p0, kernel.dim)
     n, d = q.shape
