@@ -1,20 +1,27 @@
 /* symgen kernel: the OpenMP loop over trajectories and the entry points called
  * from Python through cffi. Compiled as
  *     #include "sg_generated.h"   (the Hamiltonian, printed by symgen)
- *     #include "sg_kernel.c"      (this file) with -DSG_SCHEME_<NAME>        */
+ *     #include "sg_kernel.c"      (this file) with -DSG_SCHEME_<NAME>
+ * -DSG_TRACE_ONLY (the kernels of scenes): only tracing, derivatives and energy;
+ * integrate and the variational equations are left out, which roughly halves
+ * gcc's time (symgen compiles the full kernel the first time one is called). */
 #include "sg_common.h"
 #include "sg_scheme.h"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+#ifndef SG_TRACE_ONLY
 #include "sg_variational.h"
+#endif
 #ifdef SG_NEVENTS
 #include "sg_trace.h"
 #ifdef SG_FAMILY_GAUSS
 #include "sg_packet.h"
 #endif
 #endif
+#ifndef SG_TRACE_ONLY
 #include "sg_engine.h"
+#endif
 
 /* cffi declarations: keep in sync with symgen/runtime/kernel.py CDEF */
 int sg_dim(void) { return SG_DIM; }
@@ -43,6 +50,7 @@ void sg_derivatives(int part, long n, const double *q, const double *p, const do
     }
 }
 
+#ifndef SG_TRACE_ONLY
 /* Integrate (templates/sg_engine.h): packets when asked for and the scheme
  * has lane steps with these options, else one trajectory at a time. */
 void sg_integrate(const sg_run *r)
@@ -65,3 +73,4 @@ int sg_has_packets(int solver)
     return 0;
 #endif
 }
+#endif

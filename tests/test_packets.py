@@ -71,3 +71,23 @@ def test_counts_equal_or_one_relocation_step_apart(both_loops):
         )
     same = np.setdiff1d(np.arange(64), differ)
     np.testing.assert_array_equal(pk.evaluations[same], one.evaluations[same])
+
+
+def test_scene_kernel_is_trace_only_and_integrates_through_the_full_kernel():
+    """A scene's kernel is compiled without integrate (SG_TRACE_ONLY: half of gcc's
+    time); integrate() compiles the full kernel once and takes the same steps as trace()."""
+    sc = scenes.schwarzschild(rg=1.0)
+    scheme, dt, tol = sc.integration(None)
+    k, solver = kernel_for(sc, scheme, "symbolic", "auto")
+    assert k.trace_only and k.defines == ("SG_TRACE_ONLY",)
+    with pytest.raises(AttributeError):
+        k._lib.sg_integrate  # not compiled in
+    origins, directions = black_hole_rays(sc, 4)
+    q0, p0 = sc.start(sc, origins, directions)
+    params = {str(s): v for s, v in sc.traced.params.items()}
+    traced = k.trace(q0, p0, dt=dt, max_steps=5, newton_tol=tol, solver=solver, threads=1, params=params)
+    assert list(traced.status) == ["max_steps"] * 4  # 5 steps from r = 30 meet nothing
+    run = k.integrate(q0, p0, dt, 5, newton_tol=tol, solver=solver, threads=1, params=params)
+    assert k._full is not None and not k._full.trace_only
+    np.testing.assert_allclose(run.q, traced.q, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(run.p, traced.p, rtol=1e-13, atol=1e-13)

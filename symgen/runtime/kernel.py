@@ -105,6 +105,7 @@ class Kernel:
         hessian: bool | str = "auto",
         generated: Generated | None = None,
         solver: str | None = None,
+        trace_only: bool = False,
     ) -> None:
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
@@ -145,7 +146,11 @@ class Kernel:
         # tables, written from its declaration (symgen/integrators/)
         self.tables = c_tables(self.scheme)
         self.built_source = source + "\n" + self.tables
-        self.defines = ()
+        # trace_only: the C of trace(), derivatives() and energy() only (half of gcc's
+        # time); integrate() and variational() then compile the full kernel once
+        self.trace_only = _as_flag(trace_only, "trace_only")
+        self._full = None
+        self.defines = ("SG_TRACE_ONLY",) if self.trace_only else ()
         path, self.build_info = build.build(self.built_source, self.defines)
         self._lib = _ffi.dlopen(str(path))
         self.library = path
@@ -232,6 +237,26 @@ class Kernel:
             ...                 events=[symgen.Event(q, direction=-1)])
             >>> r.events.t[:2]          # pi/2 and 5 pi/2: q = cos t falls through 0
         """
+        if self.trace_only:
+            return self._full_kernel().integrate(
+                q0,
+                p0,
+                dt,
+                steps,
+                params=params,
+                save_every=save_every,
+                newton_tol=newton_tol,
+                newton_maxiter=newton_maxiter,
+                newton_fixed=newton_fixed,
+                threads=threads,
+                solver=solver,
+                guess=guess,
+                t0=t0,
+                t_eval=t_eval,
+                packets=packets,
+                events=events,
+                max_events=max_events,
+            )
         a = integrate_arguments(
             self,
             q0,
@@ -487,8 +512,9 @@ class Kernel:
             >>> v = k.variational([0.0, 0.1], [0.39, 0.0], 0.1, 20000, solver="fixed_point")
             >>> v.megno, v.lyapunov      # about 2 and 0 on a regular orbit
         """
+        kernel = self._full_kernel() if self.trace_only else self
         return variational_mod.variational(
-            self if self.hessian or not self._hessian_auto else self._with_hessians(),
+            kernel if self.hessian or not self._hessian_auto else self._with_hessians(),
             q0,
             p0,
             dt,
@@ -517,9 +543,29 @@ class Kernel:
             )
         if self._sibling is None:
             self._sibling = Kernel(
-                self.hamiltonian, self.scheme.name, self.mode, self.event_specs, hessian=True, solver=self.solver
+                self.hamiltonian,
+                self.scheme.name,
+                self.mode,
+                self.event_specs,
+                hessian=True,
+                solver=self.solver,
+                trace_only=self.trace_only,
             )
         return self._sibling
+
+    def _full_kernel(self) -> Kernel:
+        """This trace-only kernel with every entry point (integrate, variational),
+        compiled on first use."""
+        if self._full is None:
+            self._full = Kernel(
+                self.hamiltonian,
+                self.scheme.name,
+                self.mode,
+                self.event_specs,
+                hessian="auto" if self._hessian_auto else self.hessian,
+                solver=self.solver,
+            )
+        return self._full
 
     @property
     def openmp(self) -> bool:
@@ -548,9 +594,10 @@ def needs_hessian(scheme, solver="newton") -> bool:
     return scheme.needs_hessian(solver)
 
 
-def _as_flag(value):
+def _as_flag(value, name="hessian"):
     if not isinstance(value, (bool, np.bool_)):
-        raise InputError(f"hessian must be 'auto', True or False, got {value!r}")
+        allowed = "'auto', True or False" if name == "hessian" else "True or False"
+        raise InputError(f"{name} must be {allowed}, got {value!r}")
     return bool(value)
 
 

@@ -23,7 +23,8 @@ _kernels = {}
 
 def scene_kernel(scene, scheme, mode, hessian=True):
     """The kernel of a scene's traced Hamiltonian with its objects as events,
-    built once per process (and cached on disk across processes)."""
+    built once per process (and cached on disk across processes). It is compiled
+    trace-only (half the compiler's time); its integrate() compiles the rest once."""
     # sympy expressions hash structurally (and the hash is cached on them):
     # keying by them, not by their srepr, keeps a repeated trace() cheap
     key = (
@@ -36,7 +37,9 @@ def scene_kernel(scene, scheme, mode, hessian=True):
         hessian,
     )
     if key not in _kernels:
-        _kernels[key] = Kernel(scene.traced, scheme=scheme, mode=mode, events=object_events(scene), hessian=hessian)
+        _kernels[key] = Kernel(
+            scene.traced, scheme=scheme, mode=mode, events=object_events(scene), hessian=hessian, trace_only=True
+        )
     return _kernels[key]
 
 
