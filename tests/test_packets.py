@@ -81,7 +81,7 @@ def test_scene_kernel_is_trace_only_and_integrates_through_the_full_kernel():
     k, solver = kernel_for(sc, scheme, "symbolic", "auto")
     assert k.trace_only and k.defines == ("SG_TRACE_ONLY",)
     with pytest.raises(AttributeError):
-        k._lib.sg_integrate  # not compiled in
+        getattr(k._lib, "sg_integrate")  # noqa: B009 (not compiled in)
     origins, directions = black_hole_rays(sc, 4)
     q0, p0 = sc.start(sc, origins, directions)
     params = {str(s): v for s, v in sc.traced.params.items()}
