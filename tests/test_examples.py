@@ -45,6 +45,20 @@ def test_kerr_scene_file_is_the_builtin_kerr_scene():
     assert np.max(np.abs(f.exit[sky] - b.exit[sky])) < 1e-6
 
 
+def test_kerr_disk_scene_file_is_the_disk_of_the_script():
+    """examples/kerr_disk.toml declares the scene of examples/kerr_disk.py: same maps."""
+    from symgen.tracing.disk import ThinDisk
+
+    sc = load_scene(EXAMPLES / "kerr_disk.toml")
+    inc = np.radians(80)
+    cam = symgen.Camera((-45 * np.sin(inc), 0, 45 * np.cos(inc)), (0, 0, 0), (0, 0, 1), 50, 16, 10)
+    f = symgen.render(sc.with_camera(cam))
+    b = symgen.render(symgen.scenes.kerr(a=0.9, camera=cam, disk=ThinDisk(inner="isco", outer=15.0)))
+    assert np.array_equal(f.status, b.status) and f.counts()["disk"] > 20  # 37 of 160
+    for name in ("intensity", "redshift", "hit_radius", "image_order"):
+        np.testing.assert_array_equal(f.maps[name], b.maps[name])
+
+
 def _load(name):
     spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)

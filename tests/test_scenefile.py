@@ -78,10 +78,76 @@ def _with_key(table, key, value):
     return _text(over={src: kept + line})
 
 
+# the built-in Kerr scene with its disk: every [kerr] and [disk] key has a valid value here
+KERR = {
+    "": 'name = "disk"\n',
+    "kerr": "a = 0.9\nM = 1.0\nsky_radius = 1000.0\n",
+    "disk": 'inner = "isco"\nouter = 20.0\nprograde = true\nemissivity = "novikov-thorne"\nopaque = true\n',
+    "camera": "position = [-30, 0, 5]\nlook_at = [0, 0, 0]\nfov_deg = 40\nwidth = 6\nheight = 4\n",
+    "integration": "dt = 0.75\nmax_steps = 4000\n",
+}
+
+
+def _kerr_text(over=None, extra=""):
+    parts = {**KERR, **(over or {})}
+    return parts[""] + "".join(f"[{t}]\n{parts[t]}" for t in ("kerr", "disk", "camera", "integration")) + extra
+
+
+def _kerr_with_key(table, key, value):
+    kept = "\n".join(l for l in KERR[table].splitlines() if not l.startswith(key + " ")) + "\n"
+    return _kerr_text(over={table: kept + f"{key} = {_toml_value(value)}\n"})
+
+
 @pytest.mark.parametrize("spec", [k for k in schema.SCHEMA if k.name != "*"], ids=lambda k: f"{k.table}.{k.name}")
 def test_every_key_refuses_a_bad_value(tmp_path, spec):
+    text = (
+        _kerr_with_key(spec.table, spec.name, spec.bad)
+        if spec.table in ("kerr", "disk")
+        else _with_key(spec.table, spec.name, spec.bad)
+    )
     with pytest.raises(InputError, match=re.escape(f"'{spec.name}'")):
-        _load(tmp_path, _with_key(spec.table, spec.name, spec.bad))
+        _load(tmp_path, text)
+
+
+def test_kerr_file_is_the_builtin_kerr_scene_with_its_disk(tmp_path):
+    sc = _load(tmp_path, _kerr_text())
+    assert (sc.name, sc.dt, sc.max_steps) == ("disk", 0.75, 4000)
+    v = sc.parameters()
+    assert (v["M"], v["a"], v["r_out"]) == (1.0, 0.9, 20.0)
+    assert v["r_in"] == pytest.approx(2.320883041761887, rel=1e-12)  # the prograde ISCO at a = 0.9 (BPT)
+    assert [o.name for o in sc.objects] == ["sky", "captured", "disk", "equator"]
+    ref = symgen.scenes.kerr(a=0.9, camera=sc.camera, disk=True)
+    assert sc.traced.expr == ref.traced.expr and [o.expr for o in sc.objects] == [o.expr for o in ref.objects]
+    assert sc.with_params(a=0.5).parameters()["r_in"] == pytest.approx(4.233, rel=1e-4)  # ISCO at a = 0.5
+    thin = _load(tmp_path, _kerr_text(over={"disk": "inner = 6\nouter = 12\nemissivity = 3\nopaque = false\n"}))
+    d = thin.info["disk"]
+    assert (d.inner, d.outer, d.emissivity, d.opaque, d.prograde) == (6.0, 12.0, 3.0, False, True)
+    assert thin.objects[2].transparent is True  # opaque = false: the disk is crossed
+    plain = _load(tmp_path, _kerr_text().replace("[disk]\n" + KERR["disk"], ""))
+    assert [o.name for o in plain.objects] == ["sky", "captured"]
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (_kerr_text(over={"kerr": "a = 1.2\n"}), r"a must satisfy \|a\| < M"),
+        (_kerr_text(over={"disk": "inner = 1.5\n"}), r"disk inner radius 1.5 is inside the photon orbit"),
+        (_kerr_text(over={"disk": "inner = 8\nouter = 6\n"}), r"disk outer radius 6.0 must exceed"),
+        (_kerr_text(over={"integration": 'scheme = "gl4"\n'}), r"\[integration\]: 'scheme' is set by the built-in"),
+        (_kerr_text(extra='[[objects]]\nname = "ball"\ng = "x"\n'), r"\[\[objects\]\] does not go with \[kerr\]"),
+        (_kerr_text(over={"kerr": "spin = 0.5\n"}), r"\[kerr\]: unknown key 'spin'"),
+        (_kerr_text(over={"disk": "outter = 5\n"}), r"\[disk\]: unknown key 'outter'; did you mean 'outer'"),
+        (
+            _kerr_text(over={"camera": KERR["camera"] + "a = 0.5\n"}),
+            r"'a' does not belong here; it belongs in \[kerr\]",
+        ),
+        (_text(extra={"integration": "[disk]\nouter = 10\n"}), r"\[disk\] needs a \[kerr\] table"),
+    ],
+    ids=["spin", "inner", "edges", "scheme", "objects", "kerr-key", "disk-key", "misplaced", "disk-alone"],
+)
+def test_kerr_file_refuses(tmp_path, text, message):
+    with pytest.raises(InputError, match=message):
+        _load(tmp_path, text)
 
 
 def test_definitions_refuse_bad_values(tmp_path):

@@ -114,14 +114,62 @@ def _sky_spec(sky, folder, allow_outside):
     return sky
 
 
+def _camera(data):
+    from symgen.tracing.camera import Camera
+
+    cam = _table(data, "camera", True)
+    schema.check_keys("camera", cam)
+    return Camera(**{k: schema.value("camera", cam, k) for k in schema.keys("camera")})
+
+
+# with [kerr] the scene is symgen.scenes.kerr: these [integration] keys are its arguments
+KERR_INTEGRATION = ("dt", "max_steps")
+
+
+def _kerr_scene(data, top, path, allow_outside):
+    """The built-in Kerr scene (symgen.scenes.kerr) with the file's [kerr], [disk],
+    [camera], sky and [integration] dt, max_steps; its Hamiltonian, step function
+    and objects are the built-in ones, so the file may not set them."""
+    from symgen.tracing import scenes
+    from symgen.tracing.disk import ThinDisk
+
+    for t in ("hamiltonian", "definitions", "objects"):
+        if t in data:
+            raise InputError(
+                f"{schema.TABLES[t]} does not go with [kerr]: the built-in Kerr scene has its own "
+                "Hamiltonian (Kerr-Schild coordinates) and objects (sky, captured, disk)"
+            )
+    kt = _table(data, "kerr", True)
+    schema.check_keys("kerr", kt)
+    kw = {k: schema.value("kerr", kt, k) for k in schema.keys("kerr")}
+    if "disk" in data:
+        dt_ = _table(data, "disk", True)
+        schema.check_keys("disk", dt_)
+        kw["disk"] = ThinDisk(**{k: schema.value("disk", dt_, k) for k in schema.keys("disk")})
+    integ = _table(data, "integration", False)
+    schema.check_keys("integration", integ)
+    for k in integ:
+        if k not in KERR_INTEGRATION:
+            raise InputError(
+                f"[integration]: '{k}' is set by the built-in Kerr scene; with [kerr] a file may give "
+                f"only {' and '.join(KERR_INTEGRATION)}"
+            )
+        kw[k] = schema.value("integration", integ, k)
+    scene = scenes.kerr(camera=_camera(data), sky=_sky_spec(top["sky"], path.parent, allow_outside), **kw)
+    return scenes.renamed(scene, top["name"] or path.stem, top["description"] or str(path))
+
+
 def scene_from_data(data, path, allow_outside: bool = False):
     """A Scene from the parsed TOML of the file at path (keys: sceneschema.SCHEMA)."""
     from symgen.tracing import scenes
-    from symgen.tracing.camera import Camera
     from symgen.tracing.start import null_start, optical_start
 
     schema.check_keys("", data)
     top = {k: schema.value("", data, k) for k in ("name", "description", "sky")}
+    if "kerr" in data:
+        return _kerr_scene(data, top, path, allow_outside)
+    if "disk" in data:
+        raise InputError("[disk] needs a [kerr] table: the thin disk orbits a Kerr hole (the built-in Kerr scene)")
     hm = _table(data, "hamiltonian", True)
     schema.check_keys("hamiltonian", hm)
     qn, pn = schema.value("hamiltonian", hm, "q"), schema.value("hamiltonian", hm, "p")
@@ -139,9 +187,7 @@ def scene_from_data(data, path, allow_outside: bool = False):
         params={symbols[k]: v for k, v in params.items()},
         name=top["name"] or path.stem,
     )
-    cam = _table(data, "camera", True)
-    schema.check_keys("camera", cam)
-    camera = Camera(**{k: schema.value("camera", cam, k) for k in schema.keys("camera")})
+    camera = _camera(data)
     integ = _table(data, "integration", False)
     schema.check_keys("integration", integ)
     opt = {k: schema.value("integration", integ, k) for k in schema.keys("integration")}

@@ -182,6 +182,11 @@ def _replace(scene, **kw):
     return dataclasses.replace(scene, **kw)
 
 
+def renamed(scene: Scene, name: str, description: str) -> Scene:
+    """The same scene (same kernel) under another name and description."""
+    return _replace(scene, name=name, description=description)
+
+
 def time_transformed(ham: Hamiltonian, g: sp.Expr, name: str | None = None) -> Hamiltonian:
     """Poincare time transformation K = g(q) (H - E) with E = 0 (light rays):
     on H = 0 the flow of K is the flow of H with dlambda = g ds, and a

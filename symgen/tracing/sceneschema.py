@@ -121,10 +121,26 @@ def _boolean(v):
     return v
 
 
+def _number(v):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
+        raise ValueError("must be a finite number")
+    return float(v)
+
+
 def _disk_edge(v):
     if v == "isco":
         return v
+    if isinstance(v, str):
+        raise ValueError('must be "isco" or a radius > 0')
     return _positive()(v)
+
+
+def _emissivity(v):
+    if v == "novikov-thorne":
+        return v
+    if isinstance(v, str):
+        raise ValueError('must be "novikov-thorne" or a power-law index (a number)')
+    return _number(v)
 
 
 SCHEMA = [
@@ -285,6 +301,47 @@ SCHEMA = [
         _choice(-1, 0, 1),
         2,
     ),
+    # --- the built-in Kerr scene (symgen.scenes.kerr) and its thin disk
+    Key(
+        "kerr",
+        "a",
+        "number",
+        0.9,
+        "spin parameter, |a| < M (a runtime parameter: `--param a=...`); spin along +z",
+        _number,
+        "fast",
+    ),
+    Key("kerr", "M", "number", 1.0, "mass (a runtime parameter)", _positive(), 0),
+    Key("kerr", "sky_radius", "number", 1000.0, "radius of the sky sphere (beyond the camera)", _positive(), -5),
+    Key(
+        "disk",
+        "inner",
+        '"isco" or number',
+        "isco",
+        'inner edge: "isco" (of the disk\'s sense of rotation; follows `--param a=...`) or a radius',
+        _disk_edge,
+        "edge",
+    ),
+    Key("disk", "outer", "number", 20.0, "outer edge radius (> inner)", _positive(), 0),
+    Key("disk", "prograde", "boolean", True, "true: the disk orbits with the hole's rotation", _boolean, "yes"),
+    Key(
+        "disk",
+        "emissivity",
+        "string or number",
+        "novikov-thorne",
+        '"novikov-thorne" (Page-Thorne flux, zero at the ISCO) or a power-law index q (I_em ~ r^-q)',
+        _emissivity,
+        "blackbody",
+    ),
+    Key(
+        "disk",
+        "opaque",
+        "boolean",
+        True,
+        "true: rays end on the disk; false: optically thin, every crossing adds its light and the ray goes on",
+        _boolean,
+        1,
+    ),
 ]
 
 TABLES = {
@@ -294,6 +351,8 @@ TABLES = {
     "camera": "[camera]",
     "integration": "[integration]",
     "objects": "[[objects]]",
+    "kerr": "[kerr]",
+    "disk": "[disk]",
 }
 _BY_TABLE: dict[str, dict[str, Key]] = {}
 for _k in SCHEMA:
