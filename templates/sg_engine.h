@@ -74,12 +74,16 @@ typedef struct {
 } sg_lane_events;
 #endif
 
-SG_ALWAYS void sg_engine(const int W, const sg_run *r)
+/* One thread's share of the run on W lanes; W is a compile-time constant at
+ * each call (the loops over lanes are unrolled and vectorised for it: inside
+ * the OpenMP region a W passed through would be a run-time value, which made
+ * every lane loop generic and one trajectory 2x slower). */
+SG_ALWAYS void sg_engine_thread(const int W, const sg_run *r, const sg_options *o, const sg_scheme_ctx *cx,
+                                long *next_traj)
 {
     enum { D = SG_DIM };
-    const sg_options opts = {r->tol, r->maxiter, r->fixed, r->solver, r->guess};
-    sg_scheme_ctx ctx;
-    sg_scheme_init(&ctx);
+    const sg_options opts = *o;
+    const sg_scheme_ctx ctx = *cx;
 #ifdef SG_LANES
     const int lanes = sg_lanes_usable(&opts);
 #endif
@@ -87,12 +91,6 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
     const sg_event_cfg E = {r->ev_dir, r->ev_term};
 #endif
     const double dt = r->dt;
-    long next = 0;
-    int nthreads = r->nthreads;
-#ifdef _OPENMP
-    if (nthreads < 1) nthreads = omp_get_max_threads();
-#pragma omp parallel num_threads(nthreads)
-#endif
     {
         double q[D * SG_W], p[D * SG_W], qb[D * SG_W], pb[D * SG_W], mem[SG_MEM * SG_W];
         double keep[(SG_MEM_NKEEP + 1) * SG_W], parl[SG_NPAR * SG_NL * SG_W], h[SG_W];
@@ -112,7 +110,7 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
 #ifdef _OPENMP
 #pragma omp atomic capture
 #endif
-                    i = next++;
+                    i = (*next_traj)++;
                     if (i >= r->n) break;
                     traj[l] = i; k[l] = 0; io[l] = 0;
                     c[l] = (sg_counters){0, 0, 0};
@@ -221,6 +219,27 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
                 run[l] = 0;
             }
         }
+    }
+}
+
+SG_ALWAYS void sg_engine(const int W, const sg_run *r)
+{
+    const sg_options opts = {r->tol, r->maxiter, r->fixed, r->solver, r->guess};
+    sg_scheme_ctx ctx;
+    sg_scheme_init(&ctx);
+    long next = 0;
+    int nthreads = r->nthreads;
+#ifdef _OPENMP
+    if (nthreads < 1) nthreads = omp_get_max_threads();
+    /* no more threads than packets: an idle thread's start and join cost
+     * milliseconds on a busy machine, more than a short run itself */
+    const long units = (r->n + W - 1) / W;
+    if (units < nthreads) nthreads = units > 0 ? (int)units : 1;
+#pragma omp parallel num_threads(nthreads)
+#endif
+    {
+        if (W == 1) sg_engine_thread(1, r, &opts, &ctx, &next);
+        else sg_engine_thread(SG_W, r, &opts, &ctx, &next);
     }
 }
 

@@ -54,6 +54,10 @@ def _probe_compiler():
     )
 
 
+# part of the record's key: a change of the probed flags re-probes old caches
+_PROBE_VERSION = "flags 2"
+
+
 def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
     with tempfile.TemporaryDirectory() as d:
         c = Path(d) / "probe.c"
@@ -72,6 +76,17 @@ def _probe_flags(cc):
         if _try_compile(cc, [f"-march={march}", "-mprefer-vector-width=512"]):
             flags.append("-mprefer-vector-width=512")  # gcc keeps AVX-512 at 256 bits otherwise
     flags.append("-fopenmp-simd")
+    # gcc's -O3 turns the zero entries that the generated gradients store inside
+    # their lane loops into one memset call each: with it one N-body trajectory
+    # ran 2x slower and a packet 1.4-1.8x (benchmarks/nbody.py, kl6)
+    if _try_compile(cc, ["-fno-tree-loop-distribute-patterns", "-Werror"]):
+        flags.append("-fno-tree-loop-distribute-patterns")
+    # no fused multiply-adds chosen by the compiler: it fuses a lane loop's
+    # scalar copy (one trajectory) and its vector copy (a packet) differently,
+    # so the two paths differed by round-off; unfused they agree bit for bit,
+    # at the same speed (N-body kl6, gl8)
+    if _try_compile(cc, ["-ffp-contract=off", "-Werror"]):
+        flags.append("-ffp-contract=off")
     omp_src = "#include <omp.h>\nint main(void){return omp_get_max_threads() > 0 ? 0 : 1;}\n"
     if _try_compile(cc, ["-fopenmp", "-shared", "-fPIC"], omp_src) or _try_compile(cc, ["-fopenmp"], omp_src):
         flags.append("-fopenmp")
@@ -120,7 +135,7 @@ def toolchain() -> dict:
     """Compiler, flags and SIMD width, probed once and remembered on disk (keyed by
     the compiler binary and the environment that steers the probes), so that
     loading a cached kernel runs no compiler at all."""
-    ident = [os.environ.get(v, "") for v in ("CC", "SYMGEN_MARCH", "SYMGEN_SIMD_WIDTH")]
+    ident = [_PROBE_VERSION] + [os.environ.get(v, "") for v in ("CC", "SYMGEN_MARCH", "SYMGEN_SIMD_WIDTH")]
     for name in _compiler_names():
         path = shutil.which(name)
         if path:

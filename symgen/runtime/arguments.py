@@ -176,7 +176,8 @@ def integrate_arguments(
         fixed=fixed,
         solver=solver_code,
         guess=bool(guess),
-        packets=can and packets is not False,
+        # one trajectory alone: a packet would compute its empty lanes too (1.5x slower)
+        packets=can and (bool(packets) or (packets is None and q.shape[0] > 1)),
         t0=t0,
         t_out=t_out,
         out_k=np.ascontiguousarray(out_k, dtype=np.int64),
