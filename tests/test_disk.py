@@ -119,3 +119,66 @@ def test_cli_renders_the_disk_with_its_maps(tmp_path):
     assert {"intensity", "redshift", "hit_radius", "image_order", "status"} <= set(maps)
     assert prov["parameters"]["a"] == 0.5 and prov["parameters"]["r_in"] == pytest.approx(kerr.isco(M, 0.5))
     assert main(["render", "mirage", "--disk", "-o", str(tmp_path / "x.png")]) == 2
+
+
+def test_supersampled_maps_follow_their_rules(tmp_path):
+    """A supersampled pixel's values are its s x s rays' combined by the rules of
+    symgen.render.samples: intensity averaged with misses as 0, redshift averaged over
+    the hits, image order and status (with exit) of the majority, a tie to the sample
+    nearest the centre; evaluations summed. The FITS/npz provenance states the rules."""
+    from collections import Counter
+
+    from symgen.tracing.trace import trace
+
+    inc = np.radians(80)
+    s, w, h = 3, 8, 5
+    cam = symgen.Camera((-30 * np.sin(inc), 0, 30 * np.cos(inc)), (0, 0, 0), (0, 0, 1), 44, w, h)
+    sc = kerr_scene(a=0.9, camera=cam, disk=ThinDisk(opaque=False, outer=12.0))
+    img = symgen.render(sc, supersample=s)
+    d = cam.directions(supersample=s)  # the rays render traces, pixel after pixel
+    rays = trace(sc, cam.origins(len(d)), d)
+    per = {k: v.reshape(h, w, s * s) for k, v in sc.info["maps"](sc, rays).items()}
+    I, g, order = per["intensity"], per["redshift"], per["image_order"]
+    hit = np.isfinite(I)
+    assert 0 < hit.sum() < hit.size and np.any(hit.any(axis=2) & ~hit.all(axis=2))  # partly covered pixels
+    with np.errstate(invalid="ignore"):
+        want_I = np.where(hit.any(axis=2), np.where(hit, I, 0).sum(axis=2) / (s * s), np.nan)
+        want_g = np.where(hit.any(axis=2), np.where(hit, g, 0).sum(axis=2) / hit.sum(axis=2), np.nan)
+    np.testing.assert_allclose(img.maps["intensity"], want_I, rtol=1e-14, equal_nan=True)
+    np.testing.assert_allclose(img.maps["redshift"], want_g, rtol=1e-14, equal_nan=True)
+    np.testing.assert_array_equal(img.evaluations, rays.evaluations.reshape(h, w, s * s).sum(axis=2))
+    # nearest the centre first: the centre, then the edge midpoints, then the corners
+    near = [4, 1, 3, 5, 7, 0, 2, 6, 8]
+    st, ex = rays.status.reshape(h, w, s * s), rays.position.reshape(h, w, s * s, 3)
+
+    def majority(vals):
+        ok = [k for k in near if not (isinstance(vals[k], float) and np.isnan(vals[k]))]
+        if not ok:
+            return None, None
+        c = Counter(vals[k] for k in ok)
+        k = next(k for k in ok if c[vals[k]] == max(c.values()))
+        return vals[k], k
+
+    mixed = 0
+    for i in range(h):
+        for j in range(w):
+            want, k = majority(list(st[i, j]))
+            assert img.status[i, j] == want and np.array_equal(img.exit[i, j], ex[i, j, k]), (i, j)
+            mixed += len(set(st[i, j])) > 1
+            want, _ = majority([float(v) for v in order[i, j]])
+            got = img.maps["image_order"][i, j]
+            assert (np.isnan(got) and want is None) or got == want, (i, j)
+    assert mixed > 0  # pixels whose samples end on different objects
+    rules = img.meta["provenance"]["supersample_rules"]
+    assert rules["intensity"].startswith("mean over the pixel's samples, samples without a value counting 0")
+    assert rules["redshift"].startswith("mean over the pixel's samples that have a value")
+    assert rules["status"].startswith("of the representative sample")
+    from symgen.render.output import load_npz
+
+    _, prov = load_npz(img.save_npz(tmp_path / "maps.npz"))
+    assert prov["supersample"] == 3 and prov["supersample_rules"] == rules
+    from astropy.io import fits
+
+    with fits.open(img.save_fits(tmp_path / "maps.fits")) as f:
+        text = " ".join(str(c) for c in f[0].header["COMMENT"])
+    assert "supersample intensity: mean over the pixel's samples" in text.replace("  ", " ")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from symgen.render.image import RenderImage
+from symgen.render.samples import described
 
 
 class Assembler:
@@ -69,4 +70,5 @@ def provenance(scene, scheme=None, mode="symbolic", dt=None, max_steps=None, new
         "dt": float(scene_dt if dt is None else dt),
         "tolerance": float(tol if newton_tol is None else newton_tol),
         "max_steps": int(scene.max_steps if max_steps is None else max_steps),
+        "supersample_rules": described(scene),
     }

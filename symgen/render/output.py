@@ -10,7 +10,9 @@ Both files hold the same maps, each (H, W), row 0 at the top of the picture:
 
 and the provenance: the Hamiltonian, the traced Hamiltonian and time
 transformation, the parameters, the camera, the objects, the integrator
-(scheme, dt, tolerance, max_steps), symgen's version, the render's wall time.
+(scheme, dt, tolerance, max_steps), symgen's version, the render's wall time,
+and how a supersampled pixel combines its rays ("supersample_rules",
+symgen.render.samples; in FITS also as COMMENT cards of the primary header).
 
 FITS: one image HDU per map (EXTNAME the map's name), data flipped so that FITS
 row 1 is the bottom of the picture (FITS convention: y grows upwards, as in the
@@ -110,6 +112,8 @@ def save_fits(img, path):
         if text:
             hdr[key] = str(text)  # long strings: astropy writes CONTINUE cards
     hdr["STATUS"] = ",".join(f"{i}={n}" for i, n in enumerate(names))
+    for name, rule in prov.get("supersample_rules", {}).items():  # how a pixel's samples combine
+        hdr.add_comment(f"supersample {name}: {rule}")
     hdus = [primary]
     step = _angles(img)
     for name, arr in data.items():

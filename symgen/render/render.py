@@ -29,8 +29,10 @@ def render(
     newton_tol: float | None = None,
 ) -> RenderImage:
     """Render scene's camera view. Returns a RenderImage with per-pixel rgb,
-    status, exit (where the centre sample ended), energy_error and evaluations
-    (summed over a pixel's samples). tile_rows: rows per kernel call (bounds
+    status, exit, energy_error, evaluations and the scene's maps; with
+    supersample = s each pixel traces s x s rays and combines them by the rules
+    of symgen.render.samples (rgb and intensity averaged, status and exit of the
+    representative sample, evaluations summed). tile_rows: rows per kernel call (bounds
     memory for huge images). progress(done_rays, total_rays) is called while
     rendering. client: a Dask client or scheduler address (symgen[dask]): the
     rows are traced in tiles of tile_rows rows, one task per tile. scheme, dt,

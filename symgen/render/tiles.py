@@ -10,6 +10,7 @@ import numpy as np
 
 from symgen.errors import InputError
 from symgen.outcomes import FAILED
+from symgen.render import samples
 from symgen.render.assemble import Assembler, provenance
 from symgen.tracing.camera import average_samples
 from symgen.tracing.shading import apply_status_colours
@@ -71,14 +72,22 @@ def render_rows(
         newton_tol=newton_tol,
         solver=solver,
     )
-    centre = s2 // 2  # the sample nearest the pixel centre (exact for odd supersample)
+    # a pixel's values from its s x s samples: the rules of symgen.render.samples
+    px = np.arange(nr * w)
+    rep = samples.representative(rays.status.reshape(nr * w, s2), supersample)
     maps = scene.info.get("maps")
     extra = maps(scene, rays) if maps is not None else {}
+    rule = samples.rules(scene)
     return {
-        "maps": {k: np.asarray(v, dtype=float).reshape(nr * w, s2)[:, centre].reshape(nr, w) for k, v in extra.items()},
+        "maps": {
+            k: samples.reduce_map(
+                np.asarray(v, dtype=float).reshape(nr * w, s2), rule.get(k, samples.DEFAULT_RULE), supersample
+            ).reshape(nr, w)
+            for k, v in extra.items()
+        },
         "rgb": average_samples(shade(scene, rays), supersample).reshape(nr, w, 3),
-        "status": rays.status.reshape(nr * w, s2)[:, centre].reshape(nr, w),
-        "exit": rays.position.reshape(nr * w, s2, 3)[:, centre].reshape(nr, w, 3),
+        "status": rays.status.reshape(nr * w, s2)[px, rep].reshape(nr, w),
+        "exit": rays.position.reshape(nr * w, s2, 3)[px, rep].reshape(nr, w, 3),
         "energy_error": rays.energy_error.reshape(nr * w, s2).max(axis=1).reshape(nr, w),
         "evaluations": rays.evaluations.reshape(nr * w, s2).sum(axis=1).reshape(nr, w),
     }

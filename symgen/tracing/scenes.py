@@ -69,7 +69,9 @@ class Scene:
                   alike (`with_params`); one kernel serves every value
     info          free-form; ``info["maps"]``, a function of (scene, rays) that
                   returns {name: (N,) array}, gives per-pixel maps that render()
-                  assembles (RenderImage.maps)
+                  assembles (RenderImage.maps); ``info["map_rules"]``
+                  {name: "mean" | "mean_hit" | "majority"} says how a
+                  supersampled pixel combines its rays' values (symgen.render.samples)
     """
 
     name: str
@@ -395,7 +397,7 @@ def kerr(
             ),
             SceneObject("equator", z, None, transparent=True, direction=0),
         ]
-        info.update(disk=disk, maps=_disk_maps, derive=_derive_disk, max_crossings=16)
+        info.update(disk=disk, maps=_disk_maps, map_rules=DISK_MAP_RULES, derive=_derive_disk, max_crossings=16)
         if not disk.opaque:
             info["light"] = _disk_light
     traced = time_transformed(reduced, g)
@@ -420,6 +422,18 @@ def kerr(
     )
     _check_kerr(scene)
     return scene
+
+
+# how a supersampled pixel combines its samples' disk maps (symgen.render.samples): the
+# intensity is the pixel's mean (samples that miss the disk count 0), the redshift and
+# radius the mean over the samples that hit it, the image order that of most of them
+DISK_MAP_RULES = {
+    "intensity": "mean",
+    "redshift": "mean_hit",
+    "hit_radius": "mean_hit",
+    "image_order": "majority",
+    "disk_crossings": "majority",
+}
 
 
 def _derive_disk(scene, changed):
