@@ -12,8 +12,9 @@
 #define SG_LANES 1   /* sg_lanes_step exists */
 
 SG_ALWAYS void sg_erk_lanes(const int W, double *q, double *p, const double *parl, const double *h,
-                            const int *run, sg_counters *c)
+                            double *mem, const int *run, sg_counters *c)
 {
+    (void)mem;
     enum { D = SG_DIM, S = SG_ERK_S };
     double kq[S][D * SG_W], kp[S][D * SG_W], qs[D * SG_W], ps[D * SG_W];
     for (int s = 0; s < S; s++) {
@@ -43,13 +44,6 @@ SG_ALWAYS void sg_erk_lanes(const int W, double *q, double *p, const double *par
         }
     for (int l = 0; l < W; l++)
         if (run[l]) c[l].grad += S;
-}
-
-static inline int sg_erk_step(double *q, double *p, const double *par, double h, sg_counters *c)
-{
-    int run = 1;
-    sg_erk_lanes(1, q, p, par, &h, &run, c);
-    return SG_OK;
 }
 
 #endif

@@ -48,8 +48,8 @@ SG_ALWAYS void sg_lanes_step(const int W, double *q, double *p, const double *pa
                              const double *h, const sg_options *o, const sg_scheme_ctx *t,
                              double *mem, const int *run, int *st, sg_counters *c)
 {
-    (void)dt; (void)o; (void)t; (void)mem;
-    SG_LANE_FN(W, q, p, parl, h, run, c);
+    (void)dt; (void)o; (void)t;
+    SG_LANE_FN(W, q, p, parl, h, mem, run, c);
     for (int l = 0; l < W; l++) st[l] = SG_OK;
 }
 static inline int sg_step(double *q, double *p, const double *par, double h, const sg_options *o,

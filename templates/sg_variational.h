@@ -88,7 +88,8 @@ static int sg_gauss_tangent(const double *q0, const double *p0, const double *Z,
 
 #ifdef SG_FAMILY_SPLIT
 /* The splitting step with the tangent of each drift and kick applied to M */
-static int sg_split_tangent_step(double *q, double *p, const double *par, double h, sg_counters *c, double *M)
+static int sg_split_tangent_step(double *q, double *p, const double *par, double h, sg_counters *c,
+                                 double *mem, double *M)
 {
     enum { D = SG_DIM, N = SG_VN };
     double dq[D], dp[D], hqq[D * D], hqp[D * D], hpp[D * D];
@@ -101,7 +102,7 @@ static int sg_split_tangent_step(double *q, double *p, const double *par, double
         sg_eval_grad(c, part, q, p, par, dq, dp);
         sg_eval_hess(c, part, q, p, par, hqq, hqp, hpp);
         if (part == SG_DRIFT) {   /* rows q of M += ah T_pp (rows p of M) */
-            for (int i = 0; i < D; i++) q[i] += ah * dp[i];
+            for (int i = 0; i < D; i++) sg_kahan_add(&q[i], &mem[i], ah * dp[i]);   /* as integrate */
             for (int i = 0; i < D; i++)
                 for (int j = 0; j < N; j++) {
                     double s2 = 0.0;
@@ -109,7 +110,7 @@ static int sg_split_tangent_step(double *q, double *p, const double *par, double
                     M[i * N + j] += ah * s2;
                 }
         } else {                  /* rows p of M -= ah V_qq (rows q of M) */
-            for (int i = 0; i < D; i++) p[i] -= ah * dq[i];
+            for (int i = 0; i < D; i++) sg_kahan_add(&p[i], &mem[D + i], -ah * dq[i]);
             for (int i = 0; i < D; i++)
                 for (int j = 0; j < N; j++) {
                     double s2 = 0.0;
@@ -239,8 +240,8 @@ static int sg_tangent_step(double *q, double *p, const double *par, double h, co
     (void)o; (void)ctx; (void)mem;
     return sg_erk_tangent_step(q, p, par, h, c, M);
 #elif defined(SG_FAMILY_SPLIT)
-    (void)o; (void)ctx; (void)mem;
-    return sg_split_tangent_step(q, p, par, h, c, M);
+    (void)o; (void)ctx;
+    return sg_split_tangent_step(q, p, par, h, c, mem, M);
 #else
     (void)ctx; (void)mem;
     return sg_compose_tangent_step(q, p, par, h, o, c, M);

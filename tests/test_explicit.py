@@ -13,7 +13,15 @@ from symgen.integrators.registry import REGISTRY
 from symgen.tools import exact
 
 # name: (nominal order, drifts + kicks per step, kicks per step)
-EXPLICIT = {"sv": (2, 3, 1), "yoshida4": (4, 7, 3), "bm4": (4, 13, 6), "yoshida6": (6, 15, 7), "kl6": (6, 19, 9)}
+EXPLICIT = {
+    "sv": (2, 3, 1),
+    "yoshida4": (4, 7, 3),
+    "bm4": (4, 13, 6),
+    "yoshida6": (6, 15, 7),
+    "kl6": (6, 19, 9),
+    "kl8": (8, 35, 17),
+    "ss10": (10, 71, 35),
+}
 NAMES = list(EXPLICIT)
 
 
@@ -46,15 +54,17 @@ def test_convergence_order_henon_heiles(get_kernel, scheme):
     ref = get_kernel("henon_heiles", "gl6").integrate(q0, p0, dt=T / 3000, steps=3000)
     k = get_kernel("henon_heiles", scheme)
     order = EXPLICIT[scheme][0]
-    # the sixth-order schemes reach 1e-13 at 128 steps: stop before round-off
-    ns = np.array([8, 16, 32, 64]) if order == 6 else np.array([8, 16, 32, 64, 128])
+    # stop before round-off: the sixth-order schemes reach 1e-13 at 128 steps, kl8
+    # 2e-14 at 32, ss10 1e-14 at 10 (see tests/test_schemes.py)
+    ns = {6: [8, 16, 32, 64], 8: [8, 16, 32], 10: SS10_STEPS}.get(order, [8, 16, 32, 64, 128])
+    ns = np.array(ns)
     errs = []
     for n in ns:
         r = k.integrate(q0, p0, dt=T / n, steps=int(n))
         assert r.status == "ok"
         errs.append(_err(r, ref.q, ref.p))
     measured = _fit_order(np.array(errs), T / ns)
-    assert abs(measured - order) <= 0.1, (measured, errs)
+    assert abs(measured - order) <= (SS10_TOL if order == 10 else 0.1), (measured, errs)
 
 
 # Step counts over one period of Kepler e = 0.6, in the asymptotic range and
@@ -68,7 +78,10 @@ KEPLER_STEPS = {
 }
 
 
-@pytest.mark.parametrize("scheme", NAMES)
+# kl8 and ss10: their errors on this orbit reach round-off before they fall
+# smoothly (kl8's local slopes 5-9 between 100 and 400 steps); their orders are
+# measured on Henon-Heiles above and in 50 digits below
+@pytest.mark.parametrize("scheme", list(KEPLER_STEPS))
 def test_convergence_order_kepler_e06(get_kernel, scheme):
     """Against Kepler's equation (symgen.tools.exact.kepler_state) after one period."""
     q0, p0 = exact.kepler_initial(0.6)
@@ -128,7 +141,7 @@ def test_one_and_two_threads_identical(get_kernel, scheme):
     assert np.all(r1.status == "ok")
 
 
-from test_schemes import _step_jacobian  # noqa: E402  (the same Richardson-extrapolated differences)
+from test_schemes import SS10_STEPS, SS10_TOL, _step_jacobian  # noqa: E402  (the same sweeps and differences)
 
 
 @pytest.mark.parametrize("scheme", NAMES)
@@ -224,7 +237,10 @@ def _mp_step(table, x, h):
     return [q1, q2, p1, p2]
 
 
-@pytest.mark.parametrize("scheme", NAMES)
+# ss10 in doubles: the ~1e-17 rounding of its coefficients leaves third-order
+# terms ~1e-17 h^3 that hide h^11 at every h where h^11 is not pre-asymptotic;
+# its declared digits are checked below, and that the compiled doubles are theirs
+@pytest.mark.parametrize("scheme", [n for n in NAMES if n != "ss10"])
 def test_compiled_digits_satisfy_the_order_conditions(scheme, tmp_path):
     """The local error |Phi_h - Phi_{h/2}^2| of the compiled table, computed
     in 50-digit arithmetic, falls like h^(order+1). A coefficient off by delta
@@ -246,12 +262,12 @@ def test_compiled_digits_satisfy_the_order_conditions(scheme, tmp_path):
             assert abs(sum(c for p, c in mt if p == part) - 1) < 1e-15
         x0 = [mpmath.mpf(v) for v in ("0.3", "0.2", "0.5", "-0.4")]
         errs = []
-        hs = ("1e-2", "1e-3") if order == 6 else ("1e-3", "1e-4")
+        hs = {6: ("1e-2", "1e-3"), 8: ("0.1", "0.03")}.get(order, ("1e-3", "1e-4"))
         for h in map(mpmath.mpf, hs):
             one = _mp_step(mt, x0, h)
             two = _mp_step(mt, _mp_step(mt, x0, h / 2), h / 2)
             errs.append(max(abs(a - b) for a, b in zip(one, two)))
-        slope = float(mpmath.log(errs[0] / errs[1]) / mpmath.log(10))
+        slope = float(mpmath.log(errs[0] / errs[1]) / mpmath.log(mpmath.mpf(hs[0]) / mpmath.mpf(hs[1])))
     assert abs(slope - (order + 1)) < 0.05, (slope, errs)
 
 
@@ -280,10 +296,23 @@ def test_declared_digits_satisfy_the_order_conditions(scheme, tmp_path):
             assert abs(sum(c for p, c in mt if p == part) - 1) < mpmath.mpf("1e-45")
         x0 = [mpmath.mpf(v) for v in ("0.3", "0.2", "0.5", "-0.4")]
         errs = []
-        for h in map(mpmath.mpf, ("1e-3", "1e-4")):
+        # orders 8, 10: h = 1e-2, 1e-3 (their 26 and 32 published digits hold the
+        # order conditions to ~1e-26, ~1e-32: at h = 1e-4, h^9 and h^11 sink below)
+        for h in map(mpmath.mpf, ("1e-2", "1e-3") if order >= 8 else ("1e-3", "1e-4")):
             one = _mp_step(mt, x0, h)
             two = _mp_step(mt, _mp_step(mt, x0, h / 2), h / 2)
             errs.append(max(abs(a - b) for a, b in zip(one, two)))
         slope = float(mpmath.log(errs[0] / errs[1]) / mpmath.log(10))
         assert abs(slope - (order + 1)) < 0.05, (slope, errs)
     assert _compiled_table(scheme, tmp_path) == [(p, float(c)) for p, c in mt]
+
+
+def test_compensated_updates_keep_round_off_from_growing(get_kernel):
+    """1e5 kl6 steps of 1e-3 on the harmonic oscillator: the truncation error is
+    ~1e-20, so what is left is round-off. The 19 updates per step are summed
+    with compensation (templates/sg_explicit.h): 1.1e-14 at t = 100; summed
+    plainly they gave 1.1e-13 (measured before the compensation)."""
+    q0, p0 = np.array([1.0]), np.array([0.5])
+    r = get_kernel("harmonic", "kl6").integrate(q0, p0, dt=1e-3, steps=100_000)
+    qe, pe = exact.harmonic(q0, p0, 100.0)
+    assert max(abs(r.q[0] - qe[0]), abs(r.p[0] - pe[0])) < 3e-14

@@ -108,7 +108,7 @@ def test_scheme_table_of_the_docs_matches_the_registry():
         s = reg[name]
         assert round(float(sep)) == s["order_separable"], name
         if general == "-":
-            assert s["order"] == s["order_separable"] and name in ("sv", "yoshida4", "bm4", "yoshida6", "kl6"), name
+            assert s["order"] == s["order_separable"] and s["separable_only"], name
         else:
             assert round(float(general.strip("*"))) == s["order"], name
         assert evals == s["cost_formula"], name

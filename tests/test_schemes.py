@@ -32,6 +32,8 @@ ORDER_SEPARABLE = {
     "bm4": 4,
     "yoshida6": 6,
     "kl6": 6,
+    "kl8": 8,
+    "ss10": 10,
 }
 ORDER_NONSEPARABLE = dict(ORDER_SEPARABLE, s2=1, s4=1, **{"s4-9": 1})
 
@@ -40,6 +42,12 @@ def test_registry_orders_are_the_measured_ones():
     for name, s in REGISTRY.items():
         assert s.order == ORDER_NONSEPARABLE[name]
         assert s.order_separable == ORDER_SEPARABLE[name]
+
+
+# ss10 reaches round-off (1e-15) within 10 steps of 0.2; before that the next even
+# error term still shows and the slopes are 10.2-10.6 (the local error of its
+# declared digits falls like h^11.00: tests/test_explicit.py); a wrong digit leaves order 2
+SS10_STEPS, SS10_TOL = [4, 5, 6, 8, 10], 0.3
 
 
 def _fit_order(errors, steps):
@@ -51,7 +59,12 @@ def _orders_case(get_kernel, model, q0, p0, T, scheme):
     k = get_kernel(model, scheme)
     # gl6 and gl8 reach round-off quickly: their sweeps start from larger steps
     # (gl8 on the optical H: 8.9e-8 at one step of 2.0, 1.2e-12 at four)
-    sweeps = {"gl6": [2, 4, 8, 16, 32], "gl8": [1, 2, 3, 4] if model == "optical" else [4, 6, 8, 12, 16]}
+    sweeps = {
+        "gl6": [2, 4, 8, 16, 32],
+        "gl8": [1, 2, 3, 4] if model == "optical" else [4, 6, 8, 12, 16],
+        "kl8": [4, 6, 8, 12, 16],
+        "ss10": SS10_STEPS,
+    }
     ns = np.array(sweeps.get(scheme, [8, 16, 32, 64, 128]))
     errs = []
     for n in ns:
@@ -64,7 +77,7 @@ def _orders_case(get_kernel, model, q0, p0, T, scheme):
 @pytest.mark.parametrize("scheme", ALL)
 def test_convergence_order_separable(get_kernel, scheme):
     order, errs = _orders_case(get_kernel, "henon_heiles", [0.3, 0.2], [0.5, -0.4], 2.0, scheme)
-    assert abs(order - ORDER_SEPARABLE[scheme]) <= 0.1, (order, errs)
+    assert abs(order - ORDER_SEPARABLE[scheme]) <= (SS10_TOL if scheme == "ss10" else 0.1), (order, errs)
 
 
 @pytest.mark.parametrize("scheme", ANY_H)
@@ -80,7 +93,7 @@ def test_harmonic_oscillator_exact(get_kernel, scheme):
     q0, p0 = np.array([1.0]), np.array([0.5])
     k = get_kernel("harmonic", scheme)
     errs = []
-    for dt in {6: (0.2, 0.1), 8: (0.5, 0.25)}.get(ORDER_SEPARABLE[scheme], (0.02, 0.01)):
+    for dt in {6: (0.2, 0.1), 8: (0.5, 0.25), 10: (1.0, 0.5)}.get(ORDER_SEPARABLE[scheme], (0.02, 0.01)):
         r = k.integrate(q0, p0, dt=dt, steps=int(round(10 / dt)))
         qe, pe = exact.harmonic(q0, p0, 10.0)
         errs.append(max(abs(r.q[0] - qe[0]), abs(r.p[0] - pe[0])))

@@ -586,7 +586,10 @@ FAMILIES = {
     "split": ("s2/s4/s4-9 (eq. 5-9)", lambda r: r["scheme"] in ("s2", "s4", "s4-9")),
     "gauss": ("any Gauss-Legendre", lambda r: r["scheme"] in ("gl2", "gl4", "gl6", "gl8")),
     "sym": ("s2-sym/s4-sym", lambda r: r["scheme"] in ("s2-sym", "s4-sym")),
-    "explicit": ("explicit splitting", lambda r: r["scheme"] in ("sv", "yoshida4", "bm4", "yoshida6", "kl6")),
+    "explicit": (
+        "explicit splitting",
+        lambda r: r["scheme"] in ("sv", "yoshida4", "bm4", "yoshida6", "kl6", "kl8", "ss10"),
+    ),
     "any": ("cheapest of all", lambda r: True),
 }
 
