@@ -2,11 +2,12 @@
 one process (medians of repeated runs, one thread):
 
   * a Henon-Heiles Poincare section (x = 0, px > 0) in one integrate call with
-    events, against the same integrate call without events, and against a
-    Python restart loop (every step's state saved, each crossing bisected with
-    real steps from Python);
+    events, against the same integrate call without events, both on SIMD
+    packets (the default) and one trajectory at a time, and against a Python
+    restart loop (every step's state saved, each crossing bisected with real
+    steps from Python);
   * integrate against variational (Lyapunov + MEGNO only, and with the full
-    state-transition matrix), per step, for gl8 and kl6.
+    state-transition matrix), per step, for gl8, kl6 and s4-sym.
 
     python benchmarks/events_variational.py [--quick]
 """
@@ -67,18 +68,32 @@ def main(argv=None):
     q0, p0 = starts(n)
     ev = [Event(x, direction=1)]
     k.integrate(q0, p0, dt, 10, solver="fixed_point", events=ev)  # build the event kernel first
-    t_plain, _ = timed(lambda: k.integrate(q0, p0, dt, steps, solver="fixed_point", threads=1), repeat)
-    t_ev, r = timed(
-        lambda: k.integrate(q0, p0, dt, steps, solver="fixed_point", threads=1, events=ev, max_events=steps), repeat
+    run = lambda packets, events: k.integrate(
+        q0, p0, dt, steps, solver="fixed_point", threads=1, packets=packets, events=events, max_events=steps
     )
+    t_one, _ = timed(lambda: run(False, None), repeat)
+    t_one_ev, r1 = timed(lambda: run(False, ev), repeat)
+    t_plain, _ = timed(lambda: run(True, None), repeat)
+    t_ev, r = timed(lambda: run(True, ev), repeat)
     pts = int(r.events.count.sum())
+    assert np.array_equal(r.events.count, r1.events.count)
+    dtimes = np.nanmax(np.abs(r.events.t - r1.events.t))
     nr = min(n, 2) if args.quick else 4
     t_loop, pts_loop = timed(lambda: restart_loop(k, q0[:nr], p0[:nr], dt, steps), 1)
     print(f"Poincare section, gl8 fixed point, dt {dt}, {n} orbits x {steps} steps, {pts} section points:")
-    print(f"  integrate without events      {t_plain:8.3f} s")
+    print(f"  one at a time, without events          {t_one:8.3f} s")
     print(
-        f"  integrate with the section    {t_ev:8.3f} s  ({t_ev / t_plain:.2f}x; "
+        f"  one at a time, with the section        {t_one_ev:8.3f} s  ({t_one_ev / t_one:.2f}x; "
+        f"{(t_one_ev - t_one) / pts * 1e6:.1f} us per located crossing)"
+    )
+    print(f"  packets, without events                {t_plain:8.3f} s")
+    print(
+        f"  packets, with the section              {t_ev:8.3f} s  ({t_ev / t_plain:.2f}x; "
         f"{(t_ev - t_plain) / pts * 1e6:.1f} us per located crossing)"
+    )
+    print(
+        f"  packets / one at a time, with events:  {t_one_ev / t_ev:.2f}x "
+        f"(the same {pts} crossings, times within {dtimes:.1e})"
     )
     print(
         f"  Python restart loop ({nr} orbits) {t_loop:8.3f} s  ({t_loop / nr / (t_ev / n):.0f}x the one-call time "
@@ -86,7 +101,7 @@ def main(argv=None):
     )
     print()
     print(f"variational equations, Henon-Heiles, {n} orbits x {steps} steps, median of {repeat}:")
-    for scheme, solver in (("gl8", "fixed_point"), ("kl6", "newton")):
+    for scheme, solver in (("gl8", "fixed_point"), ("kl6", "newton"), ("s4-sym", "newton")):
         kk = symgen.compile(ham, scheme)
         t_i, _ = timed(lambda: kk.integrate(q0, p0, dt, steps, solver=solver, threads=1), repeat)
         t_l, _ = timed(lambda: kk.variational(q0, p0, dt, steps, solver=solver, threads=1, stm=False), repeat)

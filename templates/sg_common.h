@@ -5,6 +5,7 @@
 #define SG_COMMON_H
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #ifndef SG_W   /* rays per packet: doubles per SIMD register (build.py passes it) */

@@ -157,18 +157,29 @@ SG_ALWAYS void sg_engine_thread(const int W, const sg_run *r, const sg_options *
                 sg_lane_get(q, W, l, D, ql);
                 sg_lane_get(p, W, l, D, pl);
                 if (s == SG_OK && !sg_state_ok(ql, pl, pr)) s = SG_NON_FINITE;   /* finite, in H's domain */
-                /* the step's start, from where the located and partial steps are taken */
-                sg_lane_get(qb, W, l, D, qa);
-                sg_lane_get(pb, W, l, D, pa);
-                sg_engine_mem0(keep, W, l, ma);
+                int cross = 0;         /* a surface changed side in this step */
                 int stop = 0;          /* a terminal event ended it inside this step */
                 double th_stop = 1.0;  /* ... at this fraction of the step */
                 double qt[D], pt[D];
 #ifdef SG_NEVENTS
+                double g1[SG_NEVENTS];
                 if (s == SG_OK && r->events) {
-                    double m1[SG_MEM], g1[SG_NEVENTS];
-                    sg_lane_get(mem, W, l, SG_MEM, m1);
                     sg_events(ql, pl, pr, g1);
+                    cross = sg_side_changed(ev[l].side, g1);
+                    if (!cross) memcpy(ev[l].g0, g1, sizeof g1);
+                }
+#endif
+                /* the step's start, from where the located and partial steps are
+                 * taken (and where a failed trajectory stops) */
+                if (s != SG_OK || cross || (io[l] < r->n_out && r->out_k[io[l]] == k[l])) {
+                    sg_lane_get(qb, W, l, D, qa);
+                    sg_lane_get(pb, W, l, D, pa);
+                    sg_engine_mem0(keep, W, l, ma);
+                }
+#ifdef SG_NEVENTS
+                if (cross) {
+                    double m1[SG_MEM];
+                    sg_lane_get(mem, W, l, SG_MEM, m1);
                     /* t0 + k dt, not a running sum: no accumulated round-off in the times */
                     s = sg_step_events(&E, &ev[l].R, ev[l].side, qa, pa, ma, m1, ev[l].g0, g1, pr, dt,
                                        r->t0 + (double)k[l] * dt, &opts, &c[l], &ctx, qt, pt,

@@ -75,6 +75,14 @@ static int sg_candidates(const sg_event_cfg *E, const signed char *side, const d
     return nc;
 }
 
+/* Whether any surface changed side (before locating anything) */
+static inline int sg_side_changed(const signed char *side, const double *g1)
+{
+    int any = 0;
+    for (int k = 0; k < SG_NEVENTS; k++) any |= (g1[k] > 0.0) != side[k];
+    return any;
+}
+
 static inline void sg_update_sides(signed char *side, const double *g1)
 {
     for (int k = 0; k < SG_NEVENTS; k++) side[k] = g1[k] > 0.0;

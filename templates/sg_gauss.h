@@ -216,116 +216,220 @@ SG_ALWAYS void sg_gauss_fp_lanes(const int W, double *q, double *p, const double
 #undef SG_ZI
 }
 
-/* One trajectory, Newton's method with the exact Jacobian (needs the Hessian);
- * same memory layout and state update as the lanes above. */
-static inline int sg_gauss_newton_step(double *q, double *p, const double *par, double h,
-                                       const sg_options *o, sg_counters *c,
-                                       const sg_tableau *t, double *mem)
+/* A per-thread work array of at least n doubles (the Newton Jacobians of a
+ * packet, too large for the stack at many degrees of freedom); NULL if out of memory. */
+static double *sg_workspace(size_t n)
+{
+    static _Thread_local double *w = NULL;
+    static _Thread_local size_t cap = 0;
+    if (n > cap) {
+        free(w);
+        w = malloc(n * sizeof *w);
+        cap = w ? n : 0;
+    }
+    return w;
+}
+
+/* Solve A x = b on W lanes at once, each lane its own system (A: a[(i n + j) W + l],
+ * b: b[i W + l]) with its own partial pivoting: on every lane the operations of
+ * sg_lu_solve (rows a lane would skip, f = 0, subtract 0 and change nothing),
+ * the elimination vectorised across the lanes. ok[l] = 0 where A is singular. */
+SG_ALWAYS void sg_lu_solve_lanes(const int W, const int n, double *a, double *b, int *ok)
+{
+    if (W == 1) { ok[0] = sg_lu_solve(n, a, b); return; }   /* one lane: vectorised along the rows */
+    for (int l = 0; l < W; l++) ok[l] = 1;
+    for (int k = 0; k < n; k++) {
+        for (int l = 0; l < W; l++) {   /* each lane's pivot and row swap */
+            int piv = k;
+            double best = fabs(a[(k * n + k) * W + l]);
+            for (int i = k + 1; i < n; i++)
+                if (fabs(a[(i * n + k) * W + l]) > best) { best = fabs(a[(i * n + k) * W + l]); piv = i; }
+            if (!(best > 0.0)) ok[l] = 0;
+            if (piv != k) {
+                for (int j = 0; j < n; j++) {
+                    double tt = a[(k * n + j) * W + l];
+                    a[(k * n + j) * W + l] = a[(piv * n + j) * W + l]; a[(piv * n + j) * W + l] = tt;
+                }
+                double tt = b[k * W + l]; b[k * W + l] = b[piv * W + l]; b[piv * W + l] = tt;
+            }
+        }
+        for (int i = k + 1; i < n; i++) {
+            double f[SG_W];
+            int any = 0;
+            for (int l = 0; l < W; l++) {
+                f[l] = a[(i * n + k) * W + l] / a[(k * n + k) * W + l];
+                any |= f[l] != 0.0;
+            }
+            if (!any) continue;
+            double *ai = a + (size_t)i * n * W;
+            const double *ak = a + (size_t)k * n * W;
+            for (int j = k + 1; j < n; j++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) ai[j * W + l] -= f[l] * ak[j * W + l];
+#pragma omp simd
+            for (int l = 0; l < W; l++) b[i * W + l] -= f[l] * b[k * W + l];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double sm[SG_W];
+        for (int l = 0; l < W; l++) sm[l] = b[i * W + l];
+        for (int j = i + 1; j < n; j++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) sm[l] -= a[(i * n + j) * W + l] * b[j * W + l];
+        for (int l = 0; l < W; l++) b[i * W + l] = sm[l] / a[(i * n + i) * W + l];
+    }
+}
+
+/* Newton's method with the exact Jacobian (needs the Hessian) on W lanes at
+ * once (W = 1: one trajectory), same memory layout and state update as the
+ * fixed-point lanes. Unknown u = i N + k (stage i, component k: P then Q) of
+ * lane l at [u W + l]. Every lane iterates until its own update passes the
+ * stopping rule and is then frozen (values and counts as alone); the stage
+ * gradients and the LU run across the lanes, the Hessians lane by lane. The
+ * update h b.f takes S more gradients at the converged stages. */
+SG_ALWAYS void sg_gauss_newton_lanes(const int W, double *q, double *p, const double *parl, const double *h,
+                                     const sg_options *o, const sg_tableau *t, double *mem, const int *run,
+                                     int *st, sg_counters *c)
 {
     enum { D = SG_DIM, N = SG_N, S = SG_S, M = SG_M };
-    /* unknowns z[i * N + k]: stage i, component k (P then Q) */
-    double z[M], f[S][N], r[M], jac[M * M], y[S][N];
-    double hqq[S][D * D], hqp[S][D * D], hpp[S][D * D], dq[D], dp[D];
-    double scale[N];
-    const int have_guess = o->guess && mem[SG_MEM_FLAG] != 0.0;
-    double *comp = mem + SG_MEM_COMP;
-    for (int i = 0; i < S; i++)
-        for (int k = 0; k < N; k++) z[i * N + k] = have_guess ? mem[k * S + i] : 0.0;
-    for (int k = 0; k < D; k++) { scale[k] = p[k]; scale[D + k] = q[k]; }
-
-    sg_dd ha[S][S];   /* h a_ij, exactly: its rounding would perturb the method's coefficients */
-    for (int i = 0; i < S; i++)
-        for (int j = 0; j < S; j++) {
-            ha[i][j] = sg_dd_prod(h, t->a[i][j]);
-            ha[i][j].lo += h * t->alo[i][j];
-        }
-
-    double prev = INFINITY;
-    for (int it = 1;; it++) {
-        for (int i = 0; i < S; i++) {
-            for (int k = 0; k < D; k++) {   /* the compensated state: p - comp */
-                y[i][k] = p[k] + (z[i * N + k] - comp[k]);
-                y[i][D + k] = q[k] + (z[i * N + D + k] - comp[D + k]);
-            }
-            sg_eval_grad(c, 0, y[i] + D, y[i], par, dq, dp);
-            sg_eval_hess(c, 0, y[i] + D, y[i], par, hqq[i], hqp[i], hpp[i]);
-            for (int k = 0; k < D; k++) { f[i][k] = -dq[k]; f[i][D + k] = dp[k]; }
-        }
-        c->newton++;
-        /* residual r = -(z - h A f) */
+    const int SW = S * W;
+#define SG_U(u, l) ((u) * W + (l))
+#define SG_PT(k, i, l) ((k) * SW + (i) * W + (l))   /* gradient points: component k of stage i */
+    double z[M * SG_W], r[M * SG_W], yq[D * S * SG_W], yp[D * S * SG_W], gq[D * S * SG_W], gp[D * S * SG_W];
+    double hah[S][S][SG_W], hal[S][S][SG_W], prev[SG_W], nrm[SG_W];
+    int live[SG_W], ok[SG_W];
+    const double *comp = mem + SG_MEM_COMP * W;
+    double *jac = sg_workspace((size_t)M * M * W);
+    for (int l = 0; l < W; l++) {
+        st[l] = SG_OK;
+        live[l] = run[l] && jac;
+        if (run[l] && !jac) st[l] = SG_NEWTON_FAILED;
+        prev[l] = INFINITY;
+        const int guess = o->guess && mem[SG_MEM_FLAG * W + l] != 0.0;
         for (int i = 0; i < S; i++)
-            for (int k = 0; k < N; k++) {
-                sg_dd s = {z[i * N + k], 0.0};
-                for (int j = 0; j < S; j++) sg_dd_madd(&s, ha[i][j].hi, ha[i][j].lo, -f[j][k]);
-                r[i * N + k] = -(s.hi + s.lo);
-            }
-        /* Jacobian I - h A (x) df/dy */
-        for (int i = 0; i < S; i++)
+            for (int k = 0; k < N; k++) z[SG_U(i * N + k, l)] = guess ? mem[(k * S + i) * W + l] : 0.0;
+        for (int i = 0; i < S; i++)   /* h a_ij, exactly: its rounding would perturb the method's coefficients */
             for (int j = 0; j < S; j++) {
-                const double w = h * t->a[i][j];
-                for (int k = 0; k < D; k++)
-                    for (int l = 0; l < D; l++) {
-                        /* rows P: d(-dH/dq_k)/dP_l = -hqp[k][l], /dQ_l = -hqq[k][l]
-                         * rows Q: d(dH/dp_k)/dP_l = hpp[k][l],  /dQ_l = hqp[l][k] */
-                        double *row_p = jac + (i * N + k) * M + j * N;
-                        double *row_q = jac + (i * N + D + k) * M + j * N;
-                        row_p[l]     = w * hqp[j][k * D + l];
-                        row_p[D + l] = w * hqq[j][k * D + l];
-                        row_q[l]     = -w * hpp[j][k * D + l];
-                        row_q[D + l] = -w * hqp[j][l * D + k];
-                    }
+                sg_dd x = sg_dd_prod(h[l], t->a[i][j]);
+                hah[i][j][l] = x.hi;
+                hal[i][j][l] = x.lo + h[l] * t->alo[i][j];
             }
-        for (int k = 0; k < M; k++) jac[k * M + k] += 1.0;
-        if (!sg_lu_solve(M, jac, r)) return SG_NEWTON_FAILED;
-        double nrm = 0.0;
+    }
+    if (!jac) return;
+    for (int it = 1;; it++) {
+        for (int k = 0; k < D; k++)   /* the stages, from the compensated state p - comp */
+            for (int i = 0; i < S; i++)
+#pragma omp simd
+                for (int l = 0; l < W; l++) {
+                    yp[SG_PT(k, i, l)] = p[k * W + l] + (z[SG_U(i * N + k, l)] - comp[k * W + l]);
+                    yq[SG_PT(k, i, l)] = q[k * W + l] + (z[SG_U(i * N + D + k, l)] - comp[(D + k) * W + l]);
+                }
+        sg_grad_lanes(0, SW, yq, yp, parl, gq, gp);
+        /* residual r = -(z - h A f), f = (-dH/dq, dH/dp) */
         for (int i = 0; i < S; i++)
-            for (int k = 0; k < N; k++) {
-                z[i * N + k] += r[i * N + k];
-                double sc = fabs(scale[k]) > 1.0 ? fabs(scale[k]) : 1.0;
-                double e = fabs(r[i * N + k]) / sc;
-                if (!(e <= nrm)) nrm = e;
+            for (int k = 0; k < N; k++)
+                for (int l = 0; l < W; l++) {
+                    sg_dd s = {z[SG_U(i * N + k, l)], 0.0};
+                    for (int j = 0; j < S; j++) {
+                        const double fj = k < D ? -gq[SG_PT(k, j, l)] : gp[SG_PT(k - D, j, l)];
+                        sg_dd_madd(&s, hah[i][j][l], hal[i][j][l], -fj);
+                    }
+                    r[SG_U(i * N + k, l)] = -(s.hi + s.lo);
+                }
+        /* Jacobian I - h A (x) df/dy, lane by lane (a frozen lane: the identity) */
+        for (int l = 0; l < W; l++) {
+            if (!live[l]) {
+                for (int u = 0; u < M; u++)
+                    for (int v = 0; v < M; v++) jac[SG_U(u * M + v, l)] = u == v;
+                continue;
             }
-        int v = sg_newton_verdict(o, it, nrm, prev);
-        if (v < 0) return sg_verdict_status(v);
-        if (v > 0) break;
-        prev = nrm;
+            double hqq[S][D * D], hqp[S][D * D], hpp[S][D * D], par[SG_NPAR > 0 ? SG_NPAR : 1];
+            for (int a = 0; a < SG_NPAR; a++) par[a] = parl[a * SW + l];
+            for (int i = 0; i < S; i++) {
+                double qs[D], ps[D];
+                for (int k = 0; k < D; k++) { qs[k] = yq[SG_PT(k, i, l)]; ps[k] = yp[SG_PT(k, i, l)]; }
+                sg_eval_hess(&c[l], 0, qs, ps, par, hqq[i], hqp[i], hpp[i]);
+            }
+            c[l].grad += S;
+            c[l].newton++;
+            for (int i = 0; i < S; i++)
+                for (int j = 0; j < S; j++) {
+                    const double w = h[l] * t->a[i][j];
+                    for (int k = 0; k < D; k++)
+                        for (int m = 0; m < D; m++) {
+                            /* rows P: d(-dH/dq_k)/dP_m = -hqp[k][m], /dQ_m = -hqq[k][m]
+                             * rows Q: d(dH/dp_k)/dP_m = hpp[k][m],  /dQ_m = hqp[m][k] */
+                            const int rp = (i * N + k) * M + j * N, rq = (i * N + D + k) * M + j * N;
+                            jac[SG_U(rp + m, l)] = w * hqp[j][k * D + m] + ((rp + m) == (i * N + k) * (M + 1));
+                            jac[SG_U(rp + D + m, l)] = w * hqq[j][k * D + m] + ((rp + D + m) == (i * N + k) * (M + 1));
+                            jac[SG_U(rq + m, l)] = -w * hpp[j][k * D + m] + ((rq + m) == (i * N + D + k) * (M + 1));
+                            jac[SG_U(rq + D + m, l)] = -w * hqp[j][m * D + k] + ((rq + D + m) == (i * N + D + k) * (M + 1));
+                        }
+                }
+        }
+        sg_lu_solve_lanes(W, M, jac, r, ok);
+        int any = 0;
+        for (int l = 0; l < W; l++) {
+            if (!live[l]) continue;
+            if (!ok[l]) { st[l] = SG_NEWTON_FAILED; live[l] = 0; continue; }
+            double e = 0.0;
+            for (int i = 0; i < S; i++)
+                for (int k = 0; k < N; k++) {
+                    z[SG_U(i * N + k, l)] += r[SG_U(i * N + k, l)];
+                    const double x = k < D ? p[k * W + l] : q[(k - D) * W + l];
+                    const double sc = fabs(x) > 1.0 ? fabs(x) : 1.0;
+                    const double ei = fabs(r[SG_U(i * N + k, l)]) / sc;
+                    if (!(ei <= e)) e = ei;
+                }
+            nrm[l] = e;
+            const int v = sg_newton_verdict(o, it, nrm[l], prev[l]);
+            if (v < 0) { st[l] = sg_verdict_status(v); live[l] = 0; }
+            else if (v > 0) live[l] = 0;
+            else { prev[l] = nrm[l]; any = 1; }
+        }
+        if (!any) break;
     }
     /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i),
-     * at the converged stages (S more evaluations) */
-    sg_dd pn[D], qn[D];
-    for (int k = 0; k < D; k++) { pn[k] = (sg_dd){0.0, 0.0}; qn[k] = (sg_dd){0.0, 0.0}; }
-    for (int i = 0; i < S; i++) {
-        double yp[D], yq[D];
+     * at the converged stages */
+    for (int k = 0; k < D; k++)
+        for (int i = 0; i < S; i++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) {
+                yp[SG_PT(k, i, l)] = p[k * W + l] + (z[SG_U(i * N + k, l)] - comp[k * W + l]);
+                yq[SG_PT(k, i, l)] = q[k * W + l] + (z[SG_U(i * N + D + k, l)] - comp[(D + k) * W + l]);
+            }
+    sg_grad_lanes(0, SW, yq, yp, parl, gq, gp);
+    for (int l = 0; l < W; l++) {
+        if (!run[l] || st[l] != SG_OK) continue;
+        c[l].grad += S;
+        double step[N];
         for (int k = 0; k < D; k++) {
-            yp[k] = p[k] + (z[i * N + k] - comp[k]);
-            yq[k] = q[k] + (z[i * N + D + k] - comp[D + k]);
+            sg_dd pn = {0.0, 0.0}, qn = {0.0, 0.0};
+            for (int i = 0; i < S; i++) {
+                sg_dd_madd(&pn, t->b[i], t->blo[i], -gq[SG_PT(k, i, l)]);
+                sg_dd_madd(&qn, t->b[i], t->blo[i], gp[SG_PT(k, i, l)]);
+            }
+            step[k] = fma(h[l], pn.hi, h[l] * pn.lo);
+            step[D + k] = fma(h[l], qn.hi, h[l] * qn.lo);
         }
-        sg_eval_grad(c, 0, yq, yp, par, dq, dp);
-        for (int k = 0; k < D; k++) {
-            sg_dd_madd(&pn[k], t->b[i], t->blo[i], -dq[k]);
-            sg_dd_madd(&qn[k], t->b[i], t->blo[i], dp[k]);
+        double *cp = mem + SG_MEM_COMP * W;
+        for (int k = 0; k < D; k++) {   /* compensated (Kahan) state update */
+            double y = step[k] - cp[k * W + l], sum = p[k * W + l] + y;
+            cp[k * W + l] = (sum - p[k * W + l]) - y; p[k * W + l] = sum;
+            y = step[D + k] - cp[(D + k) * W + l]; sum = q[k * W + l] + y;
+            cp[(D + k) * W + l] = (sum - q[k * W + l]) - y; q[k * W + l] = sum;
         }
+        for (int i = 0; i < S; i++)   /* next guess: u(1 + c_i) - u(1); and Z */
+            for (int k = 0; k < N; k++) {
+                double s = -step[k];
+                for (int j = 0; j < S; j++) s += t->e[i][j] * z[SG_U(j * N + k, l)];
+                mem[(k * S + i) * W + l] = s;
+                mem[(SG_MEM_Z + k * S + i) * W + l] = z[SG_U(i * N + k, l)];
+            }
+        mem[SG_MEM_FLAG * W + l] = 1.0;
     }
-    double step[N];
-    for (int k = 0; k < D; k++) {
-        step[k] = fma(h, pn[k].hi, h * pn[k].lo);
-        step[D + k] = fma(h, qn[k].hi, h * qn[k].lo);
-    }
-    for (int k = 0; k < D; k++) {   /* compensated (Kahan) state update */
-        double yv = step[k] - comp[k], sum = p[k] + yv;
-        comp[k] = (sum - p[k]) - yv; p[k] = sum;
-        yv = step[D + k] - comp[D + k]; sum = q[k] + yv;
-        comp[D + k] = (sum - q[k]) - yv; q[k] = sum;
-    }
-    for (int i = 0; i < S; i++)
-        for (int k = 0; k < N; k++) {
-            double s = -step[k];
-            for (int j = 0; j < S; j++) s += t->e[i][j] * z[j * N + k];
-            mem[k * S + i] = s;
-            mem[SG_MEM_Z + k * S + i] = z[i * N + k];
-        }
-    mem[SG_MEM_FLAG] = 1.0;
-    return SG_OK;
+#undef SG_U
+#undef SG_PT
 }
 
 /* The parameters of one trajectory replicated for the S stages of a W = 1 call */
@@ -339,11 +443,11 @@ static inline int sg_gauss_step(double *q, double *p, const double *par, double 
                                 const sg_options *o, sg_counters *c,
                                 const sg_tableau *t, double *mem)
 {
-    if (o->solver == SG_NEWTON) return sg_gauss_newton_step(q, p, par, h, o, c, t, mem);
     double parl[SG_NPAR * SG_S];
     int run = 1, st;
     sg_gauss_par1(par, parl);
-    sg_gauss_fp_lanes(1, q, p, parl, h, &h, o, t, mem, &run, &st, c);
+    if (o->solver == SG_NEWTON) sg_gauss_newton_lanes(1, q, p, parl, &h, o, t, mem, &run, &st, c);
+    else sg_gauss_fp_lanes(1, q, p, parl, h, &h, o, t, mem, &run, &st, c);
     return st;
 }
 

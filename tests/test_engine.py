@@ -64,9 +64,28 @@ def test_packets_two_threads_equal_one(get_kernel):
     _assert_same(a, b)
 
 
+@pytest.mark.parametrize("scheme", ["gl4", "gl8"])
+def test_newton_packets_equal_one_trajectory_at_a_time(get_kernel, scheme):
+    """Newton's method in packets (the lanes' LU batched, each lane with its own
+    pivoting; a converged lane frozen): the numbers and counts of one trajectory
+    at a time, also for a lane whose trajectory fails while the others go on."""
+    k = get_kernel("henon_heiles", scheme)
+    q, p = _hh_states(13)
+    q[5], p[5] = [0.0, 2.0], [0.0, 1.0]  # escapes along y: its Newton solve fails at step 42
+    kw = dict(dt=0.05, steps=300, solver="newton", t_eval=np.linspace(0.0, 15.0, 37), threads=1)
+    a = k.integrate(q, p, packets=True, **kw)
+    b = k.integrate(q, p, packets=False, **kw)
+    assert a.info["packets"] and not b.info["packets"]
+    _assert_same(a, b)
+    assert a.status[5] != "ok" and np.all(np.delete(a.status, 5) == "ok")
+    assert a.steps[5] < 300 and np.all(a.hessian_evaluations > 0)
+    if scheme == "gl4":  # lanes converge after different numbers of iterations: some froze
+        assert len(set(np.delete(a.newton_iterations, 5))) > 1
+    # Newton's packets are not the default (docs/engine.md: they do not pay)
+    assert not k.integrate(q[:2], p[:2], 0.05, 3, solver="newton").info["packets"]
+
+
 def test_packets_need_a_lane_step(get_kernel):
-    with pytest.raises(InputError, match="packets=True"):
-        get_kernel("henon_heiles", "gl4").integrate([0.1, 0.0], [0.0, 0.1], 0.1, 3, packets=True)
     with pytest.raises(InputError, match="packets=True"):
         get_kernel("henon_heiles", "s4-sym").integrate([0.1, 0.0], [0.0, 0.1], 0.1, 3, packets=True)
 

@@ -61,10 +61,16 @@ class Scheme:
         """Whether a kernel integrating with `solver` calls the Hessian."""
         return self.implicit and not (solver == "fixed_point" and self.fixed_point)
 
+    def lanes(self, solver: str = "newton") -> bool:
+        """Whether the step has a lane version with `solver`, so that
+        Kernel.integrate can run SIMD packets of trajectories (packets=True):
+        every family but the Euler compositions."""
+        return self.family != "compose"
+
     def packets(self, solver: str = "newton") -> bool:
-        """Whether Kernel.integrate runs SIMD packets of trajectories with `solver`
-        (the lanes' LU of Newton's method is not batched: see docs/engine.md)."""
-        return not self.needs_hessian(solver)
+        """Whether Kernel.integrate runs SIMD packets by default with `solver`:
+        where they pay (Gauss-Legendre with Newton's method: see docs/engine.md)."""
+        return self.lanes(solver) and not (self.family == "gauss" and solver == "newton")
 
     def fixed_point_cost(self, n: int) -> int:
         """Evaluations per step with n fixed-point iterations (Gauss-Legendre)."""

@@ -157,12 +157,16 @@ def integrate_arguments(
     solver_code = kernel._solver(solver)
     par, stride = parameters(kernel.hamiltonian, params, q.shape[0])
     t_out, out_k, out_theta = output_times(t_eval, save_every, t0, dt, steps, q.shape[0], kernel.dim)
-    can = kernel.scheme.packets(solver)
+    can = kernel.scheme.lanes(solver)
     if packets and not can:
         raise InputError(
-            f"packets=True needs a scheme whose steps run in SIMD lanes with solver={solver!r}: "
-            "the explicit schemes, rk4, or Gauss-Legendre with solver='fixed_point'"
+            f"packets=True needs a scheme whose steps run in SIMD lanes, not {kernel.scheme.name}: "
+            "Gauss-Legendre, the explicit splittings or rk4"
         )
+    if packets is None:
+        # by default where packets pay; not for one trajectory alone (a packet
+        # would compute its empty lanes too: 1.5x slower)
+        packets = kernel.scheme.packets(solver) and q.shape[0] > 1
     return IntegrateArgs(
         q=q,
         p=p,
@@ -176,8 +180,7 @@ def integrate_arguments(
         fixed=fixed,
         solver=solver_code,
         guess=bool(guess),
-        # one trajectory alone: a packet would compute its empty lanes too (1.5x slower)
-        packets=can and (bool(packets) or (packets is None and q.shape[0] > 1)),
+        packets=can and bool(packets),
         t0=t0,
         t_out=t_out,
         out_k=np.ascontiguousarray(out_k, dtype=np.int64),

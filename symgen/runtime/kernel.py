@@ -451,7 +451,7 @@ class Kernel:
             _ffi.from_buffer("int[]", terms),
             *rec.c_args(_ffi),
         )
-        can_pack = self.scheme.family == "gauss" and self.scheme.packets(solver or self.solver)
+        can_pack = self.scheme.family == "gauss" and (solver or self.solver) == "fixed_point"
         if packets and not can_pack:
             raise InputError("packets=True needs a Gauss-Legendre scheme with solver='fixed_point'")
         static_chunk = _as_int(static_chunk, "static_chunk", 0)
