@@ -11,23 +11,17 @@ packets pay, which decides Scheme.packets("newton").
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 from ensembles import ensemble, nbody  # benchmarks/ensembles.py (the script's directory)
 
 import symgen
 from symgen import models
+from symgen.tools.timing import median_time
 
 
 def timed(f, repeat):
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
+    return median_time(f, repeat)[0]
 
 
 def problems(quick):

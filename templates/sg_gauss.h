@@ -280,6 +280,24 @@ SG_ALWAYS void sg_lu_solve_lanes(const int W, const int n, double *a, double *b,
     }
 }
 
+/* The stages Y_i = y0 + z_i of W lanes (unknown u = i N + k of lane l at
+ * z[u W + l]), from the compensated state p - comp, and the gradient there
+ * (component k of stage i of lane l at [k S W + i W + l]) */
+SG_ALWAYS void sg_newton_stage_grads(const int W, const double *q, const double *p, const double *comp,
+                                     const double *z, const double *parl, double *yq, double *yp, double *gq,
+                                     double *gp)
+{
+    enum { D = SG_DIM, N = SG_N, S = SG_S };
+    for (int k = 0; k < D; k++)
+        for (int i = 0; i < S; i++)
+#pragma omp simd
+            for (int l = 0; l < W; l++) {
+                yp[(k * S + i) * W + l] = p[k * W + l] + (z[(i * N + k) * W + l] - comp[k * W + l]);
+                yq[(k * S + i) * W + l] = q[k * W + l] + (z[(i * N + D + k) * W + l] - comp[(D + k) * W + l]);
+            }
+    sg_grad_lanes(0, S * W, yq, yp, parl, gq, gp);
+}
+
 /* Newton's method with the exact Jacobian (needs the Hessian) on W lanes at
  * once (W = 1: one trajectory), same memory layout and state update as the
  * fixed-point lanes. Unknown u = i N + k (stage i, component k: P then Q) of
@@ -317,14 +335,7 @@ SG_ALWAYS void sg_gauss_newton_lanes(const int W, double *q, double *p, const do
     }
     if (!jac) return;
     for (int it = 1;; it++) {
-        for (int k = 0; k < D; k++)   /* the stages, from the compensated state p - comp */
-            for (int i = 0; i < S; i++)
-#pragma omp simd
-                for (int l = 0; l < W; l++) {
-                    yp[SG_PT(k, i, l)] = p[k * W + l] + (z[SG_U(i * N + k, l)] - comp[k * W + l]);
-                    yq[SG_PT(k, i, l)] = q[k * W + l] + (z[SG_U(i * N + D + k, l)] - comp[(D + k) * W + l]);
-                }
-        sg_grad_lanes(0, SW, yq, yp, parl, gq, gp);
+        sg_newton_stage_grads(W, q, p, comp, z, parl, yq, yp, gq, gp);
         /* residual r = -(z - h A f), f = (-dH/dq, dH/dp) */
         for (int i = 0; i < S; i++)
             for (int k = 0; k < N; k++)
@@ -391,14 +402,7 @@ SG_ALWAYS void sg_gauss_newton_lanes(const int W, double *q, double *p, const do
     }
     /* eq. 10's last lines: p' = p - h sum b_i dH/dq(Y_i), q' = q + h sum b_i dH/dp(Y_i),
      * at the converged stages */
-    for (int k = 0; k < D; k++)
-        for (int i = 0; i < S; i++)
-#pragma omp simd
-            for (int l = 0; l < W; l++) {
-                yp[SG_PT(k, i, l)] = p[k * W + l] + (z[SG_U(i * N + k, l)] - comp[k * W + l]);
-                yq[SG_PT(k, i, l)] = q[k * W + l] + (z[SG_U(i * N + D + k, l)] - comp[(D + k) * W + l]);
-            }
-    sg_grad_lanes(0, SW, yq, yp, parl, gq, gp);
+    sg_newton_stage_grads(W, q, p, comp, z, parl, yq, yp, gq, gp);
     for (int l = 0; l < W; l++) {
         if (!run[l] || st[l] != SG_OK) continue;
         c[l].grad += S;

@@ -236,6 +236,11 @@ class Kernel:
             >>> r = k.integrate([1.0], [0.0], 0.1, 1000, solver="fixed_point",
             ...                 events=[symgen.Event(q, direction=-1)])
             >>> r.events.t[:2]          # pi/2 and 5 pi/2: q = cos t falls through 0
+            >>> hh = symgen.compile(symgen.models.henon_heiles(), "gl8", hessian=False)
+            >>> s = hh.integrate(q0, p0, 0.1, 20000, solver="fixed_point",   # q0, p0: (N, 2)
+            ...                  t_eval=np.linspace(0.0, 2000.0, 201),
+            ...                  events=[symgen.Event("x", direction=1)], max_events=2000)
+            >>> s.events.count, s.q_traj.shape   # section points per orbit; states every 10
         """
         if self.trace_only:
             return self._full_kernel().integrate(

@@ -34,7 +34,16 @@ class Variational:
     lyapunov (N,): the largest Lyapunov exponent estimate sum(log r_k) / t;
     megno (N,): the mean MEGNO <Y>; megno_y (N,): MEGNO Y itself; with
     save_every: t and q_traj, p_traj, lyapunov_traj, megno_traj (<Y>) at the
-    saved steps; counters and status as in Result."""
+    saved steps; counters and status as in Result.
+
+    Example:
+        >>> k = symgen.compile(symgen.models.henon_heiles(), "s4-sym")
+        >>> v = k.variational([0.0, 0.1], [0.39, 0.0], 0.05, 2000, save_every=200)
+        >>> M = v.stm                              # (4, 4), state order (q, p)
+        >>> J = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.eye(2), np.zeros((2, 2))]])
+        >>> np.abs(M.T @ J @ M - J).max()          # 2.9e-14: the map is symplectic
+        >>> v.megno_traj                           # <Y> at t = 0, 10, ..., 100
+    """
 
     q: np.ndarray
     p: np.ndarray
