@@ -37,7 +37,7 @@ def test_harmonic_zero_crossings_at_exact_times(get_kernel):
     assert np.all(ev.index[:32] == 0) and np.all(np.isnan(ev.t[32:]))
 
 
-@pytest.mark.parametrize("scheme,order", [("sv", 2), ("rk4", 4)])
+@pytest.mark.parametrize("scheme,order", [("sv", 2), ("rk4", 4), ("s4-sym", 4)])
 def test_event_time_error_has_the_order_of_the_scheme(get_kernel, scheme, order):
     """The located time is a point of the numerical solution: its error against
     the exact pi/2 + k pi falls like dt^order."""
@@ -338,3 +338,21 @@ def test_kepler_pericentres_of_an_ensemble_in_packets(get_kernel):
         np.testing.assert_allclose(res.events.t[i, :5], 2 * np.pi * np.arange(1, 6), rtol=0, atol=1e-9)
         np.testing.assert_allclose(np.hypot(*res.events.q[i, :5].T), 1 - e[i], rtol=0, atol=1e-10)
     _records_equal(res, k.integrate(q0, p0, 2 * np.pi / 1000, 5500, packets=False, **kw))
+
+
+def test_events_on_two_threads_and_newton_packets(get_kernel):
+    """The record does not depend on the threads nor, for Newton's method, on
+    packets=True: each trajectory's crossings are its own."""
+    k = get_kernel("henon_heiles", "gl4")
+    x = k.hamiltonian.q[0]
+    n = 11
+    yy = np.linspace(-0.2, 0.35, n)
+    px = np.sqrt(2 * (1 / 8 - (yy**2 / 2 - yy**3 / 3)))
+    q0, p0 = np.stack([np.zeros(n), yy], 1), np.stack([px, np.zeros(n)], 1)
+    kw = dict(events=[Event(x, direction=1)], max_events=100, save_every=50)
+    ref = k.integrate(q0, p0, 0.05, 2000, solver="newton", packets=False, threads=1, **kw)
+    assert np.all(ref.events.count > 10)
+    _records_equal(k.integrate(q0, p0, 0.05, 2000, solver="newton", packets=True, threads=1, **kw), ref)
+    _records_equal(k.integrate(q0, p0, 0.05, 2000, solver="newton", packets=True, threads=2, **kw), ref)
+    a = k.integrate(q0, p0, 0.05, 2000, solver="fixed_point", packets=True, threads=2, **kw)
+    _records_equal(a, k.integrate(q0, p0, 0.05, 2000, solver="fixed_point", packets=False, threads=1, **kw))
