@@ -8,7 +8,6 @@ tracing (scenes, ``trace``) -> render (images, Dask) -> tools (cost, bench) -> c
 """
 
 from symgen._version import __version__
-from symgen.codegen.generate import Generated, generate
 from symgen.errors import (
     BuildError,
     CacheError,
@@ -28,11 +27,32 @@ from symgen.render.distributed import SceneRecipe, render_many
 from symgen.render.render import render
 from symgen.runtime.kernel import Kernel, compile
 from symgen.runtime.result import Result
-from symgen.tools.cost import cost_report
 from symgen.tracing import scenes
 from symgen.tracing.camera import Camera
-from symgen.tracing.scenefile import load_scene
 from symgen.tracing.trace import trace
+
+# imported on first use (code generation's printers, the cost report, the TOML reader):
+# a process that loads its kernels from the cache does not pay for them at `import symgen`
+_LAZY = {
+    "generate": "symgen.codegen.generate",
+    "Generated": "symgen.codegen.generate",
+    "cost_report": "symgen.tools.cost",
+    "load_scene": "symgen.tracing.scenefile",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later lookups are plain attribute reads
+        return value
+    raise AttributeError(f"module 'symgen' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "BuildError",

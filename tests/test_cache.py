@@ -304,3 +304,25 @@ def test_source_key_changes_when_a_generator_file_changes(monkeypatch):
     edited = [(n, t + "\n# edited\n" if n == "codegen/reciprocals.py" else t) for n, t in real]
     monkeypatch.setattr(build, "generator_sources", lambda: edited)
     assert build.source_key(ham, (0,), "symbolic", ()) != before
+
+
+def test_a_scene_from_the_cache_runs_no_code_generator():
+    """A new process that finds a scene's kernel in the cache traces without importing
+    the code generator (sympy's C printers) or the TOML reader: `import symgen` does not
+    load them, and a cached trace does not need them."""
+    symgen.trace(
+        symgen.scenes.kerr(a=0.5, camera=symgen.Camera((-30, 0, 0), (0, 0, 0), width=2, height=2)),
+        [-30, 0, 0],
+        [1, 0.1, 0],
+    )
+    code = (
+        "import sys, symgen\n"
+        "lazy = ['symgen.codegen.generate', 'symgen.codegen.cprint', 'symgen.tools.cost', 'symgen.tracing.scenefile']\n"
+        "before = [m for m in lazy if m in sys.modules]\n"
+        "sc = symgen.scenes.kerr(a=0.5, camera=symgen.Camera((-30, 0, 0), (0, 0, 0), width=2, height=2))\n"
+        "r = symgen.trace(sc, [-30, 0, 0], [0, 1, 0])\n"
+        "print(before, [m for m in lazy if m in sys.modules], r.status[0], symgen.generate.__module__)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["[]", "[]", "sky", "symgen.codegen.generate"], out

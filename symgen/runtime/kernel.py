@@ -11,7 +11,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from symgen.build import cache as build
-from symgen.codegen.generate import Generated, generate
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
 from symgen.integrators.ctables import c_tables
@@ -30,6 +29,7 @@ from symgen.runtime.variational import Variational
 if TYPE_CHECKING:
     import sympy as sp
 
+    from symgen.codegen.generate import Generated
     from symgen.model.hamiltonian import Hamiltonian
 
 Params = Mapping[object, object]  # parameter values by Symbol or name: numbers, or arrays of shape (N,)
@@ -136,6 +136,8 @@ class Kernel:
             _check_separable(ham, self.scheme.name)
         if cached is None:
             log.info("symgen: generating C for %s (%s, %s mode) with sympy", ham.name, self.scheme.name, mode)
+            from symgen.codegen.generate import generate  # only when the cache has no source: sympy's printers
+
             gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.event_specs)
             source, flops = gen.source, gen.flops
             build.store_source(key, source, flops)
@@ -628,6 +630,7 @@ def compile(
 
     ``ham`` may also be the artifact of ``symgen.generate``: the kernel is then
     built from exactly that source (its mode, Hessians and objects)."""
+    from symgen.codegen.generate import Generated
     from symgen.model.hamiltonian import Hamiltonian
 
     if isinstance(ham, Generated):
