@@ -218,9 +218,12 @@ class Kernel:
         t0 + steps*dt, sorted in the direction of integration): a time inside
         a step is a real step of the scheme from that step's start, of the
         scheme's order. The result's t, q_traj, p_traj hold them.
-        packets: SIMD packets of trajectories (default: for more than one
-        trajectory whenever the scheme's steps run in lanes, see
-        Scheme.packets); False forces one trajectory at a time. Each trajectory's numbers and counts are the same either way.
+        packets: SIMD packets of trajectories (default None: where they pay,
+        Scheme.packets: every scheme with lane steps but not with Newton's
+        method, and not for one trajectory alone); True forces them wherever
+        the step has lanes (Scheme.lanes: all but the Euler compositions,
+        Newton included), False forces one trajectory at a time. Each
+        trajectory's numbers and counts are the same either way.
 
         events: a list of symgen.Event (docs/guide/events.md): their crossings are
         located inside the steps to the scheme's accuracy and recorded in
