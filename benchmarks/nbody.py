@@ -24,6 +24,8 @@ The tools, each tuned to the largest step (symgen) or tolerance (heyoka) whose
 error is at most the level (1e-6, 1e-9, 1e-12 relative), then timed:
   symgen kl6   explicit Kahan-Li order-6 splitting (models.nbody H, its pair sum
                unrolled below repeated.MIN_TERMS terms), fixed step
+  symgen kl8   explicit Kahan-Li order-8 splitting (s17odr8a), fixed step
+  symgen ss10  explicit Sofroniou-Spaletta order-10 splitting (35 stages), fixed step
   symgen gl8   4-stage Gauss-Legendre, fixed-point iteration at the engine's
                default tolerance, fixed step
   heyoka       taylor_adaptive (one trajectory) and taylor_adaptive_batch
@@ -218,6 +220,7 @@ class Heyoka:
 class Symgen:
     def __init__(self, scheme):
         import symgen
+        from symgen.integrators import registry
 
         self.scheme = scheme
         ham = symgen.models.nbody(MASSES, G=G_AU_DAY)
@@ -226,7 +229,7 @@ class Symgen:
         t0 = time.perf_counter()
         self.k = symgen.compile(ham, scheme=scheme, solver=solver)
         self.jit = time.perf_counter() - t0
-        self.order = {"kl6": 6, "gl8": 8}.get(scheme, 4)
+        self.order = registry.get(scheme).order
 
     def run(self, q, v, T, dt, threads=1):
         steps = max(1, int(round(T / dt)))
@@ -289,7 +292,9 @@ def integration(args, res):
         # symgen: tune dt on the single trajectory, check it on the measured copies
         best = None
         for name, t in tools.items():
-            dt0 = {"kl6": 8.0, "gl8": 40.0}.get(name, 10.0) * (level / 1e-9) ** (1 / t.order)
+            dt0 = {"kl6": 8.0, "kl8": 80.0, "ss10": 150.0, "gl8": 40.0}.get(name, 10.0) * (level / 1e-9) ** (
+                1 / t.order
+            )
             try:
                 dt, e1 = tune(lambda dt, t=t: rel_error(t.run(q[:1], v[:1], T, dt), ref[:1]), dt0, level, t.order, 1.6)
             except RuntimeError as err:  # round-off of many steps: an error floor above the level
@@ -504,7 +509,7 @@ def main(argv=None):
     ap.add_argument("--ensemble", type=int, default=1024)
     ap.add_argument("--days", type=float, default=2e5)
     ap.add_argument("--levels", default="1e-6,1e-9,1e-12")
-    ap.add_argument("--schemes", default="kl6,gl8")
+    ap.add_argument("--schemes", default="kl6,kl8,ss10,gl8")
     ap.add_argument("--scaling", default="6,10,20,40")
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--no-integration", action="store_true")
