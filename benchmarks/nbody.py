@@ -240,7 +240,7 @@ class Symgen:
 
 
 # --- tuning -------------------------------------------------------------------------------
-def tune(err_of, start, target, order, grow, lo_ok=1e-3, tries=8):
+def tune(err_of, start, target, order, grow, lo_ok=1e-3, tries=12):
     """The largest setting (a step dt or a tolerance) with err_of(setting) <= target:
     model err ~ setting^order from each trial, 0.8 x the model's answer until it holds."""
     x, best = start, None
@@ -248,7 +248,7 @@ def tune(err_of, start, target, order, grow, lo_ok=1e-3, tries=8):
         e = err_of(x)
         if e <= target:
             best = (x, e) if best is None or x > best[0] else best
-            if e > 0.2 * target:
+            if e > 0.5 * target:
                 break
             x = x * min(grow, max(1.05, 0.8 * (target / max(e, 1e-300)) ** (1 / order)))
         else:

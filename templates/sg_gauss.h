@@ -153,19 +153,19 @@ SG_ALWAYS void sg_gauss_fp_lanes(const int W, double *q, double *p, const double
         for (int l = 0; l < W; l++) { nrm[l] = 0.0; bad[l] = 0.0; }
         for (int k = 0; k < N; k++) {
             const double *rk = rel[k < D ? 0 : 1];   /* P' = -dH/dq, Q' = dH/dp */
-            for (int i = 0; i < S; i++)
 #pragma omp simd
-                for (int l = 0; l < W; l++) {
-                    /* h sum_j a_ij f_j in difference form, h c_i f_1 + sum_j h a_ij (f_j - f_1):
-                     * the stage derivatives are nearly equal, and summing them
-                     * directly leaves a rounding error proportional to f_1, the
-                     * same from step to step (it made the energy drift) */
-                    const double f0 = f[SG_ZI(k, 0, l)];
+            for (int l = 0; l < W; l++) {
+                /* h sum_j a_ij f_j in difference form, h c_i f_1 + sum_j h a_ij (f_j - f_1):
+                 * the stage derivatives are nearly equal, and summing them
+                 * directly leaves a rounding error proportional to f_1, the
+                 * same from step to step (it made the energy drift). The
+                 * differences are formed once for all i. */
+                const double f0 = f[SG_ZI(k, 0, l)];
+                double d[S];
+                for (int j = 1; j < S; j++) d[j] = f[SG_ZI(k, j, l)] - f0;
+                for (int i = 0; i < S; i++) {
                     double s = hc[i] * f0, sl = fma(hc[i], f0, -s) + hcl[i] * f0;
-                    for (int j = 1; j < S; j++) {
-                        const double dj = f[SG_ZI(k, j, l)] - f0;
-                        sl += ha[i][j] * dj + hl[i][j] * dj;
-                    }
+                    for (int j = 1; j < S; j++) sl += ha[i][j] * d[j] + hl[i][j] * d[j];
                     s = (s + sl) * rk[l];
                     double *zk = z + SG_ZI(k, i, l);
                     const double e = fabs(s - *zk) * isc[k * W + l];
@@ -173,6 +173,7 @@ SG_ALWAYS void sg_gauss_fp_lanes(const int W, double *q, double *p, const double
                     nrm[l] = e > nrm[l] ? e : nrm[l];
                     bad[l] += e;   /* NaN or inf reaches the verdict through this sum */
                 }
+            }
         }
         int any = 0;
         for (int l = 0; l < W; l++) {
