@@ -14,11 +14,12 @@ time to other processes on a shared machine), the two scenes interleaved,
 medians. Accuracy: the exit-direction error against dt = 0.1 at tolerance 1e-15,
 over the rays of a 64x64 image (fov 40 deg from r = 30) whose screen radius is at
 least 1.05 times the shadow edge's (closer rays wind around the photon orbit,
-where every integrator's error grows like 1/(b - b_c)): the largest (worst ray)
-and the median (typical ray). Equal accuracy: error and cost are fitted as powers
+where every integrator's error grows like 1/(b - b_c)): the largest (worst ray),
+the 99th percentile (the hard rays, less erratic than the one worst) and the
+median (typical ray). Equal accuracy: error and cost are fitted as powers
 of dt over the dt grid (least squares in logs), and the Kerr cost is taken at the
 dt where its fitted error equals Schwarzschild's at Schwarzschild's default dt
-(0.75), once for the worst ray and once for the median."""
+(0.75), for each of the three measures."""
 
 from __future__ import annotations
 
@@ -85,17 +86,18 @@ def _rays(a, size):
 
 
 def _exit_errors(scene, o, d, dt):
-    """(largest, median) exit-direction error (rad) at step dt, against dt = 0.1 at tolerance 1e-15."""
+    """(largest, 99th percentile, median) exit-direction error (rad) at step dt, against
+    dt = 0.1 at tolerance 1e-15."""
     import symgen
 
     ref = symgen.trace(scene, o, d, dt=0.1, newton_tol=1e-15, max_steps=100000)
     got = symgen.trace(scene, o, d, dt=dt, threads=1)
     err = 2 * np.arcsin(np.linalg.norm(got.direction - ref.direction, axis=1) / 2)
-    return float(np.max(err)), float(np.median(err))
+    return float(np.max(err)), float(np.percentile(err, 99)), float(np.median(err))
 
 
 def ray_costs(size, repeat, dts):
-    """Per scene: {dt: (max error, median error)}, {dt: CPU s/ray}, {dt: evaluations/ray}."""
+    """Per scene: {dt: (max, 99th percentile, median error)}, {dt: CPU s/ray}, {dt: evaluations/ray}."""
     import symgen
 
     (sk, ok, dk), (ss, os_, ds) = _rays(0.9, size)
@@ -124,7 +126,7 @@ def ray_costs(size, repeat, dts):
 
 
 def equal_accuracy_ratio(acc, per_ray, which, dt_ref=0.75):
-    """Kerr's cost at the dt where its fitted error (which: 0 worst ray, 1 median)
+    """Kerr's cost at the dt where its fitted error (which: 0 worst ray, 1 99th percentile, 2 median)
     equals Schwarzschild's at dt_ref, over Schwarzschild's cost at dt_ref; and that dt."""
     dts = sorted(acc["kerr"])
     x = np.log(dts)
@@ -151,14 +153,14 @@ def main(argv=None):
         )
     dts = (0.6, 0.75) if args.quick else (0.5, 0.6, 0.75, 0.9)
     acc, per_ray, evals = ray_costs(16 if args.quick else 64, repeat, dts)
-    print("dt | Kerr a=0.9: max, median exit error, evaluations/ray, CPU us/ray | Schwarzschild: same | ratio")
+    print("dt | Kerr a=0.9: max, p99, median exit error, evaluations/ray, CPU us/ray | Schwarzschild: same | ratio")
     for dt in dts:
         row = []
         for k in ("kerr", "schwarzschild"):
             e = acc[k][dt]
-            row.append(f"{e[0]:.2e}, {e[1]:.2e}, {evals[k][dt]:.0f}, {1e6 * per_ray[k][dt]:.2f}")
+            row.append(f"{e[0]:.2e}, {e[1]:.2e}, {e[2]:.2e}, {evals[k][dt]:.0f}, {1e6 * per_ray[k][dt]:.2f}")
         print(f"{dt} | {row[0]} | {row[1]} | {per_ray['kerr'][dt] / per_ray['schwarzschild'][dt]:.3f}")
-    for which, name in ((0, "worst ray"), (1, "median ray")):
+    for which, name in ((0, "worst ray"), (1, "99th percentile"), (2, "median ray")):
         ratio, dt = equal_accuracy_ratio(acc, per_ray, which)
         print(f"equal accuracy ({name}, Schwarzschild at dt 0.75): Kerr at dt {dt:.3f} costs {ratio:.3f}x")
 
