@@ -318,7 +318,8 @@ SG_ALWAYS void sg_gauss_newton_lanes(const int W, double *q, double *p, const do
     double hah[S][S][SG_W], hal[S][S][SG_W], prev[SG_W], nrm[SG_W];
     int live[SG_W], ok[SG_W];
     const double *comp = mem + SG_MEM_COMP * W;
-    double *jac = sg_workspace((size_t)M * M * W);
+    double jac1[W == 1 ? M * M : 1];   /* one lane: on the stack, as before packets */
+    double *jac = W == 1 ? jac1 : sg_workspace((size_t)M * M * W);
     for (int l = 0; l < W; l++) {
         st[l] = SG_OK;
         live[l] = run[l] && jac;
@@ -372,12 +373,13 @@ SG_ALWAYS void sg_gauss_newton_lanes(const int W, double *q, double *p, const do
                             /* rows P: d(-dH/dq_k)/dP_m = -hqp[k][m], /dQ_m = -hqq[k][m]
                              * rows Q: d(dH/dp_k)/dP_m = hpp[k][m],  /dQ_m = hqp[m][k] */
                             const int rp = (i * N + k) * M + j * N, rq = (i * N + D + k) * M + j * N;
-                            jac[SG_U(rp + m, l)] = w * hqp[j][k * D + m] + ((rp + m) == (i * N + k) * (M + 1));
-                            jac[SG_U(rp + D + m, l)] = w * hqq[j][k * D + m] + ((rp + D + m) == (i * N + k) * (M + 1));
-                            jac[SG_U(rq + m, l)] = -w * hpp[j][k * D + m] + ((rq + m) == (i * N + D + k) * (M + 1));
-                            jac[SG_U(rq + D + m, l)] = -w * hqp[j][m * D + k] + ((rq + D + m) == (i * N + D + k) * (M + 1));
+                            jac[SG_U(rp + m, l)] = w * hqp[j][k * D + m];
+                            jac[SG_U(rp + D + m, l)] = w * hqq[j][k * D + m];
+                            jac[SG_U(rq + m, l)] = -w * hpp[j][k * D + m];
+                            jac[SG_U(rq + D + m, l)] = -w * hqp[j][m * D + k];
                         }
                 }
+            for (int u = 0; u < M; u++) jac[SG_U(u * M + u, l)] += 1.0;
         }
         sg_lu_solve_lanes(W, M, jac, r, ok);
         int any = 0;
