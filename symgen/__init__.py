@@ -7,6 +7,8 @@ printing; ``generate``) -> build (compiler, cache) -> runtime (``Kernel``) ->
 tracing (scenes, ``trace``) -> render (images, Dask) -> tools (cost, bench) -> cli.
 """
 
+from typing import TYPE_CHECKING
+
 from symgen._version import __version__
 from symgen.errors import (
     BuildError,
@@ -30,6 +32,11 @@ from symgen.runtime.result import Result
 from symgen.tracing import scenes
 from symgen.tracing.camera import Camera
 from symgen.tracing.trace import trace
+
+if TYPE_CHECKING:  # for static tools (type checkers, the API reference); at run time: __getattr__
+    from symgen.codegen.generate import Generated, generate
+    from symgen.tools.cost import cost_report
+    from symgen.tracing.scenefile import load_scene
 
 # imported on first use (code generation's printers, the cost report, the TOML reader):
 # a process that loads its kernels from the cache does not pay for them at `import symgen`
