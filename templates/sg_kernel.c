@@ -61,16 +61,4 @@ void sg_integrate(const sg_run *r)
 #endif
     sg_engine(1, r);
 }
-
-/* Whether sg_integrate can run packets with this solver (0 or 1) */
-int sg_has_packets(int solver)
-{
-#ifdef SG_LANES
-    const sg_options o = {0.0, 1, 0, solver, 1};
-    return sg_lanes_usable(&o);
-#else
-    (void)solver;
-    return 0;
-#endif
-}
 #endif

@@ -66,7 +66,6 @@ typedef struct {
     double *t_end;
 } sg_run;
 void sg_integrate(const sg_run *r);
-int sg_has_packets(int solver);
 """
 CDEF_TRACE = """
 void sg_trace(long n, const double *q0, const double *p0, const double *par,
