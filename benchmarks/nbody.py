@@ -432,7 +432,7 @@ def scaling(args, res):
                 row[f"kl6_hessian_{h}_s"] = c["compile"]
         if hy is not None and not args.no_jit:
             for cm in (False, True):
-                if n >= 40 and not cm and not args.full_jit:
+                if n > 10 and not cm and not args.full_jit:
                     continue  # minutes of LLVM: reported with --full-jit
                 sys_ = hy.model.nbody(n, masses=[1.0] * n)
                 hy.llvm_state.clear_memcache()  # a cold JIT (the disk cache is off for this process)
