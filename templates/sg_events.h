@@ -96,7 +96,8 @@ typedef struct {
 /* Record the located crossings X of a step that started at parameter s0 with
  * size h: those with mask > 0, in order of time, up to and including the
  * first terminal one. Returns the index in X of that terminal crossing, or -1. */
-static int sg_finish_crossings(const sg_event_cfg *E, sg_event_rec *R, sg_crossing *X, int nx,
+/* noinline: see sg_loc_next (sg_trace.h) */
+__attribute__((noinline)) static int sg_finish_crossings(const sg_event_cfg *E, sg_event_rec *R, sg_crossing *X, int nx,
                                const double *par, double s0, double h)
 {
     int m = 0;

@@ -120,7 +120,9 @@ static void sg_loc_guess(const sg_locator *L, const sg_scheme_ctx *ctx, const sg
 /* Take the real step's result (q, p) with g_k = gk; returns 1 when done (the
  * point closest to the object is in qbest, pbest), else sets the next theta
  * (counting the gradient that Newton's rate takes in *ngrad). */
-static int sg_loc_next(sg_locator *L, const double *par, const double *q, const double *p,
+/* noinline: out of line in every build, as when both trace loops call it; inlined into
+ * the packet loop (its only caller under SG_PACKETS_ONLY) it made that loop 2x slower */
+__attribute__((noinline)) static int sg_loc_next(sg_locator *L, const double *par, const double *q, const double *p,
                        double gk, long *ngrad)
 {
     L->it++;
@@ -201,7 +203,10 @@ static inline int sg_start_inside(const sg_event_cfg *E, const double *q, const 
  * crossing goes to the record x_* (cap per ray, x_count[i] all crossings),
  * with x_s the evolution parameter at the crossing. *cancel != 0 stops the
  * remaining rays (their status stays -1); *done counts finished rays for a
- * progress bar. */
+ * progress bar. Left out with -DSG_PACKETS_ONLY (a scene's Gauss-Legendre kernel for
+ * fixed-point iteration, which traces in packets: this loop takes 60% of gcc's time
+ * there; symgen compiles the full kernel when one ray at a time is asked for). */
+#ifndef SG_PACKETS_ONLY
 void sg_trace(long n, const double *q0, const double *p0, const double *par,
               double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
               double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
@@ -267,5 +272,6 @@ void sg_trace(long n, const double *q0, const double *p0, const double *par,
         (*done)++;
     }
 }
+#endif
 
 #endif

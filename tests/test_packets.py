@@ -74,20 +74,24 @@ def test_counts_equal_or_one_relocation_step_apart(both_loops):
 
 
 def test_scene_kernel_is_trace_only_and_integrates_through_the_full_kernel():
-    """A scene's kernel is compiled without integrate (SG_TRACE_ONLY: half of gcc's
-    time); integrate() compiles the full kernel once and takes the same steps as trace()."""
+    """A scene's kernel is compiled without integrate and, tracing in packets, without the
+    one-ray-at-a-time loop (SG_TRACE_ONLY, SG_PACKETS_ONLY: a third of gcc's time);
+    integrate() compiles the full kernel once and takes the same steps as trace(), and
+    packets=False (test_same_outcomes_and_states_to_round_off) runs on that kernel."""
     sc = scenes.schwarzschild(rg=1.0)
     scheme, dt, tol = sc.integration(None)
     k, solver = kernel_for(sc, scheme, "symbolic", "auto")
-    assert k.trace_only and k.defines == ("SG_TRACE_ONLY",)
-    with pytest.raises(AttributeError):
-        getattr(k._lib, "sg_integrate")  # noqa: B009 (not compiled in)
+    # a Gauss-Legendre kernel for fixed-point iteration: packets only, no one-ray loop either
+    assert k.trace_only and k.packets_only and k.defines == ("SG_TRACE_ONLY", "SG_PACKETS_ONLY")
+    for entry in ("sg_integrate", "sg_trace"):  # not compiled in
+        with pytest.raises(AttributeError):
+            getattr(k._lib, entry)
     origins, directions = black_hole_rays(sc, 4)
     q0, p0 = sc.start(sc, origins, directions)
     params = {str(s): v for s, v in sc.traced.params.items()}
     traced = k.trace(q0, p0, dt=dt, max_steps=5, newton_tol=tol, solver=solver, threads=1, params=params)
     assert list(traced.status) == ["max_steps"] * 4  # 5 steps from r = 30 meet nothing
     run = k.integrate(q0, p0, dt, 5, newton_tol=tol, solver=solver, threads=1, params=params)
-    assert k._full is not None and not k._full.trace_only
+    assert k._full is not None and not k._full.trace_only and k._full.defines == ()
     np.testing.assert_allclose(run.q, traced.q, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(run.p, traced.p, rtol=1e-13, atol=1e-13)

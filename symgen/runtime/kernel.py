@@ -151,7 +151,11 @@ class Kernel:
         # time); integrate() and variational() then compile the full kernel once
         self.trace_only = _as_flag(trace_only, "trace_only")
         self._full = None
-        self.defines = ("SG_TRACE_ONLY",) if self.trace_only else ()
+        # packets_only: a trace-only Gauss-Legendre kernel without Hessians iterates by
+        # fixed point, so it traces in packets; the one-ray-at-a-time loop (packets=False,
+        # static_chunk) is left out too, and trace() asks the full kernel for it
+        self.packets_only = self.trace_only and self.scheme.family == "gauss" and not self.hessian
+        self.defines = ("SG_TRACE_ONLY",) * self.trace_only + ("SG_PACKETS_ONLY",) * self.packets_only
         path, self.build_info = build.build(self.built_source, self.defines)
         self._lib = _ffi.dlopen(str(path))
         self.library = path
@@ -466,6 +470,26 @@ class Kernel:
         static_chunk = _as_int(static_chunk, "static_chunk", 0)
         if can_pack and packets is not False and not static_chunk:
             call = lambda: self._lib.sg_trace_packets(*args)
+        elif self.packets_only:  # one ray at a time: the full kernel has that loop
+            return self._full_kernel().trace(
+                q0,
+                p0,
+                dt,
+                max_steps,
+                params=params,
+                newton_tol=newton_tol,
+                newton_maxiter=newton_maxiter,
+                newton_fixed=newton_fixed,
+                threads=threads,
+                progress=progress,
+                solver=solver,
+                packets=packets,
+                guess=guess,
+                static_chunk=static_chunk,
+                max_crossings=max_crossings,
+                direction=direction,
+                terminal=terminal,
+            )
         else:
             call = lambda: self._lib.sg_trace(*args, static_chunk)
         _run_cancellable(call, cancel, (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
