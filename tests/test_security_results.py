@@ -108,3 +108,19 @@ def test_a_ray_that_starts_inside_an_object_ends_on_it_at_step_0():
 def test_dt_zero_is_refused_not_the_default():
     with pytest.raises(InputError, match=r"dt must be finite and > 0, got 0"):
         symgen.cost_report("pendulum", dt=0, steps=10, schemes=["s2"], repeats=1)
+
+
+def test_a_collision_of_two_of_nine_bodies_ends_non_finite():
+    """Nine bodies: the 36 pair terms are a family printed as a loop, and so is
+    the domain check |q_i - q_j|^2 > 0 (one loop over the pairs, not 36 lines;
+    at 40 bodies 780). A state with bodies 3 and 7 at one place ends
+    non_finite at its first step; the others go on."""
+    k = symgen.compile(symgen.models.nbody([1.0] * 9), scheme="sv")
+    assert "36 conditions, 36 of them in loops over repeated terms" in k.source
+    assert k.source.count("> 0") < 10  # not one line per pair
+    rng = np.random.default_rng(3)
+    q0 = rng.normal(size=(3, 27))
+    q0[1, 21:24] = q0[1, 9:12]  # body 7 on body 3 (distinct floats elsewhere)
+    r = k.integrate(q0, np.zeros((3, 27)), dt=1e-3, steps=5)
+    assert list(r.status) == ["ok", "non_finite", "ok"]
+    assert list(r.steps) == [5, 0, 5]

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from symgen.codegen import cprint
+from symgen.codegen import cprint, repeated
+from symgen.model.structure import terms_of
 
 SIGNATURE = "const double *restrict q, const double *restrict p, const double *restrict par"
 
@@ -91,9 +92,43 @@ def positive_conditions(g: sp.Expr) -> list[sp.Basic]:
     return [c for c in out if c is not sp.true] + [c for f in sp.Mul.make_args(g) for c in conditions(f)]
 
 
+def _family_loops(fams):
+    """C loops checking the conditions of each family of repeated terms
+    (symgen.codegen.repeated) once per member, from an index table of the slots
+    the conditions use: for the N-body H the |q_i - q_j|^2 > 0 of every pair
+    (190 at 20 bodies, 780 at 40) is one loop, not 780 lines of C. The
+    template's slots are real symbols without the user's assumptions, so a
+    condition those assumptions would prove is kept: checked, never lost.
+    Returns (C source, calls for sg_in_domain, conditions checked)."""
+    src, calls, count = [], [], 0
+    for n, fam in enumerate(fams):
+        conds = conditions(fam.template)
+        if not conds:
+            continue
+        count += len(conds) * len(fam.rows)
+        used = [j for j, s in enumerate(fam.slots) if any(c.has(s) for c in conds)]
+        nq, np_ = len(fam.q_slots), len(fam.p_slots)
+        cols = ",\n".join("    {" + ", ".join(str(r[j]) for r in fam.rows) + "}" for j in used)
+        src.append(f"static const int sg_dom{n}[{len(used)}][{len(fam.rows)}] = {{\n{cols}\n}};\n")
+        loads = []
+        for t, j in enumerate(used):
+            arr = "q" if j < nq else "p" if j < nq + np_ else "par"
+            loads.append(f"        const double {fam.slots[j]} = {arr}[sg_dom{n}[{t}][k]];")
+        test = " &&\n            ".join(f"({cprint._printer.doprint(c)})" for c in conds)
+        src.append(
+            f"static inline int sg_in_domain_{n}({SIGNATURE})\n{{\n    (void)q; (void)p; (void)par;\n"
+            f"    for (int k = 0; k < {len(fam.rows)}; k++) {{\n" + "\n".join(loads) + "\n"
+            f"        if (!({test})) return 0;\n    }}\n    return 1;\n}}\n"
+        )
+        calls.append(f"sg_in_domain_{n}(q, p, par)")
+    return "".join(src), calls, count
+
+
 def domain_function(ham) -> str:
     """C source of sg_in_domain for ham (its expression and its `positive` list)."""
-    conds = conditions(ham.expr)
+    q, p, par = list(ham.q), list(ham.p), list(ham.param_symbols())
+    fams, rest = repeated.families(terms_of(ham.expr, frozenset(q) | frozenset(p)), q, p, par)
+    conds = conditions(sp.Add(*rest)) if fams else conditions(ham.expr)
     for g in getattr(ham, "positive", ()):
         for c in positive_conditions(sp.sympify(g, strict=True)):
             if c not in conds:
@@ -109,13 +144,16 @@ def domain_function(ham) -> str:
         if c is not sp.true and c not in in_c:
             in_c.append(c)
     conds = in_c
-    body = " &&\n        ".join("(0)" if c is sp.false else f"({cprint._printer.doprint(c)})" for c in conds) or "1"
+    helpers, calls, n_loop = _family_loops(fams) if sp.false not in conds else ("", [], 0)
+    terms = ["(0)" if c is sp.false else f"({cprint._printer.doprint(c)})" for c in conds] + calls
+    body = " &&\n        ".join(terms) or "1"
+    n = len(conds) + n_loop
     note = (
-        f"{len(conds)} condition{'s' * (len(conds) != 1)}"
-        if conds
+        f"{n} condition{'s' * (n != 1)}" + (f", {n_loop} of them in loops over repeated terms" if n_loop else "")
+        if n
         else "no condition: H is defined wherever the state is finite"
     )
-    return (
+    return helpers + (
         f"/* the domain of H ({note}): symgen/codegen/domain.py */\n"
         f"static inline int sg_in_domain({SIGNATURE})\n{{\n    (void)q; (void)p; (void)par;\n"
         f"    return {body};\n}}\n"
