@@ -407,6 +407,7 @@ def scaling(args, res):
         import heyoka as hy
 
         hy.llvm_state.set_diskcache_enabled(False)
+        res["heyoka_version"] = hy.__version__
     except ImportError:
         hy = None
     for n in args.scaling:
