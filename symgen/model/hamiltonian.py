@@ -217,7 +217,8 @@ class Hamiltonian:
         vals = dict(self.params)
         if overrides is not None and not isinstance(overrides, dict):
             raise InputError(f"params must be a dict {{name or Symbol: value}}, got {type(overrides).__name__}")
-        by_name = {str(s): s for s in self.params}
+        # names only when overridden: printing every symbol cost 0.1 ms per integrate call
+        by_name = {str(s): s for s in self.params} if overrides else {}
         for k, v in (overrides or {}).items():
             sym = by_name.get(k) if isinstance(k, str) else k
             if sym not in vals:
