@@ -85,6 +85,18 @@ def test_newton_packets_equal_one_trajectory_at_a_time(get_kernel, scheme):
     assert not k.integrate(q[:2], p[:2], 0.05, 3, solver="newton").info["packets"]
 
 
+def test_one_trajectory_runs_on_one_lane_by_default(get_kernel):
+    """A packet computes its empty lanes too: one trajectory alone goes on one lane
+    unless packets=True asks for a packet (the numbers are the same either way)."""
+    k = get_kernel("henon_heiles", "kl6")
+    one = k.integrate([0.1, 0.0], [0.0, 0.1], 0.1, 50)
+    forced = k.integrate([0.1, 0.0], [0.0, 0.1], 0.1, 50, packets=True)
+    assert not one.info["packets"] and forced.info["packets"]
+    assert np.array_equal(one.q, forced.q) and np.array_equal(one.p, forced.p)
+    q, p = _hh_states(2)
+    assert k.integrate(q, p, 0.1, 5).info["packets"]
+
+
 def test_packets_need_a_lane_step(get_kernel):
     with pytest.raises(InputError, match="packets=True"):
         get_kernel("henon_heiles", "s4-sym").integrate([0.1, 0.0], [0.0, 0.1], 0.1, 3, packets=True)
