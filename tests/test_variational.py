@@ -180,3 +180,17 @@ def test_autodiff_kernels_give_the_same_tangent_map(get_kernel):
     b = get_kernel("henon_heiles", "gl8", mode="autodiff").variational(q0, p0, 0.1, 500, solver="fixed_point")
     np.testing.assert_allclose(b.stm, a.stm, rtol=0, atol=1e-10 * np.max(np.abs(a.stm)))
     assert b.megno == pytest.approx(a.megno, rel=1e-10)
+
+
+@pytest.mark.parametrize("scheme", ["kl8", "ss10"])
+def test_high_order_splittings_tangent_and_state(get_kernel, scheme):
+    """kl8 and ss10 (35 and 71 drifts and kicks per step): the tangent map is
+    symplectic to round-off after 2000 steps, and the state along it is
+    integrate's bit for bit (both add the updates with the same compensation)."""
+    k = get_kernel("henon_heiles", scheme)
+    q0, p0 = [0.1, 0.2], [0.3, -0.1]
+    v = k.variational(q0, p0, 0.05, 2000)
+    assert v.status == "ok"
+    assert np.max(np.abs(v.stm.T @ J(2) @ v.stm - J(2))) < 1e-12
+    r = k.integrate(q0, p0, 0.05, 2000)
+    assert np.array_equal(v.q, r.q) and np.array_equal(v.p, r.p)
