@@ -1,6 +1,9 @@
-"""Shared fixtures: one kernel per (Hamiltonian, scheme, mode) per test session,
+"""Shared fixtures: one kernel per (Hamiltonian, scheme, mode) per test process,
 built in a private cache directory so that the suite also tests cold builds. The
-directory is removed at the end of the session (unless $SYMGEN_CACHE_DIR chose it)."""
+directory is made by the process that starts the run, before pytest-xdist starts its
+workers: they inherit $SYMGEN_CACHE_DIR and so share it (kernels are stored atomically,
+one build per key under a lock: symgen/build/cache.py), and the starting process alone
+removes it when the run ends (unless $SYMGEN_CACHE_DIR was set beforehand)."""
 
 import os
 import shutil
@@ -44,9 +47,10 @@ def get_ham():
     return ham
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _remove_own_cache():
-    """The session's kernel cache (about 11 MB) does not outlive the session."""
-    yield
+def pytest_unconfigure(config):
+    """The run's kernel cache (about 11 MB) does not outlive the run. Under xdist this
+    hook also runs in every worker, where _OWN_CACHE is None (the directory was set in
+    the environment they inherited): only the starting process removes it, once, after
+    its workers have stopped."""
     if _OWN_CACHE:
         shutil.rmtree(_OWN_CACHE, ignore_errors=True)

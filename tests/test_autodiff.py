@@ -33,9 +33,31 @@ def _prebuild(get_kernel, keys):
     return get_kernel
 
 
+_derivative_kernels = {}
+
+
+def _derivative_kernel(get_kernel, name, mode):
+    """A kernel of the model whose derivatives (with Hessians) are compared: the symbolic
+    one is the session's gl4 kernel (other tests use it too); the autodiff one is
+    compiled with euler and hessian=True, which generates the same source as gl4 (the
+    parts of H, part 0, and the Hessian code) in a third of gl4's compile time."""
+    if mode == "symbolic":
+        return get_kernel(name, DERIV_SCHEME)
+    if name not in _derivative_kernels:
+        _derivative_kernels[name] = symgen.compile(models.BUILTIN[name](), "euler", mode="autodiff", hessian=True)
+    return _derivative_kernels[name]
+
+
 @pytest.fixture(scope="session")
 def model_kernels(get_kernel):
-    return _prebuild(get_kernel, [(m, DERIV_SCHEME, mode) for m in MODELS for mode in MODES])
+    """name, mode -> the kernel of _derivative_kernel; every model's are built first, two at a time."""
+    _in_two_threads(lambda key: _derivative_kernel(get_kernel, *key), [(m, mode) for m in MODELS for mode in MODES])
+    return lambda name, mode: _derivative_kernel(get_kernel, name, mode)
+
+
+def test_the_derivative_kernels_compile_the_same_parts():
+    """_derivative_kernel's claim: euler and gl4 compile the same parts of H."""
+    assert REGISTRY["euler"].parts == REGISTRY[DERIV_SCHEME].parts == (0,)
 
 
 @pytest.fixture(scope="session")
@@ -73,7 +95,7 @@ def _relerr(a, b, n):
 
 @pytest.mark.parametrize("name", MODELS)
 def test_derivatives_agree_between_modes(model_kernels, name):
-    ks, ka = (model_kernels(name, DERIV_SCHEME, mode) for mode in MODES)
+    ks, ka = (model_kernels(name, mode) for mode in MODES)
     rng = np.random.default_rng(sum(map(ord, name)))
     n = 200
     q, p = _points(name, ks.dim, n, rng)
@@ -102,7 +124,7 @@ def test_split_parts_agree_between_modes(scheme_kernels, name, part):
 
 def test_flops_have_the_symbolic_keys_and_grow_with_the_order(model_kernels):
     for name in MODELS:
-        ks, ka = (model_kernels(name, DERIV_SCHEME, mode) for mode in MODES)
+        ks, ka = (model_kernels(name, mode) for mode in MODES)
         assert set(ka.flops) == set(ks.flops) == {0}
         assert set(ka.flops[0]) == set(ks.flops[0]) == {"H", "grad", "hess"}
         assert ka.flops[0]["H"] == ks.flops[0]["H"]  # the same plain double code
@@ -321,7 +343,8 @@ def _group_ham(names):
 @pytest.fixture(scope="session")
 def function_kernels():
     hams = [_group_ham(g)[0] for g in GROUPS]
-    return _in_two_threads(lambda h: symgen.compile(h, scheme="rk4", mode="autodiff", hessian=True), hams)
+    # euler with hessian=True: the cheapest kernel to compile that has the Hessian code
+    return _in_two_threads(lambda h: symgen.compile(h, scheme="euler", mode="autodiff", hessian=True), hams)
 
 
 def _reference(term, qv, pv):

@@ -486,10 +486,14 @@ print(json.dumps({"per_ray_all_at_once": one_tile / small**2, "tiled_growth": rs
 """
 
 
-def test_4096x4096_render_in_bounded_memory():
+def test_a_huge_render_in_bounded_memory():
+    """A 2048 x 2048 render (4.2 million rays) in the default tiles of at most 500,000
+    rays grows the peak memory by less than half of what every ray's arrays at once
+    take (measured 0.37). The tile does not grow with the image, so at 4096 x 4096 the
+    share is smaller still (0.29 measured): what remains is the per-pixel result."""
     import json
 
-    n = 4096  # ~10 s on the 2-core development machine (the whole subprocess)
+    n = 2048
     out = subprocess.run(
         [sys.executable, "-c", MEMORY_SCRIPT, str(n)], env=_env(), capture_output=True, text=True, timeout=600
     )

@@ -112,23 +112,41 @@ _kernels = {}
 
 
 def _kernel(expr, mode):
+    """The kernel of H = expr. Its generated source (the code under test: energy,
+    gradient, Hessian) depends on H, the mode and the parts of H, not on the scheme:
+    euler (part 0, as gl4) with hessian=True compiles the same source as gl4 in a
+    third of gl4's compile time."""
     key = (sp.srepr(expr), mode)
     if key not in _kernels:
         H = symgen.Hamiltonian(expr, QS, PS, params={a: 1.25})
-        _kernels[key] = symgen.compile(H, scheme="gl4", mode=mode)
+        _kernels[key] = symgen.compile(H, scheme="euler", mode=mode, hessian=True)
     return _kernels[key]
 
 
 MODES = ["symbolic", "autodiff"]
+_references = {}
 
 
-def _check(expr, mode, seed):
-    note(f"H = {expr}")
+def _points(expr, seed):
+    """The example's points (q, p, a) and sympy's value, gradient and Hessian there at
+    30 digits: the same for both modes (computed once per expression and seed). The
+    example is rejected at a kink or where the values overflow."""
+    key = (sp.srepr(expr), seed)
+    if key not in _references:
+        _references[key] = _reference_points(expr, seed)
+    points = _references[key]
+    assume(points is not None)
+    return points
+
+
+def _reference_points(expr, seed):
     rng = np.random.default_rng(seed)
     n = 3
     qv, pv = rng.uniform(-1.5, 1.5, (n, 2)), rng.uniform(-1.5, 1.5, (n, 2))
     av = float(rng.uniform(0.5, 2.0))
     kinks = _kinks(expr)
+    grads = [sp.diff(expr, v) for v in VARS]
+    hessians = [[sp.diff(g, w) for w in VARS] for g in grads]
     refs = []
     for i in range(n):
         subs = {
@@ -138,13 +156,21 @@ def _check(expr, mode, seed):
         }
         for kexpr in kinks:  # away from kinks: there the derivative is one-sided
             kv = _n(kexpr, subs)
-            assume(isinstance(kv, float) and abs(kv) > 1e-6)
+            if not (isinstance(kv, float) and abs(kv) > 1e-6):
+                return None
         value = _n(expr, subs)
-        grad = [_n(sp.diff(expr, v), subs) for v in VARS]
-        hess = [[_n(sp.diff(expr, v, w), subs) for w in VARS] for v in VARS]
+        grad = [_n(g, subs) for g in grads]
+        hess = [[_n(h, subs) for h in row] for row in hessians]
         allv = [value] + grad + [h for row in hess for h in row]
-        assume(all(isinstance(x, float) and abs(x) < 1e100 for x in allv))
+        if not all(isinstance(x, float) and abs(x) < 1e100 for x in allv):
+            return None
         refs.append((value, np.array(grad), np.array(hess)))
+    return qv, pv, av, refs
+
+
+def _check(expr, mode, seed):
+    note(f"H = {expr}")
+    qv, pv, av, refs = _points(expr, seed)
     k = _kernel(expr, mode)
     energy = k.energy(qv, pv, params={"a": av})
     dq, dp, hqq, hqp, hpp = k.derivatives(qv, pv, params={"a": av})
@@ -179,3 +205,11 @@ def test_every_supported_function_matches_sympy(mode, seed):
     covered = {type(node).__name__ for node in sp.preorder_traversal(EVERYTHING)}
     assert set(cprint.SUPPORTED_FUNCTIONS) <= covered, set(cprint.SUPPORTED_FUNCTIONS) - covered
     _check(EVERYTHING, mode, seed)
+
+
+def test_the_property_kernels_compile_gl4s_source():
+    """_kernel's claim: euler and gl4 compile the same parts of H (so the same
+    generated source; the scheme adds only its coefficient tables)."""
+    from symgen.integrators.registry import get
+
+    assert get("euler").parts == get("gl4").parts == (0,)

@@ -198,8 +198,8 @@ def test_all_schemes_render_the_same_picture():
     cam = symgen.Camera(position=(-30, 0, 0), look_at=(0, 0, 0), fov_deg=30, width=10, height=10)
     sc = scenes.schwarzschild(rg=RG, camera=cam)
     ref = symgen.render(sc, scheme="gl6")
-    for scheme in ("s4-sym", "rk4", "gl4"):
-        img = symgen.render(sc, scheme=scheme, dt=0.01)
+    for scheme in ("s4-sym", "rk4", "gl4"):  # at dt = 0.02 the exits differ by 2.6e-6 R at most (s4-sym)
+        img = symgen.render(sc, scheme=scheme, dt=0.02)
         assert np.array_equal(img.status, ref.status)
         assert np.max(np.abs(img.exit - ref.exit)) < 1e-3 * sc.info["sky_radius"]
 
