@@ -36,6 +36,7 @@ functions here, never when symgen is imported.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import os
@@ -49,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from symgen.errors import InputError
+from symgen.render.tiles import check_supersample, render_rows
 
 if TYPE_CHECKING:
     from symgen.render.image import RenderImage
@@ -269,30 +271,11 @@ def worker_info():
 
 
 # --- one tile -----------------------------------------------------------------------
-def _render_rows(scene, r0, r1, scheme, mode, supersample, threads, dt, max_steps, solver, newton_tol=None):
-    """Rows r0..r1-1 of the image, exactly as symgen.render computes one tile."""
-    from symgen.render.tiles import render_rows
-
-    return render_rows(
-        scene,
-        r0,
-        r1,
-        scheme=scheme,
-        mode=mode,
-        supersample=supersample,
-        threads=threads,
-        dt=dt,
-        max_steps=max_steps,
-        newton_tol=newton_tol,
-        solver=solver,
-    )
-
-
 def _tile_task(blob, token, r0, r1, opts):
     t0 = time.perf_counter()
     scene = _worker_scene(token, blob)
     t1 = time.perf_counter()
-    out = _render_rows(scene, r0, r1, **opts)
+    out = render_rows(scene, r0, r1, **opts)  # exactly as symgen.render computes one tile
     out["seconds"] = time.perf_counter() - t0
     out["setup_seconds"] = t1 - t0  # > 0 on a worker's first tile of a scene: unpickle, load kernels
     out["pid"] = os.getpid()
@@ -317,11 +300,21 @@ def _default_tile_rows(h, w, s2, nthreads):
     return max(1, min(h, rows, 2_000_000 // (w * s2)))
 
 
-def _check_supersample(supersample):
-    if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
-        raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
+def _address_or_client(fn):
+    """fn(first, client, ...) also takes a scheduler address for client: a client is
+    opened for the call and closed after it (client_for)."""
+
+    @functools.wraps(fn)
+    def call(first, client=None, *args, **kwargs):
+        if isinstance(client, str):
+            with client_for(client) as c:
+                return fn(first, c, *args, **kwargs)
+        return fn(first, client, *args, **kwargs)
+
+    return call
 
 
+@_address_or_client
 def render_distributed(
     scene,
     client,
@@ -344,24 +337,8 @@ def render_distributed(
     progress(done_rays, total_rays) is called as tiles arrive. A worker that dies
     loses nothing: Dask reruns its tiles elsewhere (at most
     distributed.scheduler.allowed-failures times per tile)."""
-    if isinstance(client, str):
-        with client_for(client) as c:
-            return render_distributed(
-                scene,
-                c,
-                scheme=scheme,
-                mode=mode,
-                supersample=supersample,
-                threads=threads,
-                progress=progress,
-                tile_rows=tile_rows,
-                dt=dt,
-                max_steps=max_steps,
-                newton_tol=newton_tol,
-                solver=solver,
-            )
     distributed = _require_distributed()
-    _check_supersample(supersample)
+    check_supersample(supersample)
     if tile_rows is not None and (isinstance(tile_rows, bool) or not isinstance(tile_rows, int) or tile_rows < 1):
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     t0 = time.perf_counter()
@@ -430,6 +407,7 @@ def render_distributed(
     return image.image(meta)
 
 
+@_address_or_client
 def render_many(
     scenes: Sequence[Scene | SceneRecipe],
     client: Any = None,
@@ -454,15 +432,12 @@ def render_many(
             if progress:
                 progress(i + 1, len(scenes))
         return out
-    if isinstance(client, str):
-        with client_for(client) as c:
-            return render_many(scenes, client=c, progress=progress, **render_kwargs)
     distributed = _require_distributed()
     if callable(render_kwargs.get("progress")):
         raise InputError("a per-frame progress callback cannot run on the workers")
     kwargs = dict(render_kwargs)
     kwargs.setdefault("threads", 1)
-    _check_supersample(kwargs.get("supersample", 1))
+    check_supersample(kwargs.get("supersample", 1))
     scheme, mode = kwargs.get("scheme"), kwargs.get("mode", "symbolic")
     futures = {}
     for i, s in enumerate(scenes):

@@ -43,31 +43,8 @@ def render(
     cam = getattr(scene, "camera", None)  # not a Scene: the renderers say what is wrong
     if cam is not None:
         check_render_memory(cam.height, cam.width, supersample, tile_rows)  # before any work
+    options = dict(scheme=scheme, mode=mode, supersample=supersample, threads=threads, progress=progress,
+                   tile_rows=tile_rows, dt=dt, max_steps=max_steps, newton_tol=newton_tol, solver=solver)  # fmt: skip
     if client is not None:  # tiles on a Dask cluster (the optional extra symgen[dask])
-        return render_distributed(
-            scene,
-            client,
-            scheme=scheme,
-            mode=mode,
-            supersample=supersample,
-            threads=threads,
-            progress=progress,
-            tile_rows=tile_rows,
-            dt=dt,
-            max_steps=max_steps,
-            newton_tol=newton_tol,
-            solver=solver,
-        )
-    return render_local(
-        scene,
-        scheme=scheme,
-        mode=mode,
-        supersample=supersample,
-        threads=threads,
-        progress=progress,
-        tile_rows=tile_rows,
-        dt=dt,
-        max_steps=max_steps,
-        newton_tol=newton_tol,
-        solver=solver,
-    )
+        return render_distributed(scene, client, **options)
+    return render_local(scene, **options)

@@ -16,6 +16,11 @@ from symgen.tracing.camera import average_samples
 from symgen.tracing.shading import apply_status_colours
 
 
+def check_supersample(supersample):
+    if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
+        raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
+
+
 def shade(scene, rays):
     """Linear RGB (N, 3) per ray from the object it ended on; failures get the
     outcome colours of STATUS_COLOURS, never a plausible-looking sky colour.
@@ -107,14 +112,16 @@ def render_local(
     newton_tol=None,
 ):
     """render() in this process: the image in tiles of tile_rows rows."""
-    if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 8:
-        raise InputError(f"supersample must be an integer from 1 to 8, got {supersample!r}")
+    check_supersample(supersample)
     cam = scene.camera
     h, w, s2 = cam.height, cam.width, supersample * supersample
     if tile_rows is None:
         tile_rows = max(1, min(h, 500_000 // (w * s2)))  # ~200 MB of per-ray arrays a tile
     elif isinstance(tile_rows, bool) or not isinstance(tile_rows, numbers.Integral) or tile_rows < 1:
         raise InputError(f"tile_rows must be a positive integer, got {tile_rows!r}")
+    # what every tile is traced with (render_rows' options)
+    options = dict(scheme=scheme, mode=mode, supersample=supersample, threads=threads, dt=dt, max_steps=max_steps,
+                   newton_tol=newton_tol, solver=solver)  # fmt: skip
     image = Assembler(h, w)
     total = h * w * s2
     done_before = 0
@@ -122,20 +129,7 @@ def render_local(
     for r0 in range(0, h, tile_rows):
         r1 = min(h, r0 + tile_rows)
         cb = (lambda d, n, base=done_before: progress(base + d, total)) if progress else None
-        out = render_rows(
-            scene,
-            r0,
-            r1,
-            scheme=scheme,
-            mode=mode,
-            supersample=supersample,
-            threads=threads,
-            dt=dt,
-            max_steps=max_steps,
-            newton_tol=newton_tol,
-            solver=solver,
-            progress=cb,
-        )
+        out = render_rows(scene, r0, r1, progress=cb, **options)
         image.put(r0, r1, out)
         done_before += (r1 - r0) * w * s2
     seconds = time.perf_counter() - t0
