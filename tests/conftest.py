@@ -47,6 +47,18 @@ def get_ham():
     return ham
 
 
+@pytest.fixture(scope="session")
+def built_cache(tmp_path_factory):
+    """A cache holding the kernel of helpers.CACHE_CHILD, built once in a child process:
+    (cache directory, the child's report). Tests work on copies (helpers.copy_cache)."""
+    from helpers import cache_child
+
+    cache = tmp_path_factory.mktemp("built") / "cache"
+    res = cache_child(cache)
+    assert res["cached"] is False and res["status"] == "ok", res
+    return cache, res
+
+
 def pytest_unconfigure(config):
     """The run's kernel cache (about 11 MB) does not outlive the run. Under xdist this
     hook also runs in every worker, where _OWN_CACHE is None (the directory was set in

@@ -4,76 +4,28 @@ in a fresh process (dlopen caches by path inside one process)."""
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+from helpers import CACHE_CHILD, cache_child, cache_env, copy_cache, run_cli
 
 import symgen
 from symgen.build import cache as build
-
-ROOT = Path(__file__).resolve().parent.parent
-
-CHILD = r"""
-import json, os, sys, time, warnings
-warnings.simplefilter("always")
-import sympy as sp, symgen
-x, px, w = sp.symbols("x px w")
-H = symgen.Hamiltonian(px**2 / 2 + w**2 * x**2 / 2 + x**4 / 7, [x], [px], params={w: 1.3})
-go = sys.argv[1] if len(sys.argv) > 1 else None
-if go:
-    print("ready", flush=True)
-    while not os.path.exists(go):
-        time.sleep(0.002)
-with warnings.catch_warnings(record=True) as caught:
-    k = symgen.compile(H, scheme="gl4")
-r = k.integrate([0.5], [0.0], dt=0.01, steps=200)
-print(json.dumps({"cached": k.build_info["cached"], "library": str(k.library), "q": float(r.q[0]),
-                  "status": str(r.status), "drift": abs(k.energy(r.q, r.p) - k.energy([0.5], [0.0])),
-                  "warnings": [f"{w.category.__name__}: {w.message}" for w in caught]}))
-"""
-
-
-def _env(cache, **extra):
-    return {**os.environ, "PYTHONPATH": str(ROOT), "SYMGEN_CACHE_DIR": str(cache), **extra}
-
-
-def _child(cache, **extra):
-    out = subprocess.run(
-        [sys.executable, "-c", CHILD], env=_env(cache, **extra), capture_output=True, text=True, timeout=300
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def _libraries(cache):
     return sorted(Path(cache).rglob(build.LIBNAME))
 
 
-@pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    """A cache holding the child's kernel, built once; tests work on copies."""
-    cache = tmp_path_factory.mktemp("built") / "cache"
-    res = _child(cache)
-    assert res["cached"] is False and res["status"] == "ok"
-    return cache, res
-
-
-def _copy(built, tmp_path):
-    cache = tmp_path / "cache"
-    shutil.copytree(built[0], cache)
-    return cache, {**built[1], "library": str(cache / Path(built[1]["library"]).relative_to(built[0]))}
-
-
 def test_four_processes_compiling_at_once_make_one_build(tmp_path):
     cache, go = tmp_path / "cache", tmp_path / "go"
     procs = [
         subprocess.Popen(
-            [sys.executable, "-c", CHILD, str(go)],
-            env=_env(cache),
+            [sys.executable, "-c", CACHE_CHILD, "7", str(go)],
+            env=cache_env(cache),
             text=True,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -134,13 +86,13 @@ def _deleted(lib):
 @pytest.mark.parametrize(
     "corrupt", [_truncate, _flip, _empty, _bad_digest, _no_digest, _deleted], ids=lambda f: f.__name__.strip("_")
 )
-def test_corrupted_library_is_detected_and_rebuilt(built, tmp_path, corrupt):
-    cache, first = _copy(built, tmp_path)
+def test_corrupted_library_is_detected_and_rebuilt(built_cache, tmp_path, corrupt):
+    cache, first = copy_cache(built_cache, tmp_path)
     lib = Path(first["library"])
     assert build._valid(lib.parent)
     corrupt(lib)
     assert not build._valid(lib.parent)
-    second = _child(cache)  # a new process: nothing of the old library is loaded
+    second = cache_child(cache)  # a new process: nothing of the old library is loaded
     assert second["cached"] is False and second["library"] == first["library"]
     assert second["q"] == first["q"] and second["status"] == "ok"
     assert build._valid(lib.parent)  # so the next process loads it from the cache
@@ -169,12 +121,12 @@ def _tamper_source(f):
     ],
     ids=["truncated", "garbage", "tampered", "wrong-types"],
 )
-def test_corrupted_generated_source_is_regenerated(built, tmp_path, corrupt):
-    cache, first = _copy(built, tmp_path)
+def test_corrupted_generated_source_is_regenerated(built_cache, tmp_path, corrupt):
+    cache, first = copy_cache(built_cache, tmp_path)
     f = _source_file(cache)
     good = f.read_text()
     corrupt(f)
-    second = _child(cache)
+    second = cache_child(cache)
     assert second["q"] == first["q"] and second["status"] == "ok"
     assert second["cached"] is True  # the same source, so the same (intact) library
     assert len(_libraries(cache)) == 1
@@ -186,13 +138,13 @@ def test_corrupted_generated_source_is_regenerated(built, tmp_path, corrupt):
     ["garbage {", '{"cc": "/nonexistent/cc", "version": "x", "flags": [], "simd": 4}', '{"cc": 3}', "[]"],
     ids=["garbage", "missing-compiler", "wrong-types", "list"],
 )
-def test_corrupted_toolchain_record_is_probed_again(built, tmp_path, record):
-    cache, first = _copy(built, tmp_path)
+def test_corrupted_toolchain_record_is_probed_again(built_cache, tmp_path, record):
+    cache, first = copy_cache(built_cache, tmp_path)
     records = list(cache.glob("toolchain-*.json"))
     assert len(records) == 1
     good = json.loads(records[0].read_text())
     records[0].write_text(record)
-    second = _child(cache)
+    second = cache_child(cache)
     assert second["q"] == first["q"] and second["cached"] is True
     assert json.loads(records[0].read_text()) == good  # probed again and rewritten
 
@@ -202,7 +154,7 @@ def test_unusable_cache_location_falls_back_with_a_warning(tmp_path):
     blocker.write_text("not a directory")
     tmpdir = tmp_path / "tmp"
     tmpdir.mkdir()
-    res = _child(blocker / "cache", TMPDIR=str(tmpdir))
+    res = cache_child(blocker / "cache", TMPDIR=str(tmpdir))
     warned = [w for w in res["warnings"] if w.startswith("RuntimeWarning") and "not writable" in w]
     assert warned and str(blocker / "cache") in warned[0]
     assert res["status"] == "ok" and Path(res["library"]).is_relative_to(tmpdir)
@@ -225,33 +177,25 @@ def test_cache_root_fallback_in_process(tmp_path, monkeypatch):
 
 
 def _cli(cache, *args):
-    out = subprocess.run(
-        [sys.executable, "-m", "symgen.cli", *args], env=_env(cache), capture_output=True, text=True, timeout=120
-    )
+    out = run_cli(*args, env=cache_env(cache))
     assert out.returncode == 0, out.stderr
     return out.stdout
 
 
-def test_cli_cache_info_and_clear(built, tmp_path):
+def test_cli_cache_info_and_clear(built_cache, tmp_path):
     assert _cli(tmp_path / "empty", "cache", "info").startswith(f"{tmp_path / 'empty'}: 0 kernels")
-    cache, first = _copy(built, tmp_path)
+    cache, first = copy_cache(built_cache, tmp_path)
     info = _cli(cache, "cache", "info")
     assert info.startswith(f"{cache}: 1 kernels") and "MB" in info
     assert _cli(cache, "cache", "clear").strip() == "removed 1 kernels"
     assert _libraries(cache) == [] and not list(cache.glob("*.lock"))
     assert _cli(cache, "cache", "info").startswith(f"{cache}: 0 kernels")
-    again = _child(cache)  # and the cache works after clearing
+    again = cache_child(cache)  # and the cache works after clearing
     assert again["cached"] is False and again["q"] == first["q"]
 
 
 def test_cli_reports_symgen_errors_without_a_traceback(tmp_path):
-    out = subprocess.run(
-        [sys.executable, "-m", "symgen.cli", "render", str(tmp_path / "missing.toml")],
-        env=_env(tmp_path / "cache"),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    out = run_cli("render", tmp_path / "missing.toml", env=cache_env(tmp_path / "cache"))
     assert out.returncode == 2 and "symgen: error:" in out.stderr and "does not exist" in out.stderr
     assert "Traceback" not in out.stderr
 

@@ -2,17 +2,12 @@
 loop that locates the same crossings by re-taking steps; and the example
 script that plots it."""
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
+from helpers import PNG, run_example
 
 from symgen import Event
 
 E = 1.0 / 8
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def start(y):
@@ -93,14 +88,6 @@ def test_section_of_an_ensemble_in_packets(get_kernel):
 
 def test_poincare_example_runs(tmp_path):
     out = tmp_path / "section.png"
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "poincare_henon_heiles.py"), "--quick", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "section points" in r.stdout
+    stdout = run_example("poincare_henon_heiles.py", "--quick", "--out", out)
+    assert out.read_bytes()[:8] == PNG
+    assert "section points" in stdout

@@ -7,78 +7,21 @@ import json
 import os
 import stat
 import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from helpers import cache_child, cache_env, copy_cache, run_cli
 
-ROOT = Path(__file__).resolve().parent.parent
 NOBODY = 65534
-
-CHILD = r"""
-import json, sys, warnings
-warnings.simplefilter("always")
-import sympy as sp, symgen
-x, px = sp.symbols("x px")
-H = symgen.Hamiltonian(px**2 / 2 + x**2 / 2 + x**4 / float(sys.argv[1]), [x], [px])
-with warnings.catch_warnings(record=True) as caught:
-    try:
-        k = symgen.compile(H, scheme="gl4")
-    except symgen.SymgenError as e:
-        print(json.dumps({"error": str(e)}))
-        sys.exit(0)
-r = k.integrate([0.5], [0.0], dt=0.01, steps=100)
-print(json.dumps({"cached": k.build_info["cached"], "library": str(k.library), "q": float(r.q[0]),
-                  "warnings": [str(w.message) for w in caught]}))
-"""
-
-
-def _env(cache, **extra):
-    return {**os.environ, "PYTHONPATH": str(ROOT), "SYMGEN_CACHE_DIR": str(cache), **extra}
-
-
-def _child(cache, quartic=7.0, **extra):
-    out = subprocess.run(
-        [sys.executable, "-c", CHILD, str(quartic)],
-        env=_env(cache, **extra),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def _cli(cache, *args, **extra):
-    return subprocess.run(
-        [sys.executable, "-m", "symgen.cli", *args],
-        env=_env(cache, **extra),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    return run_cli(*args, env=cache_env(cache, **extra))
 
 
 def _mode(path):
     return stat.S_IMODE(os.stat(path).st_mode)
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    cache = tmp_path_factory.mktemp("sec") / "cache"
-    res = _child(cache)
-    assert res["cached"] is False, res
-    return cache, res
-
-
-def _copy(built, tmp_path):
-    import shutil
-
-    cache = tmp_path / "cache"
-    shutil.copytree(built[0], cache)
-    os.chmod(cache, 0o700)
-    return cache, {**built[1], "library": str(cache / Path(built[1]["library"]).relative_to(built[0]))}
 
 
 def _assert_refused(text, directory):
@@ -90,7 +33,7 @@ def test_cache_dir_writable_by_group_or_others_is_refused(tmp_path, mode):
     cache = tmp_path / "shared"
     cache.mkdir()
     os.chmod(cache, mode)
-    res = _child(cache)
+    res = cache_child(cache)
     assert "error" in res, res
     _assert_refused(res["error"], cache)
     assert "writable" in res["error"]
@@ -106,7 +49,7 @@ def test_cache_dir_owned_by_another_user_is_refused(tmp_path):
     cache = tmp_path / "theirs"
     cache.mkdir(mode=0o700)
     os.chown(cache, NOBODY, NOBODY)
-    res = _child(cache)
+    res = cache_child(cache)
     assert "error" in res, res
     _assert_refused(res["error"], cache)
     assert "owned by" in res["error"]
@@ -117,13 +60,13 @@ def test_parent_writable_by_others_without_sticky_bit_is_refused(tmp_path):
     parent = tmp_path / "open"
     parent.mkdir()
     os.chmod(parent, 0o777)
-    res = _child(parent / "cache")
+    res = cache_child(parent / "cache")
     assert "error" in res, res
     assert str(parent) in res["error"] and "SYMGEN_CACHE_DIR" in res["error"]
 
 
-def test_new_cache_directories_and_key_are_private(built):
-    cache = built[0]
+def test_new_cache_directories_and_key_are_private(built_cache):
+    cache = built_cache[0]
     assert _mode(cache) == 0o700
     dirs = [p for p in cache.rglob("*") if p.is_dir()]
     assert dirs and all(_mode(p) == 0o700 for p in dirs), [(p, oct(_mode(p))) for p in dirs]
@@ -141,7 +84,7 @@ def test_unwritable_cache_has_no_predictable_shared_fallback(tmp_path):
     planted = tmpdir / f"symgen-cache-{os.getuid()}"
     planted.mkdir()
     os.chmod(planted, 0o777)
-    res = _child(blocker / "cache", TMPDIR=str(tmpdir))
+    res = cache_child(blocker / "cache", TMPDIR=str(tmpdir))
     assert "error" not in res, res
     lib = Path(res["library"])
     assert not lib.is_relative_to(planted) and list(planted.iterdir()) == []
@@ -161,8 +104,8 @@ def _script_compiler(tmp_path, marker):
     return script
 
 
-def test_planted_toolchain_record_is_not_trusted(built, tmp_path):
-    cache, first = _copy(built, tmp_path)
+def test_planted_toolchain_record_is_not_trusted(built_cache, tmp_path):
+    cache, first = copy_cache(built_cache, tmp_path)
     marker = tmp_path / "marker"
     records = list(cache.glob("toolchain-*.json"))
     assert len(records) == 1
@@ -170,7 +113,7 @@ def test_planted_toolchain_record_is_not_trusted(built, tmp_path):
     rec["cc"] = str(_script_compiler(tmp_path, marker))
     rec.pop("hmac", None)
     records[0].write_text(json.dumps(rec))
-    res = _child(cache, quartic=11.0)  # a new kernel: the compiler runs
+    res = cache_child(cache, quartic=11.0)  # a new kernel: the compiler runs
     assert "error" not in res, res
     assert not marker.exists(), "the planted compiler ran"
     assert json.loads(records[0].read_text())["cc"] != str(tmp_path / "evil-cc")  # probed again
@@ -192,10 +135,10 @@ def _planted_library(tmp_path, marker):
     return lib.read_bytes()
 
 
-def test_planted_library_with_a_matching_plain_digest_is_not_loaded(built, tmp_path):
+def test_planted_library_with_a_matching_plain_digest_is_not_loaded(built_cache, tmp_path):
     import hashlib
 
-    cache, first = _copy(built, tmp_path)
+    cache, first = copy_cache(built_cache, tmp_path)
     marker = tmp_path / "marker"
     lib = Path(first["library"])
     data = _planted_library(tmp_path, marker)
@@ -203,43 +146,43 @@ def test_planted_library_with_a_matching_plain_digest_is_not_loaded(built, tmp_p
     for name in ("sha256",):  # whatever plain digest sits beside it
         if (lib.parent / name).exists():
             (lib.parent / name).write_text(hashlib.sha256(data).hexdigest())
-    res = _child(cache)
+    res = cache_child(cache)
     assert "error" not in res, res
     assert not marker.exists(), "the planted library was loaded"
     assert res["cached"] is False and res["q"] == first["q"]  # rebuilt, same numbers
 
 
-def test_planted_generated_source_is_not_compiled(built, tmp_path):
+def test_planted_generated_source_is_not_compiled(built_cache, tmp_path):
     import hashlib
 
-    cache, first = _copy(built, tmp_path)
+    cache, first = copy_cache(built_cache, tmp_path)
     files = list((cache / "sources").glob("*.json"))
     assert len(files) == 1
     data = json.loads(files[0].read_text())
     data["source"] += "\n#error planted source\n"
     data["sha256"] = hashlib.sha256(data["source"].encode()).hexdigest()
     files[0].write_text(json.dumps(data))
-    res = _child(cache)
+    res = cache_child(cache)
     assert "error" not in res, res
     assert res["q"] == first["q"]
     assert "planted" not in json.loads(files[0].read_text())["source"]  # regenerated
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="changing a file's owner needs root")
-def test_library_owned_by_another_user_is_not_loaded(built, tmp_path):
-    cache, first = _copy(built, tmp_path)
+def test_library_owned_by_another_user_is_not_loaded(built_cache, tmp_path):
+    cache, first = copy_cache(built_cache, tmp_path)
     lib = Path(first["library"])
     os.chown(lib, NOBODY, NOBODY)
-    res = _child(cache)
+    res = cache_child(cache)
     assert "error" not in res, res
     assert res["cached"] is False and res["q"] == first["q"]
     assert lib.stat().st_uid == os.getuid()
 
 
-def test_secret_key_readable_by_others_is_refused(built, tmp_path):
-    cache, _ = _copy(built, tmp_path)
+def test_secret_key_readable_by_others_is_refused(built_cache, tmp_path):
+    cache, _ = copy_cache(built_cache, tmp_path)
     key = cache / "secret.key"
     os.chmod(key, 0o644)
-    res = _child(cache)
+    res = cache_child(cache)
     assert "error" in res, res
     assert str(key) in res["error"] and "SYMGEN_CACHE_DIR" in res["error"]

@@ -6,61 +6,26 @@ child processes, so that a regression fails a test instead of killing the run.""
 
 import os
 import socket
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
+from helpers import child_env, memory_limit, one_line_error, run_cli, run_python
 
 import symgen
 from symgen import InputError
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def _env(**extra):
-    return {**os.environ, "PYTHONPATH": str(ROOT), **extra}
-
-
-def _limit_memory():
-    import resource
-
-    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))  # a regression must not take the machine
+_LIMIT = memory_limit(6)
 
 
 def _python(code, timeout=300, **env):
-    return subprocess.run(
-        [sys.executable, "-c", code],
-        env=_env(**env),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        preexec_fn=_limit_memory,
-    )
+    return run_python("-c", code, env=child_env(**env), timeout=timeout, preexec_fn=_LIMIT)
 
 
 def _cli(*args, timeout=120, **env):
-    return subprocess.run(
-        [sys.executable, "-m", "symgen.cli", *map(str, args)],
-        env=_env(**env),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        preexec_fn=_limit_memory,
-    )
-
-
-def _one_line_error(out, *needles):
-    assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr[-2000:]
-    for n in needles:
-        assert str(n) in lines[0], (n, lines[0])
-    return lines[0]
+    return run_cli(*args, env=child_env(**env), timeout=timeout, preexec_fn=_LIMIT)
 
 
 OSCILLATOR = """
@@ -104,7 +69,7 @@ except symgen.InputError as e:
 
 
 def test_cli_huge_threads_is_one_line():
-    _one_line_error(
+    one_line_error(
         _cli("render", "schwarzschild", "--size", "4x4", "--threads", "1000000"),
         "--threads",
         "1000000",
@@ -158,13 +123,13 @@ def test_a_render_beyond_memory_is_refused_before_tracing(monkeypatch):
         symgen.render(_bh(1024))
     assert time.perf_counter() - t < 1.0
     out = _cli("render", "schwarzschild", "--size", "1024x1024", "-o", os.devnull + ".png", SYMGEN_MAX_MEMORY="100M")
-    _one_line_error(out, "1024x1024", "MB", "SYMGEN_MAX_MEMORY")
+    one_line_error(out, "1024x1024", "MB", "SYMGEN_MAX_MEMORY")
 
 
 def test_the_largest_image_the_cli_accepts_is_refused_up_front():
     t = time.perf_counter()
     out = _cli("render", "schwarzschild", "--size", "16384x16384", timeout=60)
-    _one_line_error(out, "16384x16384", "GB")
+    one_line_error(out, "16384x16384", "GB")
     assert time.perf_counter() - t < 30
 
 
@@ -178,7 +143,7 @@ def test_a_small_file_that_decodes_to_a_huge_sky_is_refused(tmp_path, monkeypatc
     with pytest.raises(InputError, match=r"decoding the sky image .*4096x2048.* needs about 1.\d+ GB.*smaller image"):
         symgen.scenes.schwarzschild(sky=str(f))
     out = _cli("render", "schwarzschild", "--size", "4x4", "--sky", f, SYMGEN_MAX_MEMORY="300M")
-    _one_line_error(out, "4096x2048", "smaller image")
+    one_line_error(out, "4096x2048", "smaller image")
 
 
 # --- autodiff duals of any dimension --------------------------------------------------------
@@ -274,7 +239,7 @@ def test_a_scheduler_that_never_answers_times_out(silent_server):
     out = _cli(
         "render", "schwarzschild", "--size", "4x4", "--scheduler", silent_server, "--scheduler-timeout", "2", timeout=90
     )
-    _one_line_error(out, silent_server, "no answer within 2 s")
+    one_line_error(out, silent_server, "no answer within 2 s")
     assert time.perf_counter() - t < 60
 
 
@@ -282,10 +247,10 @@ def test_a_missing_scheduler_file_is_one_line(tmp_path):
     _needs_dask()
     missing = tmp_path / "scheduler.json"
     out = _cli("render", "schwarzschild", "--size", "4x4", "--scheduler", missing, timeout=90)
-    _one_line_error(out, "cannot read Dask scheduler file", missing)
+    one_line_error(out, "cannot read Dask scheduler file", missing)
 
 
 def test_local_zero_workers_is_refused():
     _needs_dask()
     out = _cli("render", "schwarzschild", "--size", "4x4", "--scheduler", "local:0", timeout=90)
-    _one_line_error(out, "local:N needs an integer N from 1 to", "local:0")
+    one_line_error(out, "local:N needs an integer N from 1 to", "local:0")

@@ -5,41 +5,22 @@ directory is refused and left as it is. Through RenderImage.save and the CLI."""
 import os
 import socket
 import stat
-import subprocess
-import sys
 import threading
-from pathlib import Path
 
 import pytest
+from helpers import PNG, one_line_error, run_cli
 
 from symgen import InputError
 from symgen.render.image import RenderImage
-
-ROOT = Path(__file__).resolve().parent.parent
-PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def _img():
     return RenderImage.empty(2, 3)
 
 
-def _cli(*args, timeout=180):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "symgen.cli", "render", "schwarzschild", "--size", "4x4", "-q", *map(str, args)],
-        env=env,
-        capture_output=True,
-        timeout=timeout,
-    )
-
-
-def _one_line_error(out, *needles):
-    err = out.stderr.decode()
-    assert out.returncode == 2, (out.returncode, err[-2000:])
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err[-2000:]
-    for n in needles:
-        assert str(n) in lines[0], (n, lines[0])
+def _cli(*args, timeout=180, **kw):
+    """A 4 x 4 render whose output (bytes) goes where args say."""
+    return run_cli("render", "schwarzschild", "--size", "4x4", "-q", *args, timeout=timeout, text=False, **kw)
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="mknod needs root")
@@ -49,7 +30,7 @@ def test_a_device_node_is_not_replaced(tmp_path):
     with pytest.raises(InputError, match=r"character device.*only regular files"):
         _img().save(dev)
     assert stat.S_ISCHR(os.lstat(dev).st_mode)
-    _one_line_error(_cli("-o", dev), dev, "character device")
+    one_line_error(_cli("-o", dev), dev, "character device")
     assert stat.S_ISCHR(os.lstat(dev).st_mode)
     assert [p.name for p in tmp_path.iterdir()] == ["null"]  # no temporary file left
 
@@ -90,14 +71,7 @@ def test_a_fifo_is_written_through(tmp_path, how):
 
 
 def test_dash_writes_the_png_to_standard_output(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    out = subprocess.run(
-        [sys.executable, "-m", "symgen.cli", "render", "schwarzschild", "--size", "4x4", "-q", "-o", "-"],
-        env=env,
-        capture_output=True,
-        timeout=180,
-        cwd=tmp_path,
-    )
+    out = _cli("-o", "-", cwd=tmp_path)
     assert out.returncode == 0, out.stderr.decode()[-2000:]
     assert out.stdout.startswith(PNG)
     import io
@@ -129,5 +103,5 @@ def test_a_regular_file_is_replaced_atomically_keeping_its_mode(tmp_path):
 
 
 def test_cli_output_into_a_directory_or_missing_folder_is_one_line(tmp_path):
-    _one_line_error(_cli("-o", tmp_path), tmp_path)
-    _one_line_error(_cli("-o", tmp_path / "missing" / "x.png"), "missing")
+    one_line_error(_cli("-o", tmp_path), tmp_path)
+    one_line_error(_cli("-o", tmp_path / "missing" / "x.png"), "missing")

@@ -7,14 +7,11 @@ refused, not taken for the default."""
 import numpy as np
 import pytest
 import sympy as sp
+from helpers import straight_rays_scene
 
 import symgen
 from symgen import InputError
-
-try:
-    from symgen.tracing.scenefile import load_scene
-except ImportError:  # the flat layout
-    from symgen.scenefile import load_scene
+from symgen.tracing.scenefile import load_scene
 
 q, p = sp.symbols("q p")
 
@@ -46,26 +43,9 @@ def test_a_state_outside_the_domain_is_refused_at_the_start_of_a_ray():
     assert list(r.status) == ["non_finite", "event"] and r.steps[0] == 0
 
 
-SCENE = """
-[hamiltonian]
-q = ["x", "y", "z"]
-p = ["px", "py", "pz"]
-H = "(px^2 + py^2 + pz^2) / 2"
-[camera]
-position = [1, 0, 0]
-look_at = [-1, 0, 0]
-width = 4
-height = 4
-fov_deg = 10
-[integration]
-dt = 0.05
-max_steps = 5000
-{extra}
-[[objects]]
-name = "sky"
-g = "5 - sqrt(x^2 + y^2 + z^2)"
-shade = "sky"
-"""
+SCENE = straight_rays_scene(
+    "position = [1, 0, 0]\nlook_at = [-1, 0, 0]\nfov_deg = 10", "dt = 0.05\nmax_steps = 5000\n{extra}", 5
+)
 
 
 def test_a_step_function_negative_where_rays_go_is_reported(tmp_path):

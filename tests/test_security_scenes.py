@@ -5,42 +5,18 @@ gets the same message, no string of the API goes through sympify, and names
 that Python's parser would merge (NFKC) are refused. Through the API and the CLI."""
 
 import os
-import subprocess
-import sys
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
+from helpers import memory_limit, one_line_error, run_cli, run_python, straight_rays_scene
 
 import symgen
 from symgen import HamiltonianError, InputError
+from symgen.tracing.scenefile import load_scene
 
-try:
-    from symgen.tracing.scenefile import load_scene
-except ImportError:  # the flat layout
-    from symgen.scenefile import load_scene
-
-ROOT = Path(__file__).resolve().parent.parent
-
-SCENE = """
-[hamiltonian]
-q = ["x", "y", "z"]
-p = ["px", "py", "pz"]
-H = "(px^2 + py^2 + pz^2) / 2"
-[camera]
-position = [0, 0, 0]
-look_at = [1, 0, 0]
-width = 4
-height = 4
-[integration]
-dt = 0.5
-[[objects]]
-name = "sky"
-g = "2 - sqrt(x^2 + y^2 + z^2)"
-shade = "sky"
-"""
+SCENE = straight_rays_scene("position = [0, 0, 0]\nlook_at = [1, 0, 0]", "dt = 0.5", 2)
 
 
 def _scene_file(folder, sky=None, text=SCENE):
@@ -57,49 +33,16 @@ def _png(path, w=8, h=4):
     return path
 
 
-def _cli(*args, cwd=None, timeout=120, preexec_fn=None):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "symgen.cli", *map(str, args)],
-        env=env,
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        preexec_fn=preexec_fn,
-    )
-
-
-def _one_line_error(out, *needles):
-    assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr[-2000:]
-    for n in needles:
-        assert str(n) in lines[0], (n, lines[0])
-    return lines[0]
-
-
-def _limit_memory():
-    import resource
-
-    resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))  # a bug here must not take the machine
+_LIMIT = memory_limit(4)
 
 
 def _api_child(call):
     """load_scene in a child with bounded memory and time (reading /dev/zero must not take the machine)."""
     code = (
-        "try:\n    from symgen.tracing.scenefile import load_scene\nexcept ImportError:\n"
-        f"    from symgen.scenefile import load_scene\ntry:\n    {call}\n"
-        "except Exception as e:\n    print(type(e).__name__, e)\n"
+        "from symgen.tracing.scenefile import load_scene\n"
+        f"try:\n    {call}\nexcept Exception as e:\n    print(type(e).__name__, e)\n"
     )
-    return subprocess.run(
-        [sys.executable, "-c", code],
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        capture_output=True,
-        text=True,
-        timeout=60,
-        preexec_fn=_limit_memory,
-    )
+    return run_python("-c", code, timeout=60, preexec_fn=_LIMIT)
 
 
 # --- confinement ------------------------------------------------------------------------
@@ -121,10 +64,10 @@ def test_sky_path_outside_the_scene_folder_is_refused(tmp_path, where):
     assert type(info.value) is InputError
     sc = load_scene(f, allow_outside=True)  # the caller's explicit opt-in
     assert sc.sky.width == 8 and sc.sky.height == 4
-    _one_line_error(
-        _cli("render", f, "-o", tmp_path / "o.png"), "outside the scene file's folder", "--allow-outside-paths"
+    one_line_error(
+        run_cli("render", f, "-o", tmp_path / "o.png"), "outside the scene file's folder", "--allow-outside-paths"
     )
-    out = _cli("render", f, "--allow-outside-paths", "-q", "-o", tmp_path / "o.png")
+    out = run_cli("render", f, "--allow-outside-paths", "-q", "-o", tmp_path / "o.png")
     assert out.returncode == 0, out.stderr[-2000:]
 
 
@@ -138,7 +81,7 @@ def test_relative_sky_path_resolves_against_the_scene_folder(tmp_path, monkeypat
     monkeypatch.chdir(elsewhere)
     sc = load_scene(f)
     assert (sc.sky.width, sc.sky.height) == (16, 8)
-    out = _cli("render", f, "-q", "-o", tmp_path / "o.png", cwd=elsewhere)
+    out = run_cli("render", f, "-q", "-o", tmp_path / "o.png", cwd=elsewhere)
     assert out.returncode == 0, out.stderr[-2000:]
 
 
@@ -157,7 +100,7 @@ def test_scene_file_that_is_a_fifo_is_refused_without_hanging(tmp_path):
     os.mkfifo(fifo)
     box = _load_in_thread(fifo)
     assert isinstance(box.get("error"), InputError) and "cannot read scene file" in str(box["error"]), box
-    _one_line_error(_cli("render", fifo, timeout=60), "cannot read scene file", fifo)
+    one_line_error(run_cli("render", fifo, timeout=60), "cannot read scene file", fifo)
 
 
 def test_scene_file_linked_to_dev_zero_is_refused(tmp_path):
@@ -165,7 +108,7 @@ def test_scene_file_linked_to_dev_zero_is_refused(tmp_path):
     link.symlink_to("/dev/zero")
     out = _api_child(f"load_scene({str(link)!r})")
     assert out.stdout.startswith("InputError") and "cannot read scene file" in out.stdout, out
-    _one_line_error(_cli("render", link, timeout=60, preexec_fn=_limit_memory), "cannot read scene file")
+    one_line_error(run_cli("render", link, timeout=60, preexec_fn=_LIMIT), "cannot read scene file")
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/pagemap"), reason="needs Linux /proc")
@@ -174,9 +117,7 @@ def test_size_limit_does_not_trust_st_size(tmp_path):
     assert os.stat("/proc/self/pagemap").st_size == 0
     out = _api_child("load_scene('/proc/self/pagemap')")
     assert out.stdout.startswith("InputError") and "larger than 1000000 bytes" in out.stdout, out
-    _one_line_error(
-        _cli("render", "/proc/self/pagemap", timeout=60, preexec_fn=_limit_memory), "larger than 1000000 bytes"
-    )
+    one_line_error(run_cli("render", "/proc/self/pagemap", timeout=60, preexec_fn=_LIMIT), "larger than 1000000 bytes")
 
 
 def test_sky_in_the_folder_that_is_a_fifo_is_refused_without_hanging(tmp_path):
@@ -247,7 +188,7 @@ def test_names_that_normalise_to_another_declared_name_are_refused(tmp_path):
     with pytest.raises(InputError, match="\ufb01.*fi|fi.*\ufb01") as info:
         load_scene(f)
     assert "NFKC" in str(info.value) or "normalis" in str(info.value)
-    _one_line_error(_cli("render", f), "fi")
+    one_line_error(run_cli("render", f), "fi")
 
 
 def test_a_name_written_in_another_normal_form_is_the_declared_name(tmp_path):

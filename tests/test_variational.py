@@ -5,6 +5,7 @@ exponent on a regular orbit, growth on a chaotic one."""
 
 import numpy as np
 import pytest
+from helpers import PNG, run_example
 
 import symgen
 from symgen.errors import InputError
@@ -153,24 +154,10 @@ def test_variational_needs_hessians_and_a_supported_scheme(get_ham):
 
 
 def test_lyapunov_megno_example_runs(tmp_path):
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parent.parent
     out = tmp_path / "megno.png"
-    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    r = subprocess.run(
-        [sys.executable, str(root / "examples" / "lyapunov_megno.py"), "--quick", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "with |<Y> - 2| < 0.2" in r.stdout
+    stdout = run_example("lyapunov_megno.py", "--quick", "--out", out)
+    assert out.read_bytes()[:8] == PNG
+    assert "with |<Y> - 2| < 0.2" in stdout
 
 
 def test_autodiff_kernels_give_the_same_tangent_map(get_kernel):
