@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from helpers import CACHE_CHILD, cache_child, cache_env, copy_cache, run_cli
+from helpers import CACHE_CHILD, cache_child, cache_env, copy_cache, run_cli, run_python
 
 import symgen
 from symgen.build import cache as build
@@ -267,6 +267,6 @@ def test_a_scene_from_the_cache_runs_no_code_generator():
         "r = symgen.trace(sc, [-30, 0, 0], [0, 1, 0])\n"
         "print(before, [m for m in lazy if m in sys.modules], r.status[0], symgen.generate.__module__)\n"
     )
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["[]", "[]", "sky", "symgen.codegen.generate"], out
+    out = run_python("-c", code)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split() == ["[]", "[]", "sky", "symgen.codegen.generate"], out.stdout
