@@ -16,7 +16,6 @@ from symgen.integrators import registry as schemes
 from symgen.integrators.ctables import c_tables
 from symgen.model import events as event_specs
 from symgen.model.events import Event
-from symgen.outcomes import status_names
 from symgen.runtime import events as events_mod
 from symgen.runtime import threads as threads_mod
 from symgen.runtime import variational as variational_mod
@@ -493,16 +492,10 @@ class Kernel:
         else:
             call = lambda: self._lib.sg_trace(*args, static_chunk)
         _run_cancellable(call, cancel, (lambda: progress(int(cnt["done"][0]), n)) if progress else None)
-        st = status_names(status)
         return Result(
             q=qo,
             p=po,
-            evaluations=cnt["grad"] + cnt["hess"],
-            gradient_evaluations=cnt["grad"],
-            hessian_evaluations=cnt["hess"],
-            newton_iterations=cnt["newton"],
-            steps=cnt["steps"],
-            status=st,
+            **counted(cnt, status),
             info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt, "event": event},
             events=rec.result(event_specs.names(self.event_specs)),
             event=event,
