@@ -122,7 +122,7 @@ if go:
         time.sleep(0.002)
 with warnings.catch_warnings(record=True) as caught:
     try:
-        k = symgen.compile(H, scheme="gl4")
+        k = symgen.compile(H, scheme="rk4")  # the cheapest to compile whose energy drift is < 1e-10 here
     except symgen.SymgenError as e:
         print(json.dumps({"error": str(e)}))
         sys.exit(0)

@@ -1,8 +1,7 @@
 """Autodiff mode (dual numbers, templates/sg_dual.h) against symbolic mode and
-against sympy's own derivatives. Kernels are compiled once per session (the
-conftest cache), and the ones a group of tests needs are built two at a time."""
-
-from concurrent.futures import ThreadPoolExecutor
+against sympy's own derivatives. Kernels are compiled once per test process (the
+conftest cache), when a test first needs them: the suite's worker processes share
+the work (and the compiled libraries, through the run's kernel cache)."""
 
 import numpy as np
 import pytest
@@ -19,18 +18,6 @@ MODES = ("symbolic", "autodiff")
 MODELS = ["harmonic", "kepler", "henon_heiles", "optical", "nonseparable_product", "schwarzschild", "mirage"]
 MIRAGE_SCHEMES = ["s2", "gl4", "rk4"]
 DERIV_SCHEME = "gl4"  # derivatives do not depend on the scheme; gl4 (Newton) has Hessian code
-
-
-def _in_two_threads(fn, items):
-    """map fn over items with two threads: the compiler runs in a subprocess, so
-    code generation of one kernel overlaps compilation of another."""
-    with ThreadPoolExecutor(max_workers=2) as ex:
-        return list(ex.map(fn, items))
-
-
-def _prebuild(get_kernel, keys):
-    _in_two_threads(lambda key: get_kernel(*key), keys)
-    return get_kernel
 
 
 _derivative_kernels = {}
@@ -50,21 +37,13 @@ def _derivative_kernel(get_kernel, name, mode):
 
 @pytest.fixture(scope="session")
 def model_kernels(get_kernel):
-    """name, mode -> the kernel of _derivative_kernel; every model's are built first, two at a time."""
-    _in_two_threads(lambda key: _derivative_kernel(get_kernel, *key), [(m, mode) for m in MODELS for mode in MODES])
+    """name, mode -> the kernel of _derivative_kernel."""
     return lambda name, mode: _derivative_kernel(get_kernel, name, mode)
 
 
 def test_the_derivative_kernels_compile_the_same_parts():
     """_derivative_kernel's claim: euler and gl4 compile the same parts of H."""
     assert REGISTRY["euler"].parts == REGISTRY[DERIV_SCHEME].parts == (0,)
-
-
-@pytest.fixture(scope="session")
-def scheme_kernels(get_kernel):
-    keys = [("henon_heiles", s, mode) for s in REGISTRY for mode in MODES]
-    keys += [("mirage", s, mode) for s in MIRAGE_SCHEMES for mode in MODES]
-    return _prebuild(get_kernel, keys)
 
 
 # --------------------------------------------------------------------------
@@ -113,8 +92,8 @@ def test_derivatives_agree_between_modes(model_kernels, name):
 
 @pytest.mark.parametrize("name", ["henon_heiles", "mirage"])
 @pytest.mark.parametrize("part", [1, 2])
-def test_split_parts_agree_between_modes(scheme_kernels, name, part):
-    ks, ka = (scheme_kernels(name, "s2", mode) for mode in MODES)
+def test_split_parts_agree_between_modes(get_kernel, name, part):
+    ks, ka = (get_kernel(name, "s2", mode) for mode in MODES)
     rng = np.random.default_rng(part)
     n = 100
     q, p = _points(name, ks.dim, n, rng)
@@ -198,8 +177,8 @@ def _compare_runs(ks, ka, q0, p0, dt, steps):
 
 
 @pytest.mark.parametrize("scheme", list(REGISTRY))
-def test_every_scheme_henon_heiles_both_modes(scheme_kernels, scheme):
-    ks, ka = (scheme_kernels("henon_heiles", scheme, mode) for mode in MODES)
+def test_every_scheme_henon_heiles_both_modes(get_kernel, scheme):
+    ks, ka = (get_kernel("henon_heiles", scheme, mode) for mode in MODES)
     assert ka.mode == "autodiff" and ks.mode == "symbolic"
     q0 = np.array([[0.3, 0.2], [0.1, -0.25], [-0.2, 0.1]])
     p0 = np.array([[0.1, -0.15], [0.3, 0.0], [0.05, 0.2]])
@@ -207,8 +186,8 @@ def test_every_scheme_henon_heiles_both_modes(scheme_kernels, scheme):
 
 
 @pytest.mark.parametrize("scheme", MIRAGE_SCHEMES)
-def test_schemes_on_mirage_both_modes(scheme_kernels, scheme):
-    ks, ka = (scheme_kernels("mirage", scheme, mode) for mode in MODES)
+def test_schemes_on_mirage_both_modes(get_kernel, scheme):
+    ks, ka = (get_kernel("mirage", scheme, mode) for mode in MODES)
     # rays from the camera at the origin, slightly downward toward the hot ground
     d = np.array([[1.0, 0.0, -0.12], [0.9, 0.3, -0.08], [1.0, -0.2, -0.15]])
     p0 = d / np.linalg.norm(d, axis=1)[:, None]
@@ -340,11 +319,16 @@ def _group_ham(names):
     return symgen.Hamiltonian(H, qs, ps, params={A: A_VALUE}), qs, ps
 
 
-@pytest.fixture(scope="session")
-def function_kernels():
-    hams = [_group_ham(g)[0] for g in GROUPS]
-    # euler with hessian=True: the cheapest kernel to compile that has the Hessian code
-    return _in_two_threads(lambda h: symgen.compile(h, scheme="euler", mode="autodiff", hessian=True), hams)
+_function_kernels = {}
+
+
+def _function_kernel(group):
+    """The autodiff kernel of group's terms (euler with hessian=True: the cheapest kernel
+    to compile that has the Hessian code)."""
+    if group not in _function_kernels:
+        ham = _group_ham(GROUPS[group])[0]
+        _function_kernels[group] = symgen.compile(ham, scheme="euler", mode="autodiff", hessian=True)
+    return _function_kernels[group]
 
 
 def _reference(term, qv, pv):
@@ -377,7 +361,7 @@ def _check_terms(k, names, q, p):
 
 
 @pytest.mark.parametrize("group", range(len(GROUPS)))
-def test_elementary_functions_against_sympy(function_kernels, group):
+def test_elementary_functions_against_sympy(group):
     names = GROUPS[group]
     rng = np.random.default_rng(group)
     npts = 4
@@ -387,7 +371,7 @@ def test_elementary_functions_against_sympy(function_kernels, group):
         _, qr, pr = TERMS[f]
         q[:, i] = rng.uniform(*qr, npts)
         p[:, i] = rng.uniform(*pr, npts)
-    _check_terms(function_kernels[group], names, q, p)
+    _check_terms(_function_kernel(group), names, q, p)
 
 
 BRANCHES = {
@@ -399,7 +383,7 @@ BRANCHES = {
 
 
 @pytest.mark.parametrize("fname", list(BRANCHES))
-def test_branches_are_selected_by_value(function_kernels, fname):
+def test_branches_are_selected_by_value(fname):
     """Every branch of Piecewise, Min, Max, Abs is reached, and each gives the
     derivatives of the branch taken."""
     group = next(g for g, names in enumerate(GROUPS) if fname in names)
@@ -416,4 +400,4 @@ def test_branches_are_selected_by_value(function_kernels, fname):
         p[:, j] = rng.uniform(*TERMS[f][2], len(grid))
     q[:, i], p[:, i] = np.array(grid).T
     only = [f if j == i else None for j, f in enumerate(names)]
-    _check_terms(function_kernels[group], only, q, p)
+    _check_terms(_function_kernel(group), only, q, p)
