@@ -150,3 +150,17 @@ def copy_cache(built, tmp_path):
     shutil.copytree(built[0], cache)
     os.chmod(cache, 0o700)
     return cache, {**built[1], "library": str(cache / Path(built[1]["library"]).relative_to(built[0]))}
+
+
+# Maxwell's fish-eye lens (n = 2 / (1 + r^2 / R^2)) seen from x = -2: the tables a scene file
+# of it starts with (its camera table open, so that a file may add width, height, ...)
+LENS_SCENE = """
+[hamiltonian]
+q = ["x", "y", "z"]
+p = ["px", "py", "pz"]
+H = "(1 + (x^2 + y^2 + z^2) / R^2)^2 * (px^2 + py^2 + pz^2) / 2"
+params = { R = 1.0 }
+[camera]
+position = [-2, 0, 0]
+look_at = [0, 0, 0]
+"""

@@ -7,12 +7,11 @@ descriptions in full, and scene files on Python 3.10 (tomli)."""
 import logging
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import with_size
+from helpers import LENS_SCENE, with_size
 
 import symgen
 from symgen import cli, models
@@ -132,21 +131,7 @@ def test_progress_estimate_ignores_the_time_before_tracing(monkeypatch):
 def test_scene_files_parse_without_tomllib(tmp_path):
     """Python 3.10 has no tomllib: the scene-file reader falls back to tomli."""
     f = tmp_path / "lens.toml"
-    f.write_text(
-        textwrap.dedent("""
-        [hamiltonian]
-        q = ["x", "y", "z"]
-        p = ["px", "py", "pz"]
-        H = "(1 + (x^2 + y^2 + z^2) / R^2)^2 * (px^2 + py^2 + pz^2) / 2"
-        params = { R = 1.0 }
-        [camera]
-        position = [-2, 0, 0]
-        look_at = [0, 0, 0]
-        [[objects]]
-        name = "sky"
-        g = "x^2 + y^2 + z^2 - 9"
-        """)
-    )
+    f.write_text(LENS_SCENE + '[[objects]]\nname = "sky"\ng = "x^2 + y^2 + z^2 - 9"\n')
     code = (
         "import sys; sys.modules['tomllib'] = None\n"  # import tomllib now raises ImportError
         "from symgen.tracing.scenefile import load_scene, tomllib\n"

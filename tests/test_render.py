@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 import sympy as sp
+from helpers import LENS_SCENE
 
 import symgen
 from symgen import models, scenes
@@ -206,17 +207,10 @@ def test_all_schemes_render_the_same_picture():
 
 def test_scene_file_without_eval(tmp_path):
     f = tmp_path / "lens.toml"
-    f.write_text("""
-name = "lens"
-[hamiltonian]
-q = ["x", "y", "z"]
-p = ["px", "py", "pz"]
-H = "(1 + (x^2 + y^2 + z^2) / R^2)^2 * (px^2 + py^2 + pz^2) / 2"
-params = { R = 1.0 }
-[camera]
-position = [-2, 0, 0]
-look_at = [0, 0, 0]
-width = 4
+    f.write_text(
+        'name = "lens"\n'
+        + LENS_SCENE
+        + """width = 4
 height = 4
 fov_deg = 60
 [integration]
@@ -230,7 +224,8 @@ checker_size = 0.05
 name = "sky"
 g = "6 - sqrt(x^2 + y^2 + z^2)"
 shade = "sky"
-""")
+"""
+    )
     from symgen.tracing.scenefile import load_scene
 
     sc = load_scene(f)
