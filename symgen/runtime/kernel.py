@@ -249,43 +249,14 @@ class Kernel:
             ...                  events=[symgen.Event("x", direction=1)], max_events=2000)
             >>> s.events.count, s.q_traj.shape   # section points per orbit; states every 10
         """
+        # what integrate_arguments checks; a trace-only kernel hands the call to its full kernel
+        options = dict(params=params, save_every=save_every, newton_tol=newton_tol, newton_maxiter=newton_maxiter,
+                       newton_fixed=newton_fixed, solver=solver, guess=guess, t0=t0, t_eval=t_eval, packets=packets)  # fmt: skip
         if self.trace_only:
             return self._full_kernel().integrate(
-                q0,
-                p0,
-                dt,
-                steps,
-                params=params,
-                save_every=save_every,
-                newton_tol=newton_tol,
-                newton_maxiter=newton_maxiter,
-                newton_fixed=newton_fixed,
-                threads=threads,
-                solver=solver,
-                guess=guess,
-                t0=t0,
-                t_eval=t_eval,
-                packets=packets,
-                events=events,
-                max_events=max_events,
+                q0, p0, dt, steps, threads=threads, events=events, max_events=max_events, **options
             )
-        a = integrate_arguments(
-            self,
-            q0,
-            p0,
-            dt,
-            steps,
-            params=params,
-            save_every=save_every,
-            newton_tol=newton_tol,
-            newton_maxiter=newton_maxiter,
-            newton_fixed=newton_fixed,
-            solver=solver,
-            guess=guess,
-            t0=t0,
-            t_eval=t_eval,
-            packets=packets,
-        )
+        a = integrate_arguments(self, q0, p0, dt, steps, **options)
         n, d = a.q.shape
         # with events: the kernel with their compiled code (this one if it has it)
         ev = events_mod.EventRun(self, events, max_events, n) if events is not None else None
