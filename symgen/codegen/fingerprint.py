@@ -9,6 +9,7 @@ import hashlib
 import sympy as sp
 
 from symgen.codegen import repeated
+from symgen.model.dag import fold
 
 _COMMUTATIVE = (sp.Add, sp.Mul)
 
@@ -18,31 +19,23 @@ def expression_digest(expr, names: dict) -> str:
     str, e.g. q[0], p[1], par[2]) written by their role, not by the user's name.
     Other symbols (slots, bound variables) are written with their name and
     assumptions. Sums and products are hashed as multisets of their terms."""
-    memo = {}
-    stack = [(expr, False)]
-    while stack:
-        e, ready = stack.pop()
-        if e in memo:
-            continue
-        if e.is_Atom:
-            if e.is_Symbol:
-                text = "S:" + (names[e] if e in names else f"{e.name}{sorted(e.assumptions0.items())}")
-            else:
-                text = f"{type(e).__name__}:{sp.srepr(e)}"
-            memo[e] = hashlib.sha256(text.encode()).digest()
-            continue
-        if not ready:
-            stack.append((e, True))
-            stack.extend((a, False) for a in e.args if a not in memo)
-            continue
-        kids = [memo[a] for a in e.args]
+
+    def leaf(e):
+        if e.is_Symbol:
+            text = "S:" + (names[e] if e in names else f"{e.name}{sorted(e.assumptions0.items())}")
+        else:
+            text = f"{type(e).__name__}:{sp.srepr(e)}"
+        return hashlib.sha256(text.encode()).digest()
+
+    def node(e, kids):
         if isinstance(e, _COMMUTATIVE):
-            kids.sort()
+            kids = sorted(kids)
         h = hashlib.sha256(type(e).__name__.encode())
         for k in kids:
             h.update(k)
-        memo[e] = h.digest()
-    return memo[expr].hex()
+        return h.digest()
+
+    return fold(expr, leaf, node).hex()
 
 
 def role_names(ham) -> dict:

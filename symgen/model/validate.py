@@ -10,6 +10,7 @@ import sympy as sp
 from sympy.functions.elementary.piecewise import ExprCondPair
 
 from symgen.errors import HamiltonianError, UnsupportedFunctionError
+from symgen.model.dag import fold
 from symgen.model.functions import SUPPORTED
 
 DOUBLE_MAX = 1.7976931348623157e308
@@ -119,22 +120,7 @@ def tree_operations(expr) -> int:
     """Operations of expr written out as a tree (n - 1 per n-ary sum or product,
     one per power or function call), counted over the distinct subexpressions:
     shared subtrees cost their count once, so a deep DAG is counted quickly."""
-    memo = {}
-    stack = [(expr, False)]
-    while stack:
-        e, ready = stack.pop()
-        if e in memo:
-            continue
-        if e.is_Atom:
-            memo[e] = 0
-            continue
-        if not ready:
-            stack.append((e, True))
-            stack.extend((a, False) for a in e.args if a not in memo)
-            continue
-        own = len(e.args) - 1 if (e.is_Add or e.is_Mul) else 1
-        memo[e] = own + sum(memo[a] for a in e.args)
-    return memo[expr]
+    return fold(expr, lambda e: 0, lambda e, kids: (len(kids) - 1 if (e.is_Add or e.is_Mul) else 1) + sum(kids))
 
 
 def check_constants(expr, what="H") -> None:
