@@ -17,8 +17,6 @@ import subprocess
 import time
 from pathlib import Path
 
-import sympy as sp
-
 from symgen._version import __version__ as VERSION
 from symgen.build.directory import _tmp_path, _write_atomic, cache_root, make_private_dir, read_trusted, sign, verify
 from symgen.build.probe import base_flags, compiler, simd_width, template_sources, templates_dir
@@ -43,6 +41,8 @@ def source_key(ham, parts, mode, events) -> str:
     """Hash of everything the generated source depends on: the expressions (and
     split), the variables and parameters by role (q[i], p[i], par[k]), the parts,
     the mode, the events and the code generator's own files."""
+    import sympy as sp  # here, not at import: a process whose kernels are cached never needs it
+
     from symgen.codegen.fingerprint import expression_digest, generator_options, role_names
 
     names = role_names(ham)

@@ -6,13 +6,11 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-import sympy as sp
 
 from symgen.errors import InputError
-from symgen.model.events import Event, as_event
-from symgen.model.events import names as event_names
 from symgen.runtime.checks import _as_int
 
 
@@ -61,6 +59,19 @@ class EventRecord:
         )
         sel = idx == k
         return t[sel], q[sel], p[sel]
+
+
+class EventSetting(NamedTuple):
+    """What the kernel needs of an event at run time (its expression is compiled in)."""
+
+    name: str
+    direction: int
+    terminal: bool
+
+
+def settings_of(specs) -> tuple[EventSetting, ...]:
+    """The run-time settings of symgen.Event objects, with their result names (event<k> if unnamed)."""
+    return tuple(EventSetting(e.name or f"event{k}", e.direction, e.terminal) for k, e in enumerate(specs))
 
 
 class Record:
@@ -135,6 +146,8 @@ def _per_event(v, n, what):
 def event_kernel(kernel, events):
     """The kernel of the same Hamiltonian, scheme and mode whose compiled event
     code is that of `events` (this one if it agrees; else built once and kept)."""
+    import sympy as sp
+
     from symgen.model.events import resolve
 
     exprs = resolve(kernel.hamiltonian, events)
@@ -160,6 +173,10 @@ class EventRun:
     fills (templates/sg_engine.h), and what they add to the Result."""
 
     def __init__(self, kernel, events, max_events: int, n: int):
+        import sympy as sp
+
+        from symgen.model.events import Event, as_event
+
         if isinstance(events, (Event, str, sp.Basic)):
             events = [events]
         try:
@@ -196,6 +213,8 @@ class EventRun:
     def attach(self, res, single: bool) -> None:
         """Result.events (an EventRecord), .event and .t_end."""
         one = (lambda a: a[0]) if single else (lambda a: a)
+        from symgen.model.events import names as event_names
+
         res.events = self.rec.result(event_names(self.specs), single)
         res.event = one(self.stop)
         res.t_end = one(self.t_end)

@@ -14,8 +14,6 @@ from symgen.build import cache as build
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
 from symgen.integrators.ctables import c_tables
-from symgen.model import events as event_specs
-from symgen.model.events import Event
 from symgen.runtime import events as events_mod
 from symgen.runtime import threads as threads_mod
 from symgen.runtime import variational as variational_mod
@@ -29,6 +27,7 @@ if TYPE_CHECKING:
     import sympy as sp
 
     from symgen.codegen.generate import Generated
+    from symgen.model.events import Event
     from symgen.model.hamiltonian import Hamiltonian
 
 Params = Mapping[object, object]  # parameter values by Symbol or name: numbers, or arrays of shape (N,)
@@ -115,11 +114,15 @@ class Kernel:
             raise InputError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         self.mode = mode
         self.dim = ham.dim
+        from symgen.model import events as event_specs  # sympy: not on a manifest kernel's path
+
         # events: Event objects or bare expressions (trace's objects: an opaque
         # surface where g falls to <= 0); compiled: each g and its mask
         self.event_specs = tuple(event_specs.as_event(e, object_default=True) for e in (events or ()))
         self.event_exprs = event_specs.resolve(ham, self.event_specs)
         self.events = tuple(g for g, _ in self.event_exprs)
+        self.event_settings = events_mod.settings_of(self.event_specs)
+        self.param_names = tuple(str(s) for s in ham.params)
         # the generated source is cached under a hash of its inputs, so that a
         # kernel already built loads without running sympy at all
         # hessian=False: only fixed-point iteration and explicit schemes can run
@@ -390,7 +393,7 @@ class Kernel:
             >>> res = k.trace(q0, p0, dt, 4000, solver="fixed_point", max_crossings=8)
             >>> order = (res.events.index == 1).sum(axis=1)   # crossings of the disk per ray
         """
-        if not self.events:
+        if not self.event_settings:
             raise InputError("this kernel was compiled without objects: compile(..., events=[...])")
         q, p, _ = _state_pair(q0, p0, self.dim)
         dt = _as_positive_float(dt, "dt")
@@ -405,7 +408,7 @@ class Kernel:
         cancel = np.zeros(1, dtype=np.int32)
         c_long = lambda a: _ffi.from_buffer("long[]", a)
         cap = _as_int(max_crossings, "max_crossings", 0, 2**31 - 1)
-        dirs, terms = events_mod.settings(self.event_specs, direction, terminal)
+        dirs, terms = events_mod.settings(self.event_settings, direction, terminal)
         rec = events_mod.Record(n, cap, self.dim)
         args = (
             n,
@@ -468,7 +471,7 @@ class Kernel:
             p=po,
             **counted(cnt, status),
             info={"scheme": self.scheme.name, "mode": self.mode, "dt": dt, "event": event},
-            events=rec.result(event_specs.names(self.event_specs)),
+            events=rec.result([e.name for e in self.event_settings]),
             event=event,
         )
 

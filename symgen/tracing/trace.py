@@ -7,9 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
-from sympy.printing.numpy import NumPyPrinter
 
 from symgen.errors import InputError
 from symgen.integrators.registry import get as get_scheme
@@ -87,6 +85,9 @@ def _energy_function(scene):
 
 
 def _make_energy_function(scene):
+    import sympy as sp
+    from sympy.printing.numpy import NumPyPrinter
+
     ham = scene.traced
     # the traced H may be time-transformed: use the physical one, reduced alike (its
     # cyclic coordinates' momenta are parameters of the traced system); implicit
