@@ -7,14 +7,14 @@ from helpers import run_python
 
 def test_import_symgen_loads_no_sympy():
     """The names that need sympy resolve on first use, to the same objects as their modules'."""
-    code = (
-        "import sys, symgen\n"
-        "print('sympy' in sys.modules)\n"
-        "from symgen import Hamiltonian, models, scenes\n"
-        "import symgen.model.hamiltonian as h, symgen.tracing.scenes as s\n"
-        "print(Hamiltonian is h.Hamiltonian, scenes is s, symgen.Event.__module__, models.kerr_schild.__module__)\n"
-        "print('sympy' in sys.modules, sorted({'Hamiltonian', 'models', 'Event', 'scenes'} - set(dir(symgen))))\n"
-    )
+    code = """if True:
+        import sys, symgen
+        print('sympy' in sys.modules)
+        from symgen import Hamiltonian, models, scenes
+        import symgen.model.hamiltonian as h, symgen.tracing.scenes as s
+        print(Hamiltonian is h.Hamiltonian, scenes is s, symgen.Event.__module__, models.kerr_schild.__module__)
+        print('sympy' in sys.modules, sorted({'Hamiltonian', 'models', 'Event', 'scenes'} - set(dir(symgen))))
+    """
     out = run_python("-c", code)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.split("\n")[:3] == [
