@@ -95,3 +95,46 @@ def test_scene_kernel_is_trace_only_and_integrates_through_the_full_kernel():
     assert k._full is not None and not k._full.trace_only and k._full.defines == ()
     np.testing.assert_allclose(run.q, traced.q, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(run.p, traced.p, rtol=1e-13, atol=1e-13)
+
+
+def test_first_roots_are_the_square_roots_no_other_root_feeds():
+    """symgen.codegen.latency: the lanes loop computes these temporaries first (with
+    their cheap inputs); a root that depends on another root stays in the main loop."""
+    import sympy as sp
+
+    from symgen.codegen.latency import first_roots
+    from symgen.model.implicit import KerrSchildR
+
+    x, y, z = sp.symbols("x y z", real=True)
+    t = sp.symbols("t0:7", real=True)
+    temps = [
+        (t[0], x**2 + y**2),
+        (t[1], sp.sqrt(t[0])),  # a first root, needs t0
+        (t[2], 1 / (t[1] + 1)),  # depends on a root: not first
+        (t[3], sp.sqrt(t[2]) + z),  # a root below a root: not first
+        (t[4], 1 / sp.sqrt(z**2 + 1)),  # a first root with no temporary input
+        (t[5], KerrSchildR(x, y, z, t[6])),  # an implicit function is printed as roots
+        (t[6], z**3),
+    ]
+    assert first_roots(temps) == ([1, 4, 5], [0, 6])
+    assert first_roots([(t[0], x * y), (t[1], t[0] / z)]) == ([], [])
+
+
+def test_kerr_lane_gradient_computes_its_radius_first_and_agrees_with_one_ray_at_a_time():
+    """The Kerr scene's lanes gradient: the Kerr-Schild r (two nested roots) in a loop of
+    its own, read by the rest; packets and one ray at a time agree to round-off."""
+    sc = scenes.kerr(a=0.9)
+    origins, directions = black_hole_rays(sc, 32)
+    scheme, dt, tol = sc.integration(None)
+    k, solver = kernel_for(sc, scheme, "symbolic", "auto")
+    lanes = k.source[k.source.index("static inline void sg_grad_lanes_0") :]
+    first, main = lanes.split("#pragma omp simd", 2)[1:]
+    assert "sg_root0[l] = sqrt(" in first and "sqrt(" not in first.split("sg_root0[l] = ")[0]
+    assert "const double t0 = sg_root0[l];" in main
+    q0, p0 = sc.start(sc, origins, directions)
+    kw = dict(dt=dt, max_steps=sc.max_steps, newton_tol=tol, solver=solver, threads=1, params=sc.parameters())
+    pk, one = k.trace(q0, p0, packets=True, **kw), k.trace(q0, p0, packets=False, **kw)
+    assert list(pk.status) == list(one.status) == ["event"] * 32
+    np.testing.assert_array_equal(pk.info["event"], one.info["event"])
+    assert np.max(np.abs(pk.q - one.q) / np.maximum(1.0, np.abs(one.q))) < 1e-13
+    assert np.max(np.abs(pk.p - one.p)) < 1e-13

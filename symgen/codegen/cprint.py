@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from symgen.codegen import budget, derivatives, loops, reciprocals, repeated
+from symgen.codegen import budget, derivatives, latency, loops, reciprocals, repeated
 from symgen.errors import UnsupportedFunctionError
 from symgen.model.functions import SUPPORTED
 from symgen.model.structure import terms_of
@@ -103,13 +103,17 @@ def count_flops(exprs):
     return int(sum(sp.count_ops(e) for e in exprs))
 
 
-def _body(outputs, indent="    "):
-    """CSE-reduced assignments. outputs: list of (c_lvalue or list of lvalues, expr)."""
+def _body(outputs, indent="    ", temps_out=None):
+    """CSE-reduced assignments. outputs: list of (c_lvalue or list of lvalues, expr).
+    temps_out: a list that receives the temporaries [(symbol, value), ...], one
+    per leading line."""
     defs, exprs = reciprocals.share([e for _, e in outputs], sp.numbered_symbols("r", real=True))
     temps, reduced = sp.cse([d for _, d in defs] + exprs, symbols=sp.numbered_symbols("t", real=True), order="none")
     if defs:  # the reciprocals r_k are assignments too, between the temporaries they use
         temps = reciprocals.ordered(temps + [(w, d) for (w, _), d in zip(defs, reduced)])
         reduced = reduced[len(defs) :]
+    if temps_out is not None:
+        temps_out.extend(temps)
     lines = [f"{indent}const double {t} = {_printer.doprint(v)};" for t, v in temps]
     for (lhs, _), e in zip(outputs, reduced):
         first, *mirrors = lhs if isinstance(lhs, (list, tuple)) else [lhs]
@@ -159,13 +163,14 @@ def part_functions(expr, q, p, tag, hessian=True, par=()):
 
     dq, dp = derivatives.gradient(expr, q, p)
     outputs = [(f"dq[{i}]", e) for i, e in enumerate(dq)] + [(f"dp[{i}]", e) for i, e in enumerate(dp)]
-    lines, flops["grad"] = _body(outputs)
+    temps = []
+    lines, flops["grad"] = _body(outputs, temps_out=temps)
     out.append(
         f"static inline void sg_grad_{tag}({SIGNATURE},\n    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}"
     )
     out.extend(lines)
     out.append("}\n")
-    out.append(lanes_function(lines, tag))
+    out.append(lanes_function(lines, tag, latency.first_roots(temps)))
 
     if hessian:
         hqq, hqp, hpp = derivatives.hessian_blocks(expr, q, p)
@@ -198,20 +203,41 @@ def _lane_line(line):
     return _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * nl + l]", line)
 
 
-def lanes_function(body_lines, tag=0):
+def lanes_function(body_lines, tag=0, roots=((), ())):
     """sg_grad_lanes_<tag>: the gradient at nl points in structure-of-arrays
     layout (q[i * nl + l], and the parameters par[k * nl + l], one set per
     point: trajectories of a packet may have their own): the same
     straight-line code inside an `omp simd` loop, so that the compiler runs it
     on all lanes of a vector register at once. Called with a constant nl (all
     stages of a packet), it is inlined and specialised; several vectors per
-    call keep the divider and the FMA pipes busy."""
-    body = "\n".join("    " + line for line in body_lines)
-    body = _LANE_REF.sub(lambda m: f"{m.group(1)}[{m.group(2)} * nl + l]", body)
+    call keep the divider and the FMA pipes busy. roots: (heads, needed) of
+    symgen.codegen.latency.first_roots, indices of body_lines: the heads (the
+    first square roots) are computed for all lanes in a first loop, with the
+    lines they need, and read by the loop that does the rest."""
+    lane = lambda line: "    " + _lane_line(line)
+    heads, needed = roots
+    first = ""
+    lines = list(body_lines)
+    if heads:
+        arrays = ", ".join(f"sg_root{k}[nl]" for k in range(len(heads)))
+        pre = [lane(lines[i]) for i in needed]
+        for k, i in enumerate(heads):
+            name, value = lines[i].split(" = ", 1)
+            pre.append(lane(f"    sg_root{k}[l] = {value}"))
+            lines[i] = f"{name} = sg_root{k}[l];"
+        first = (
+            f"    double {arrays};\n#pragma omp simd\n    for (int l = 0; l < nl; l++) {{\n"
+            + "\n".join(pre)
+            + "\n    }\n"
+        )
+    body = "\n".join(lane(line) for line in lines)
     return (
         f"static inline void sg_grad_lanes_{tag}(int nl, {SIGNATURE},\n"
         "    double *restrict dq, double *restrict dp)\n{\n    (void)par;\n"
-        "#pragma omp simd\n    for (int l = 0; l < nl; l++) {\n" + body + "\n    }\n}\n"
+        + first
+        + "#pragma omp simd\n    for (int l = 0; l < nl; l++) {\n"
+        + body
+        + "\n    }\n}\n"
     )
 
 
