@@ -16,10 +16,13 @@ over the rays of a 64x64 image (fov 40 deg from r = 30) whose screen radius is a
 least 1.05 times the shadow edge's (closer rays wind around the photon orbit,
 where every integrator's error grows like 1/(b - b_c)): the largest (worst ray),
 the 99th percentile (the hard rays, less erratic than the one worst) and the
-median (typical ray). Equal accuracy: error and cost are fitted as powers
-of dt over the dt grid (least squares in logs), and the Kerr cost is taken at the
-dt where its fitted error equals Schwarzschild's at Schwarzschild's default dt
-(0.75), for each of the three measures."""
+median (typical ray). Equal accuracy, for each of the three measures, the Kerr
+cost at the dt where its error equals Schwarzschild's at Schwarzschild's default
+dt (0.75), found two ways: "fit", error and cost fitted as powers of dt over the
+whole dt grid (least squares in logs); "bracket", between the largest grid step
+whose error is at most the target and the next larger one (a power law through
+those two points; cost likewise), which a single ray's error that is not
+monotonic in dt does not bend."""
 
 from __future__ import annotations
 
@@ -138,6 +141,23 @@ def equal_accuracy_ratio(acc, per_ray, which, dt_ref=0.75):
     return float(np.exp(np.polyval(pc, ldt)) / per_ray["schwarzschild"][dt_ref]), float(np.exp(ldt))
 
 
+def bracket_ratio(acc, per_ray, which, dt_ref=0.75):
+    """As equal_accuracy_ratio, from the two grid steps around the target: the
+    largest dt whose error is at most the target and the next larger dt. None if
+    no step of the grid (or only its largest) reaches the target."""
+    dts = sorted(acc["kerr"])
+    target = acc["schwarzschild"][dt_ref][which]
+    ok = [i for i, dt in enumerate(dts) if acc["kerr"][dt][which] <= target]
+    if not ok or ok[-1] == len(dts) - 1:
+        return None, None
+    a, b = dts[ok[-1]], dts[ok[-1] + 1]
+    slope = lambda f: np.log(f(b) / f(a)) / np.log(b / a)
+    ea = lambda dt: acc["kerr"][dt][which]
+    ca = lambda dt: per_ray["kerr"][dt]
+    dt = a * (target / ea(a)) ** (1 / slope(ea))
+    return float(ca(a) * (dt / a) ** slope(ca) / per_ray["schwarzschild"][dt_ref]), float(dt)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -151,7 +171,7 @@ def main(argv=None):
             f"+ kernel and 16 rays {t['kernel_and_trace']:.3f} s (after import {t['after_import']:.3f} s; "
             "the rest is interpreter start-up and exit)"
         )
-    dts = (0.6, 0.75) if args.quick else (0.5, 0.6, 0.75, 0.9)
+    dts = (0.6, 0.75) if args.quick else (0.5, 0.6, 0.67, 0.75, 0.9)
     acc, per_ray, evals = ray_costs(16 if args.quick else 64, repeat, dts)
     print("dt | Kerr a=0.9: max, p99, median exit error, evaluations/ray, CPU us/ray | Schwarzschild: same | ratio")
     for dt in dts:
@@ -162,7 +182,12 @@ def main(argv=None):
         print(f"{dt} | {row[0]} | {row[1]} | {per_ray['kerr'][dt] / per_ray['schwarzschild'][dt]:.3f}")
     for which, name in ((0, "worst ray"), (1, "99th percentile"), (2, "median ray")):
         ratio, dt = equal_accuracy_ratio(acc, per_ray, which)
-        print(f"equal accuracy ({name}, Schwarzschild at dt 0.75): Kerr at dt {dt:.3f} costs {ratio:.3f}x")
+        b_ratio, b_dt = bracket_ratio(acc, per_ray, which)
+        bracket = f"{b_ratio:.3f}x at dt {b_dt:.3f}" if b_ratio else "not bracketed by the grid"
+        print(
+            f"equal accuracy ({name}, Schwarzschild at dt 0.75): Kerr costs {ratio:.3f}x at dt {dt:.3f} (fit), "
+            f"{bracket} (bracket)"
+        )
 
 
 if __name__ == "__main__":
