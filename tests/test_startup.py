@@ -2,7 +2,17 @@
 and the built-in black-hole scenes trace from the cache without it (their kernels'
 manifests, symgen/tracing/recipes.py)."""
 
-from helpers import run_python
+import json
+import shutil
+
+import numpy as np
+import pytest
+from helpers import cache_env, run_python
+
+import symgen
+from symgen.build import manifest as manifests
+from symgen.tracing import recipes
+from symgen.tracing import trace as tracing
 
 
 def test_import_symgen_loads_no_sympy():
@@ -22,3 +32,177 @@ def test_import_symgen_loads_no_sympy():
         "True True symgen.model.events symgen.model.builtin",
         "True []",
     ], out.stdout
+
+
+# --- the built-in black holes from the cache --------------------------------------------
+FIELDS = ("status", "q", "p", "evaluations", "energy_error")
+CAMERA = "symgen.Camera((-30, 0, 0), (0, 0, 0), width=4, height=4)"
+# the scenes a child traces, as Python source (also evaluated here): a spin sweep on one kernel
+SCENES = {
+    "kerr": f"symgen.scenes.kerr(a=0.9, camera={CAMERA})",
+    "kerr_swept": f"symgen.scenes.kerr(a=0.9, camera={CAMERA}).with_params(a=0.3)",
+    "kerr_a03": f"symgen.scenes.kerr(a=0.3, camera={CAMERA})",
+    "schwarzschild": f"symgen.scenes.schwarzschild(camera={CAMERA})",
+}
+# the child: trace every scene, report its rays and whether sympy was imported
+CHILD = """if True:
+    import json, sys
+    import numpy as np
+    import symgen
+    rays = np.load(sys.argv[1])
+    out = {}
+    for name, expr in json.loads(sys.argv[2]).items():
+        r = symgen.trace(eval(expr), rays["origins"], rays["directions"])
+        out.update({f"{name}.{f}": getattr(r, f) for f in sys.argv[4].split(",")})
+    np.savez(sys.argv[3], **out)
+    print(json.dumps({"sympy": "sympy" in sys.modules}))
+"""
+
+
+def rays16():
+    """16 rays from the camera with impact parameters 0.5..12 (captured and escaping)."""
+    b = np.linspace(0.5, 12.0, 16)
+    phi = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    directions = np.stack([np.full(16, 30.0), b * np.cos(phi), b * np.sin(phi)], axis=1)
+    return np.tile([-30.0, 0.0, 0.0], (16, 1)), directions
+
+
+def sympy_traces(monkeypatch):
+    """The rays of every scene in SCENES traced here with kernels built the sympy way
+    (no manifest read), which stores their manifests in the session's cache."""
+    monkeypatch.setattr(tracing, "_kernels", {})
+    monkeypatch.setattr(manifests, "load_manifest", lambda key: None)
+    origins, directions = rays16()
+    out, keys = {}, {}
+    for name, expr in SCENES.items():
+        scene = eval(expr)
+        r = symgen.trace(scene, origins, directions)
+        out.update({f"{name}.{f}": getattr(r, f) for f in FIELDS})
+        kernel, _ = tracing.kernel_for(scene, None, "symbolic")
+        keys[name] = (scene.parts.key("gl8", "symbolic", False), kernel.build_info["key"])
+    monkeypatch.undo()
+    return out, keys
+
+
+def private_cache(tmp_path, keys):
+    """A cache directory holding only what the scenes' kernels need: the secret key,
+    the toolchain record, the libraries and the manifests (no generated sources)."""
+    from symgen.build.directory import cache_root
+
+    root, cache = cache_root(), tmp_path / "cache"
+    (cache / "manifests").mkdir(parents=True)
+    cache.chmod(0o700)
+    for f in [root / "secret.key", *root.glob("toolchain-*.json")]:
+        shutil.copy2(f, cache / f.name)
+    for recipe, library in keys.values():
+        shutil.copy2(root / "manifests" / f"{recipe}.json", cache / "manifests")
+        if not (cache / library).exists():
+            shutil.copytree(root / library, cache / library)
+    return cache
+
+
+def child_traces(cache, tmp_path, scenes=SCENES):
+    rays = tmp_path / "rays.npz"
+    origins, directions = rays16()
+    np.savez(rays, origins=origins, directions=directions)
+    out = run_python("-c", CHILD, rays, json.dumps(scenes), tmp_path / "out.npz", ",".join(FIELDS), env=cache_env(cache))
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1]), dict(np.load(tmp_path / "out.npz"))
+
+
+@pytest.fixture(scope="module")
+def traced():
+    """(the sympy-built kernels' rays, their (recipe key, library key) by scene)."""
+    with pytest.MonkeyPatch.context() as mp:
+        return sympy_traces(mp)
+
+
+def test_black_holes_trace_from_the_cache_without_sympy(traced, tmp_path):
+    """A new process with the kernels in its cache traces Kerr (also a spin sweep
+    through with_params) and Schwarzschild without importing sympy, and every ray is
+    bit for bit that of the sympy-built kernels: status, state, evaluations and
+    energy error."""
+    ref, keys = traced
+    report, got = child_traces(private_cache(tmp_path, keys), tmp_path)
+    assert report == {"sympy": False}
+    assert sorted(got) == sorted(ref)
+    for name, value in ref.items():
+        assert np.array_equal(got[name], value), name
+    # the sweep moved the rays: a = 0.3 through with_params is the scene built at a = 0.3
+    assert not np.array_equal(ref["kerr.p"], ref["kerr_swept.p"])
+    assert np.array_equal(ref["kerr_swept.p"], ref["kerr_a03.p"])
+    assert set(ref["kerr.status"]) == {"sky", "captured"} == set(ref["schwarzschild.status"])
+
+
+def test_a_tampered_manifest_is_rebuilt(traced, tmp_path):
+    """A manifest whose content was changed (its HMAC no longer verifies) is not used:
+    the kernel is rebuilt with sympy (same rays), and the manifest written again, so
+    that the next process is sympy-free again."""
+    ref, keys = traced
+    cache = private_cache(tmp_path, {"kerr": keys["kerr"]})
+    path = cache / "manifests" / f"{keys['kerr'][0]}.json"
+    data = json.loads(path.read_text())
+    data["manifest"]["packets_only"] = not data["manifest"]["packets_only"]
+    path.write_text(json.dumps(data))
+    scenes = {"kerr": SCENES["kerr"]}
+    report, got = child_traces(cache, tmp_path, scenes)
+    assert report == {"sympy": True}
+    assert all(np.array_equal(got[f"kerr.{f}"], ref[f"kerr.{f}"]) for f in FIELDS)
+    assert json.loads(path.read_text())["manifest"]["packets_only"] != data["manifest"]["packets_only"]
+    assert child_traces(cache, tmp_path, scenes)[0] == {"sympy": False}
+
+
+def test_a_manifest_under_another_key_is_not_used(traced, monkeypatch):
+    """A manifest copied under another recipe key (its HMAC covers the key) is not read."""
+    _, keys = traced
+    from symgen.build.directory import cache_root
+
+    folder = cache_root() / "manifests"
+    other = "0" * 24
+    shutil.copy2(folder / f"{keys['kerr'][0]}.json", folder / f"{other}.json")
+    try:
+        assert manifests.load_manifest(keys["kerr"][0]) is not None
+        assert manifests.load_manifest(other) is None
+    finally:
+        (folder / f"{other}.json").unlink()
+
+
+def test_the_recipe_key_follows_what_reaches_the_kernel():
+    """Arguments that change the generated C (the sky's radius, the disk, the horizon,
+    the scheme) change the recipe key; runtime parameters and the camera do not."""
+    cam = symgen.Camera((-20, 0, 1), (0, 0, 0), width=3, height=3)
+    key = lambda scene, scheme="gl8": scene.parts.key(scheme, "symbolic", False)
+    kerr = symgen.scenes.kerr
+    base = key(kerr(a=0.9))
+    assert key(kerr(a=0.5, M=1.2, camera=cam)) == base == key(kerr(a=0.9).with_params(a=0.1))
+    thin = symgen.tracing.disk.ThinDisk(opaque=False)
+    others = [
+        key(kerr(a=0.9, sky_radius=500.0)),
+        key(kerr(a=0.9, disk=True)),
+        key(kerr(a=0.9, disk=thin)),
+        key(kerr(a=0.9, disk=symgen.tracing.disk.ThinDisk(outer=30.0))),
+        key(kerr(a=0.9), "gl4"),
+        kerr(a=0.9).parts.key("gl8", "autodiff", False),
+        kerr(a=0.9).parts.key("gl8", "symbolic", True),
+    ]
+    assert len({base, *others}) == 1 + len(others)
+    bh = symgen.scenes.schwarzschild
+    assert key(bh(rg=1.0)) == key(bh(rg=2.0, camera=cam)) != key(bh(rg=0.0))
+    assert key(bh(rg=1.0)) not in {base, *others}
+
+
+def test_the_recipe_covers_the_builders_and_the_generator():
+    """The recipe's source digest reads the scene builders, the code generator, the
+    schemes, the build and the kernel: an edit to any of them makes a new key."""
+    files = {str(f.relative_to(recipes.PACKAGE)) for f in recipes.recipe_files()}
+    assert {
+        "tracing/scenes.py",
+        "tracing/kerr.py",
+        "tracing/disk.py",
+        "tracing/recipes.py",
+        "codegen/generate.py",
+        "model/hamiltonian.py",
+        "integrators/gauss.py",
+        "build/cache.py",
+        "runtime/kernel.py",
+    } <= files

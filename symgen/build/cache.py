@@ -26,15 +26,26 @@ log = logging.getLogger("symgen")
 LIBNAME = "libsgkernel.so"
 
 
-def cache_key(source: str, defines: tuple) -> str:
+def _keyed(*parts: str) -> str:
+    """sha256 of symgen's version, the toolchain (compiler, version, flags, SIMD
+    width), the given parts and the C templates."""
     cc, ver = compiler()
     h = hashlib.sha256()
-    for part in (VERSION, cc, ver, " ".join(base_flags()), str(simd_width()), " ".join(defines), source):
+    for part in (VERSION, cc, ver, " ".join(base_flags()), str(simd_width()), *parts):
         h.update(part.encode())
         h.update(b"\0")
     for name, text in template_sources().items():
         h.update(name.encode() + b"\0" + text.encode() + b"\0")
-    return h.hexdigest()[:24]
+    return h.hexdigest()
+
+
+def cache_key(source: str, defines: tuple) -> str:
+    return _keyed(" ".join(defines), source)[:24]
+
+
+def build_context() -> str:
+    """What every library's key holds besides its source and defines (see _keyed)."""
+    return _keyed()
 
 
 def source_key(ham, parts, mode, events) -> str:
@@ -141,6 +152,18 @@ def _valid(entry: Path) -> bool:
     )
 
 
+def cached_library(key: str):
+    """(library path, build info) of the cache entry `key` if it is there and
+    verifies (see _valid), else None: a manifest's kernel loads without its source."""
+    if not (isinstance(key, str) and len(key) == 24 and all(c in "0123456789abcdef" for c in key)):
+        return None
+    entry = cache_root() / key
+    t0 = time.perf_counter()
+    if not _valid(entry):
+        return None
+    return entry / LIBNAME, {"cached": True, "seconds": time.perf_counter() - t0, "key": key}
+
+
 def build(generated: str, defines: tuple) -> tuple:
     """Compile the generated header with the kernel template. Returns (library
     path, info dict with 'cached' and 'seconds'). Concurrent builds of the same
@@ -195,7 +218,7 @@ def build(generated: str, defines: tuple) -> tuple:
 
 def cache_info() -> dict:
     root = cache_root()
-    entries = [p for p in root.iterdir() if p.is_dir() and p.name != "sources"]
+    entries = [p for p in root.iterdir() if p.is_dir() and p.name not in ("sources", "manifests")]
     size = sum(f.stat().st_size for p in entries for f in p.iterdir() if f.is_file())
     return {"path": str(root), "entries": len(entries), "bytes": size}
 
@@ -206,7 +229,7 @@ def cache_clear() -> int:
     for p in root.iterdir():
         if p.is_dir():
             shutil.rmtree(p, ignore_errors=True)
-            n += p.name != "sources"
+            n += p.name not in ("sources", "manifests")
         elif p.suffix == ".lock":
             p.unlink(missing_ok=True)
     return n

@@ -47,6 +47,26 @@ class IntegrateArgs:
         return self.q.shape[0]
 
 
+def param_vector(names, defaults, overrides) -> list[float]:
+    """Hamiltonian.param_vector for a kernel without its Hamiltonian (loaded from a
+    manifest): values in the order of `names`, overrides by name (or Symbol)."""
+    if overrides is not None and not isinstance(overrides, dict):
+        raise InputError(f"params must be a dict {{name or Symbol: value}}, got {type(overrides).__name__}")
+    vals = dict(zip(names, defaults))
+    for k, v in (overrides or {}).items():
+        if str(k) not in vals:
+            raise InputError(f"unknown parameter {k!r}; this Hamiltonian has: {', '.join(names) or 'none'}")
+        if isinstance(v, (str, bytes, complex)):
+            raise InputError(f"parameter {k} must be a real number, got {v!r}")
+        try:
+            vals[str(k)] = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"parameter {k} must be a real number, got {v!r}") from None
+        if not np.isfinite(vals[str(k)]):
+            raise InputError(f"parameter {k} has non-finite value {v!r}; give a finite number")
+    return [vals[n] for n in names]
+
+
 def parameters(ham, params, n):
     """(values, stride): the parameter vector shared by all trajectories
     (stride 0), or an (n, npar) array when some value is an array of shape

@@ -10,14 +10,14 @@ import cffi
 import numpy as np
 from numpy.typing import ArrayLike
 
-from symgen.build import cache as build
+from symgen.build import cache as build_cache
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
 from symgen.integrators.ctables import c_tables
 from symgen.runtime import events as events_mod
 from symgen.runtime import threads as threads_mod
 from symgen.runtime import variational as variational_mod
-from symgen.runtime.arguments import SOLVERS, integrate_arguments
+from symgen.runtime.arguments import SOLVERS, integrate_arguments, param_vector
 from symgen.runtime.checks import _as_int, _as_positive_float, _newton_options, _state_pair, as_states
 from symgen.runtime.result import Result, counted
 from symgen.runtime.threads import _run_cancellable
@@ -92,6 +92,8 @@ class Kernel:
     """A Hamiltonian compiled with one scheme in one mode."""
 
     _ffi = _ffi
+    # what a kernel loaded from a manifest (from_manifest) builds on first use, with sympy
+    _DEFERRED = ("hamiltonian", "event_specs", "event_exprs", "events", "source", "tables", "built_source")
 
     def __init__(
         self,
@@ -129,8 +131,8 @@ class Kernel:
         self.hessian = needs_hessian(self.scheme, self.solver) if hessian == "auto" else _as_flag(hessian)
         self._hessian_auto = hessian == "auto"
         self._sibling = None
-        key = build.source_key(ham, self.scheme.parts, mode, self.event_exprs) + ("" if self.hessian else "-nohess")
-        cached = (generated.source, generated.flops) if generated is not None else build.load_source(key)
+        key = build_cache.source_key(ham, self.scheme.parts, mode, self.event_exprs) + ("" if self.hessian else "-nohess")
+        cached = (generated.source, generated.flops) if generated is not None else build_cache.load_source(key)
         if self.scheme.requires_separable and (cached is None or generated is not None):
             # a source stored under this key passed this check (same H, same generator):
             # a cached kernel needs no structure analysis
@@ -141,7 +143,7 @@ class Kernel:
 
             gen = generate(ham, self.scheme.parts, mode, hessian=self.hessian, events=self.event_specs)
             source, flops = gen.source, gen.flops
-            build.store_source(key, source, flops)
+            build_cache.store_source(key, source, flops)
         else:
             source, flops = cached
         self.source, self.flops = source, flops
@@ -158,13 +160,82 @@ class Kernel:
         # static_chunk) is left out too, and trace() asks the full kernel for it
         self.packets_only = self.trace_only and self.scheme.family == "gauss" and not self.hessian
         self.defines = ("SG_TRACE_ONLY",) * self.trace_only + ("SG_PACKETS_ONLY",) * self.packets_only
-        path, self.build_info = build.build(self.built_source, self.defines)
+        path, self.build_info = build_cache.build(self.built_source, self.defines)
         self._lib = _ffi.dlopen(str(path))
         self.library = path
 
+    # --- a kernel from a manifest ------------------------------------------------------
+    @classmethod
+    def from_manifest(cls, manifest: dict, defaults: Mapping[str, float], build: Callable[[], Kernel]) -> Kernel | None:
+        """The kernel that `manifest` (Kernel.manifest()) describes, its library loaded
+        from the cache without its Hamiltonian (no sympy); None if the library is not
+        in the cache (or does not verify), the manifest does not read or its
+        parameters are not those of `defaults` ({name: value}, in the kernel's
+        order). build() makes the same kernel
+        the normal way: its Hamiltonian, events and source are taken from it on first
+        use (integrate, variational, Hessians, pickling)."""
+        try:
+            found = build_cache.cached_library(manifest["library"])
+            if found is None or list(defaults) != list(manifest["params"]):
+                return None
+            k = cls.__new__(cls)
+            k.__dict__.update(
+                scheme=schemes.get(manifest["scheme"]),
+                solver=manifest["solver"],
+                mode=manifest["mode"],
+                dim=int(manifest["dim"]),
+                hessian=bool(manifest["hessian"]),
+                _hessian_auto=bool(manifest["hessian_auto"]),
+                _sibling=None,
+                _full=None,
+                flops={int(n): v for n, v in manifest["flops"].items()},
+                trace_only=bool(manifest["trace_only"]),
+                packets_only=bool(manifest["packets_only"]),
+                defines=tuple(manifest["defines"]),
+                event_settings=tuple(events_mod.EventSetting(str(n), int(d), bool(t)) for n, d, t in manifest["events"]),
+                param_names=tuple(map(str, manifest["params"])),
+                _param_defaults=[float(v) for v in defaults.values()],
+                _deferred=build,
+            )
+        except (KeyError, TypeError, ValueError, AttributeError, InputError):
+            return None
+        k.library, k.build_info = found
+        k._lib = _ffi.dlopen(str(k.library))
+        return k
+
+    def manifest(self) -> dict:
+        """What from_manifest needs to load this kernel again (JSON)."""
+        return {
+            "dim": self.dim,
+            "params": list(self.param_names),
+            "events": [list(e) for e in self.event_settings],
+            "scheme": self.scheme.name,
+            "mode": self.mode,
+            "solver": self.solver,
+            "hessian": self.hessian,
+            "hessian_auto": self._hessian_auto,
+            "trace_only": self.trace_only,
+            "packets_only": self.packets_only,
+            "defines": list(self.defines),
+            "flops": {str(n): v for n, v in self.flops.items()},
+            "library": self.build_info["key"],
+        }
+
+    def __getattr__(self, name):
+        # only for attributes not set: those a manifest's kernel builds on first use
+        deferred = self.__dict__.get("_deferred")
+        if deferred is None or name not in Kernel._DEFERRED:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        real = deferred()
+        self.__dict__.update({n: real.__dict__[n] for n in Kernel._DEFERRED})
+        del self.__dict__["_deferred"]
+        return self.__dict__[name]
+
     # --- helpers -----------------------------------------------------------------
     def _params(self, params):
-        return np.array(self.hamiltonian.param_vector(params) or [0.0], dtype=np.float64)
+        ham = self.__dict__.get("hamiltonian")  # None on a manifest's kernel: no sympy for the names
+        values = ham.param_vector(params) if ham is not None else param_vector(self.param_names, self._param_defaults, params)
+        return np.array(values or [0.0], dtype=np.float64)
 
     def _solver(self, solver):
         solver = self.solver if solver is None else solver

@@ -64,6 +64,17 @@ def metric(q, M, a):
     return np.diag([1.0, 1.0, 1.0, -1.0])[None] + f[:, None, None] * l[:, :, None] * l[:, None, :]
 
 
+def hamiltonian(q, p, M, a, p_t=1.0):
+    """H = 1/2 g^{mu nu} p_mu p_nu of `symgen.models.kerr_schild` at states q = (x, y, z),
+    p = (p_x, p_y, p_z) (N, 3) with the given p_t, written as that model writes it:
+    1/2 (|p|^2 - p_t^2) - M r / (r^4 + a^2 z^2) (r l.p)^2 (a light ray has H = 0)."""
+    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    px, py, pz = p[:, 0], p[:, 1], p[:, 2]
+    r = radius(x, y, z, a)
+    r_lp = r * p_t + r * (r * (x * px + y * py) + a * (x * py - y * px)) / (r * r + a * a) + z * pz
+    return (px * px + py * py + pz * pz - p_t * p_t) / 2 - M * r / (r**4 + a * a * z * z) * r_lp * r_lp
+
+
 def isco(M, a, prograde=True):
     """Radius of the innermost stable circular orbit (Bardeen, Press & Teukolsky 1972).
     prograde: orbiting with the hole's rotation (for a < 0 that is clockwise seen from +z)."""

@@ -4,26 +4,30 @@ and mirage (eq. 12-13), and Maxwell's fish-eye lens."""
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
 
 from symgen.errors import InputError
 from symgen.integrators.registry import get as get_scheme
-from symgen.model import builtin as models
-from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
-from symgen.model.implicit import KerrSchildR
 from symgen.outcomes import FAILED
 from symgen.tracing import kerr as kerr_facts
 from symgen.tracing.camera import Camera
 from symgen.tracing.disk import ThinDisk
 from symgen.tracing.disk import colour as disk_colour
+from symgen.tracing.recipes import PENDING, SceneParts
 from symgen.tracing.shading import checker
 from symgen.tracing.sky import sky_from_spec
 from symgen.tracing.start import null_start, optical_start
+
+if TYPE_CHECKING:  # sympy is imported where an expression is built: not by a scene from the cache
+    import sympy as sp
+
+    from symgen.model.hamiltonian import Hamiltonian
 
 #: what an object shows: colours (N, 3) for the rays that end on it
 Shader = Callable[["Scene", np.ndarray, np.ndarray], np.ndarray]
@@ -37,7 +41,9 @@ class SceneObject:
     objects may share one). shade(scene, positions, directions) gives linear
     RGB (N, 3); None shades black; a shade function with ``wants_rays = True``
     is called as shade(scene, rays, selection). mask, transparent and
-    direction make it an object a ray can cross (docs: Events and crossings)."""
+    direction make it an object a ray can cross (docs: Events and crossings).
+    The built-in scenes build expr and mask (sympy) when they are first read
+    (parts: their SceneParts)."""
 
     name: str
     expr: sp.Expr
@@ -46,6 +52,14 @@ class SceneObject:
     mask: sp.Expr | None = None  # a crossing counts only where mask > 0 (a disk between two radii)
     transparent: bool = False  # True: crossings are recorded (Rays.crossings) and the ray goes on
     direction: int = -1  # -1: g falling through zero (opaque objects), +1 rising, 0 both
+    parts: SceneParts | None = field(default=None, repr=False, compare=False)
+
+    def __getattribute__(self, name):
+        value = object.__getattribute__(self, name)
+        if value is PENDING:  # a built-in scene's expression, built on first use
+            value = object.__getattribute__(self, "parts").get()["objects"][object.__getattribute__(self, "name")][name]
+            object.__setattr__(self, name, value)
+        return value
 
 
 @dataclass
@@ -67,6 +81,12 @@ class Scene:
     params        runtime parameters {name: value} overriding the traced
                   Hamiltonian's defaults, for the kernel and the start rule
                   alike (`with_params`); one kernel serves every value
+    energy        energy(scene, q, p) -> (N,): the physical H at traced states (numpy),
+                  for the rays' energy error; None: H lambdified with sympy
+    parts         a built-in scene's SceneParts: hamiltonian, traced,
+                  time_transform and the objects' expressions are built from it
+                  (sympy) when first read; its kernel is found by its recipe
+                  (symgen.tracing.recipes), without sympy when it is cached
     info          free-form; ``info["maps"]``, a function of (scene, rays) that
                   returns {name: (N,) array}, gives per-pixel maps that render()
                   assembles (RenderImage.maps); ``info["map_rules"]``
@@ -92,6 +112,15 @@ class Scene:
     time_transform: sp.Expr | None = None
     info: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
+    energy: Callable | None = None
+    parts: SceneParts | None = field(default=None, repr=False, compare=False)
+
+    def __getattribute__(self, name):
+        value = object.__getattribute__(self, name)
+        if value is PENDING:  # a built-in scene's Hamiltonians, built on first use
+            value = object.__getattribute__(self, "parts").get()[name]
+            object.__setattr__(self, name, value)
+        return value
 
     def __post_init__(self):
         if not isinstance(self.camera, Camera):
@@ -133,10 +162,21 @@ class Scene:
         """The same scene seen by another camera."""
         return _replace(self, camera=camera)
 
+    def replace(self, **changes) -> Scene:
+        """dataclasses.replace(scene, **changes), keeping the parts a built-in scene has
+        not built yet unbuilt (dataclasses.replace would read, and so build, them)."""
+        return _replace(self, **changes)
+
+    def _defaults(self) -> dict[str, float]:
+        """{name: default} of the traced Hamiltonian's parameters, in its order."""
+        if self.__dict__.get("traced") is PENDING:
+            return dict(self.parts.defaults)
+        return {str(s): v for s, v in self.traced.params.items()}
+
     def _checked_params(self, params):
         if not isinstance(params, dict):
             raise InputError(f"scene params must be a dict {{name: value}}, got {type(params).__name__}")
-        known = [str(s) for s in self.traced.params]
+        known = list(self._defaults())
         out = {}
         for k, v in params.items():
             if str(k) not in known:
@@ -146,7 +186,7 @@ class Scene:
 
     def parameters(self) -> dict[str, float]:
         """{name: value} of the traced Hamiltonian's parameters as this scene sets them."""
-        values = {str(s): v for s, v in self.traced.params.items()}
+        values = self._defaults()
         values.update(self.params)
         return values
 
@@ -179,9 +219,12 @@ def _camera(camera, default):
 
 
 def _replace(scene, **kw):
-    import dataclasses
-
-    return dataclasses.replace(scene, **kw)
+    """dataclasses.replace from the stored values: a part still PENDING stays so."""
+    values = {f.name: scene.__dict__[f.name] for f in dataclasses.fields(scene) if f.init}
+    unknown = set(kw) - set(values)
+    if unknown:
+        raise InputError(f"a Scene has no field {sorted(unknown)[0]!r}; its fields: {', '.join(values)}")
+    return type(scene)(**{**values, **kw})
 
 
 def renamed(scene: Scene, name: str, description: str) -> Scene:
@@ -196,6 +239,8 @@ def time_transformed(ham: Hamiltonian, g: sp.Expr, name: str | None = None) -> H
     step size without breaking symplecticity."""
     if g is None:
         return ham
+    from symgen.model.hamiltonian import Hamiltonian
+
     out = Hamiltonian(g * ham.expr, ham.q, ham.p, params=ham.params, name=name or ham.name)
     # g <= 0 reverses or stops the rays: the kernels end a ray there (non_finite)
     out.positive = (g, *getattr(ham, "positive", ()))
@@ -271,23 +316,23 @@ def schwarzschild(
         raise InputError(f"sky_radius ({sky_radius}) must exceed the camera's distance {r_cam:.6g}")
     if r_cam <= rg:
         raise InputError(f"the camera (r = {r_cam:.6g}) is inside the horizon rg = {rg}")
-    # eq. 11 written compactly: the same H (tested), half the gradient's operations
-    full = models.schwarzschild(rg, form="compact")
-    start = null_start(full, time=3, orientation=-1)
-    # the reduced system: t removed, p_t = +1 (the past-directed normalisation)
-    reduced, _ = reduce_cyclic(full, {3: 1.0})
-    x, y, z = reduced.q
-    r = sp.sqrt(x**2 + y**2 + z**2)
-    g = r**2 / (r + 3 * reduced.param_symbols()[0])  # r_g is the first parameter
-    traced = time_transformed(reduced, g)
-    objects = [SceneObject("sky", sky_radius - r, shade_sky)]
-    if rg > 0:  # the parameter, not the number: with_params(r_g=...) moves the horizon too
-        objects.append(SceneObject("captured", r - reduced.param_symbols()[0], None))
+    rg, sky_radius = float(rg), float(sky_radius)
+    parts = SceneParts(
+        "schwarzschild",
+        {"rg": rg, "sky_radius": sky_radius},
+        recipe={"sky_radius": sky_radius, "horizon": rg > 0},
+        defaults={"r_g": rg, "p_t": 1.0},
+    )
+    objects = [SceneObject("sky", PENDING, shade_sky, parts=parts)]
+    if rg > 0:
+        objects.append(SceneObject("captured", PENDING, None, parts=parts))
+    # the Kerr-Schild metric at a = 0, M = r_g / 2 (numpy): no sympy to start the rays
+    start = null_start(None, time=3, orientation=-1, metric=_schwarzschild_metric, dim=4, params={"r_g": rg})
     return Scene(
         "schwarzschild",
         "black hole, paper eq. 11 (Kerr-Schild coordinates)",
-        full,
-        traced,
+        PENDING,
+        PENDING,
         camera,
         objects,
         start,
@@ -295,12 +340,44 @@ def schwarzschild(
         max_steps=max_steps,
         sky=sky,
         sky_lookup="position",
-        time_transform=g,
+        time_transform=PENDING,
         info={"rg": rg, "sky_radius": sky_radius},
         scheme="gl8",
         newton_tol=1e-9,
         dt_by_scheme={"gl4": 0.04, "gl6": 0.3},
+        energy=_schwarzschild_energy,
+        parts=parts,
     )
+
+
+def _schwarzschild_parts(rg, sky_radius):
+    """The sympy parts of schwarzschild(rg, sky_radius=...) (SceneParts)."""
+    import sympy as sp
+
+    from symgen.model import builtin as models
+    from symgen.model.hamiltonian import reduce_cyclic
+
+    # eq. 11 written compactly: the same H (tested), half the gradient's operations
+    full = models.schwarzschild(rg, form="compact")
+    # the reduced system: t removed, p_t = +1 (the past-directed normalisation)
+    reduced, _ = reduce_cyclic(full, {3: 1.0})
+    x, y, z = reduced.q
+    r = sp.sqrt(x**2 + y**2 + z**2)
+    r_g = reduced.param_symbols()[0]
+    g = r**2 / (r + 3 * r_g)
+    objects = {"sky": {"expr": sky_radius - r, "mask": None}}
+    if rg > 0:  # the parameter, not the number: with_params(r_g=...) moves the horizon too
+        objects["captured"] = {"expr": r - r_g, "mask": None}
+    return {"hamiltonian": full, "traced": time_transformed(reduced, g), "time_transform": g, "objects": objects}
+
+
+def _schwarzschild_metric(q, r_g):
+    return kerr_facts.metric(q, r_g / 2, 0.0)
+
+
+def _schwarzschild_energy(scene, q, p):
+    v = scene.parameters()  # eq. 11 is Kerr-Schild at a = 0, M = r_g / 2
+    return kerr_facts.hamiltonian(q, p, v["r_g"] / 2, 0.0, v["p_t"])
 
 
 # --- Kerr ----------------------------------------------------------------------------
@@ -362,51 +439,36 @@ def kerr(
     camera = _camera(
         camera, lambda: Camera(position=(-30, 0, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov_deg=60, width=400, height=400)
     )
-    _finite("sky_radius", sky_radius)
-    full = models.kerr_schild(M, a)
-    reduced, _ = reduce_cyclic(full, {3: 1.0})
-    x, y, z = reduced.q
-    m, s = reduced.param_symbols()[:2]
-    r = KerrSchildR(x, y, z, s)
-    root = sp.sqrt(m**2 - s**2)
-    g = r * (r - (m - root)) / (r + 6 * m)
-    objects = [
-        SceneObject("sky", sky_radius - sp.sqrt(x**2 + y**2 + z**2), shade_sky),
-        # r = r_+ is the ellipsoid (x^2 + y^2)/(r_+^2 + a^2) + z^2/r_+^2 = 1 (r_+^2 + a^2 = 2 M r_+):
-        # no square root of the coordinates in the event function, evaluated every step
-        SceneObject("captured", (x**2 + y**2) / (2 * m * (m + root)) + z**2 / (m + root) ** 2 - 1, None),
-    ]
-    info = {"sky_radius": float(sky_radius), "check": _check_kerr}
+    sky_radius = _finite("sky_radius", sky_radius)
     if disk is not None and disk is not False:
         disk = ThinDisk() if disk is True else disk
         if not isinstance(disk, ThinDisk):
             raise InputError(f"disk must be None, True or a symgen.tracing.disk.ThinDisk, got {disk!r}")
-        r_in, r_out = disk.radii(M, a)
-        e_in, e_out = sp.symbols("r_in r_out")
-        reduced = Hamiltonian(
-            reduced.expr, reduced.q, reduced.p, name=reduced.name, params={**reduced.params, e_in: r_in, e_out: r_out}
-        )
+    else:
+        disk = None
+    defaults = {"M": M, "a": a, "p_t": 1.0}
+    if disk is not None:
+        defaults["r_in"], defaults["r_out"] = disk.radii(M, a)
+    parts = SceneParts(
+        "kerr", {"M": M, "a": a, "sky_radius": sky_radius, "disk": disk}, {"sky_radius": sky_radius, "disk": disk}, defaults
+    )
+    objects = [SceneObject("sky", PENDING, shade_sky, parts=parts), SceneObject("captured", PENDING, None, parts=parts)]
+    info = {"sky_radius": sky_radius, "check": _check_kerr}
+    if disk is not None:
+        shade = _shade_disk(disk) if disk.opaque else None
         objects += [
-            SceneObject(
-                "disk",
-                z,
-                _shade_disk(disk) if disk.opaque else None,
-                mask=disk.mask(r, e_in, e_out),
-                transparent=not disk.opaque,
-                direction=0,
-            ),
-            SceneObject("equator", z, None, transparent=True, direction=0),
+            SceneObject("disk", PENDING, shade, mask=PENDING, transparent=not disk.opaque, direction=0, parts=parts),
+            SceneObject("equator", PENDING, None, transparent=True, direction=0, parts=parts),
         ]
         info.update(disk=disk, maps=_disk_maps, map_rules=DISK_MAP_RULES, derive=_derive_disk, max_crossings=16)
         if not disk.opaque:
             info["light"] = _disk_light
-    traced = time_transformed(reduced, g)
-    start = null_start(full, time=3, orientation=-1, metric=kerr_facts.metric)
+    start = null_start(None, time=3, orientation=-1, metric=kerr_facts.metric, dim=4, params={"M": M, "a": a})
     scene = Scene(
         "kerr",
         "Kerr black hole (Cartesian Kerr-Schild coordinates)",
-        full,
-        traced,
+        PENDING,
+        PENDING,
         camera,
         objects,
         start,
@@ -414,14 +476,53 @@ def kerr(
         max_steps=max_steps,
         sky=sky,
         sky_lookup="position",
-        time_transform=g,
+        time_transform=PENDING,
         info=info,
         scheme="gl8",
         newton_tol=1e-9,
         dt_by_scheme={"gl4": 0.04, "gl6": 0.3},
+        energy=_kerr_energy,
+        parts=parts,
     )
     _check_kerr(scene)
     return scene
+
+
+def _kerr_parts(M, a, sky_radius, disk):
+    """The sympy parts of kerr(a, M, sky_radius=..., disk=...) (SceneParts)."""
+    import sympy as sp
+
+    from symgen.model import builtin as models
+    from symgen.model.hamiltonian import Hamiltonian, reduce_cyclic
+    from symgen.model.implicit import KerrSchildR
+
+    full = models.kerr_schild(M, a)
+    reduced, _ = reduce_cyclic(full, {3: 1.0})
+    x, y, z = reduced.q
+    m, s = reduced.param_symbols()[:2]
+    r = KerrSchildR(x, y, z, s)
+    root = sp.sqrt(m**2 - s**2)
+    g = r * (r - (m - root)) / (r + 6 * m)
+    objects = {
+        "sky": {"expr": sky_radius - sp.sqrt(x**2 + y**2 + z**2), "mask": None},
+        # r = r_+ is the ellipsoid (x^2 + y^2)/(r_+^2 + a^2) + z^2/r_+^2 = 1 (r_+^2 + a^2 = 2 M r_+):
+        # no square root of the coordinates in the event function, evaluated every step
+        "captured": {"expr": (x**2 + y**2) / (2 * m * (m + root)) + z**2 / (m + root) ** 2 - 1, "mask": None},
+    }
+    if disk is not None:
+        r_in, r_out = disk.radii(M, a)
+        e_in, e_out = sp.symbols("r_in r_out")
+        reduced = Hamiltonian(
+            reduced.expr, reduced.q, reduced.p, name=reduced.name, params={**reduced.params, e_in: r_in, e_out: r_out}
+        )
+        objects["disk"] = {"expr": z, "mask": disk.mask(r, e_in, e_out)}
+        objects["equator"] = {"expr": z, "mask": None}
+    return {"hamiltonian": full, "traced": time_transformed(reduced, g), "time_transform": g, "objects": objects}
+
+
+def _kerr_energy(scene, q, p):
+    v = scene.parameters()
+    return kerr_facts.hamiltonian(q, p, v["M"], v["a"], v["p_t"])
 
 
 # how a supersampled pixel combines its samples' disk maps (symgen.render.samples): the
@@ -561,6 +662,10 @@ def mirage(
             f"the camera must be inside the sky (below z = sky_height = {sky_height}, "
             f"within sky_radius = {sky_radius} of the z axis)"
         )
+    import sympy as sp
+
+    from symgen.model import builtin as models
+
     H = models.mirage(b=temperature, c=ripple)
     x, y, z = H.q
     if temperature > 0 and not sky_height < (0.85 / temperature) ** (1 / 3):
@@ -615,6 +720,10 @@ def fisheye(
     c = -(radius**2) * x0 / np.dot(x0, x0)
     if not np.linalg.norm(x0 - c) > ball:
         raise InputError(f"the camera is inside the ball (radius {ball}) at the conjugate point {c.tolist()}")
+    import sympy as sp
+
+    from symgen.model import builtin as models
+
     H = models.fisheye(radius)
     x, y, z = H.q
     objects = [
@@ -638,6 +747,8 @@ def fisheye(
 
 
 BUILTIN = {"schwarzschild": schwarzschild, "kerr": kerr, "mirage": mirage, "fisheye": fisheye}
+# the sympy parts of the scenes built lazily (SceneParts.get)
+PARTS = {"schwarzschild": _schwarzschild_parts, "kerr": _kerr_parts}
 
 
 def describe() -> list[tuple[str, str]]:

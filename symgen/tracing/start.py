@@ -23,31 +23,48 @@ from symgen.errors import InputError
 
 
 def parameters(scene, ham):
-    """{name: value} of ham's parameters as the scene sets them (its runtime
-    parameters override the Hamiltonian's defaults)."""
+    """{name: value} of ham's parameters (a Hamiltonian, or a dict {name: default})
+    as the scene sets them (its runtime parameters override the defaults)."""
     values = getattr(scene, "parameters", None)
     values = values() if callable(values) else {}
-    return {str(s): float(values.get(str(s), v)) for s, v in ham.params.items()}
+    defaults = ham if isinstance(ham, dict) else ham.params
+    return {str(s): float(values.get(str(s), v)) for s, v in defaults.items()}
 
 
-def null_start(full, time, orientation=-1, metric: Callable | None = None):
+def null_start(
+    full,
+    time,
+    orientation=-1,
+    metric: Callable | None = None,
+    dim: int | None = None,
+    params: dict[str, float] | None = None,
+):
     """Start rule for a metric Hamiltonian `full` (H = 1/2 g^{mu nu} p_mu p_nu,
     its time coordinate among q). time: index or name of the time coordinate.
     orientation -1 traces into the past (the camera's rays), +1 into the future.
     metric(q, **params) -> covariant g_{mu nu} (N, d, d) at full states q (N, d);
     default: the inverse of d2H/dp2 evaluated by a compiled kernel of `full`.
+    With a metric, `full` may be None: then dim (the number of coordinates, time
+    included) and params ({name: default} of the metric's parameters) say what
+    it would have said, and time is an index (no sympy is needed to start rays).
     Returns start(scene, origins, directions) -> (q0, p0) without the time
     coordinate, p_t = -orientation (= +1 for rays traced into the past)."""
-    names = [str(s) for s in full.q]
+    if full is None:
+        if metric is None or dim is None or params is None:
+            raise InputError("null_start without a Hamiltonian needs metric, dim and params")
+        names, d, params = [f"q{i}" for i in range(dim)], int(dim), {str(k): float(v) for k, v in params.items()}
+    else:
+        names, d, params = [str(s) for s in full.q], full.dim, full
     if isinstance(time, str):
+        if full is None:
+            raise InputError(f"null_start without a Hamiltonian takes time as an index 0..{d - 1}, got {time!r}")
         if time not in names:
             raise InputError(f"time coordinate {time!r} is not one of q = {names}")
         time = names.index(time)
-    if not (isinstance(time, int) and 0 <= time < full.dim):
-        raise InputError(f"time must be an index 0..{full.dim - 1} or a name in {names}, got {time!r}")
+    if not (isinstance(time, int) and 0 <= time < d):
+        raise InputError(f"time must be an index 0..{d - 1} or a name in {names}, got {time!r}")
     if orientation not in (-1, 1):
         raise InputError(f"orientation must be -1 (into the past) or +1, got {orientation!r}")
-    d = full.dim
     space = [i for i in range(d) if i != time]
     cache = {}
 
@@ -72,7 +89,7 @@ def null_start(full, time, orientation=-1, metric: Callable | None = None):
             where, at = q[:1], np.zeros(n, dtype=np.intp)
         else:
             where, at = np.unique(q, axis=0, return_inverse=True)
-        g = covariant(where, parameters(scene, full))[at.ravel()]
+        g = covariant(where, parameters(scene, params))[at.ravel()]
         k = np.zeros((n, d))
         k[:, space] = directions
         a_tt = g[:, time, time]

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 from symgen.errors import InputError
 from symgen.integrators.registry import get as get_scheme
 from symgen.runtime.kernel import Kernel
+from symgen.tracing import recipes
 
 if TYPE_CHECKING:
     from symgen.tracing.scenes import Scene
@@ -22,7 +23,18 @@ _kernels = {}
 def scene_kernel(scene, scheme, mode, hessian=True):
     """The kernel of a scene's traced Hamiltonian with its objects as events,
     built once per process (and cached on disk across processes). It is compiled
-    trace-only (half the compiler's time); its integrate() compiles the rest once."""
+    trace-only (half the compiler's time); its integrate() compiles the rest once.
+    A built-in scene's kernel is found by its recipe (symgen.tracing.recipes):
+    from the cache without sympy."""
+    build = lambda: Kernel(
+        scene.traced, scheme=scheme, mode=mode, events=object_events(scene), hessian=hessian, trace_only=True
+    )
+    parts = scene.parts
+    if parts is not None:
+        key = ("recipe", parts.key(scheme, mode, hessian))
+        if key not in _kernels:
+            _kernels[key] = recipes.kernel(key[1], parts.defaults, build)
+        return _kernels[key]
     # sympy expressions hash structurally (and the hash is cached on them):
     # keying by them, not by their srepr, keeps a repeated trace() cheap
     key = (
@@ -35,9 +47,7 @@ def scene_kernel(scene, scheme, mode, hessian=True):
         hessian,
     )
     if key not in _kernels:
-        _kernels[key] = Kernel(
-            scene.traced, scheme=scheme, mode=mode, events=object_events(scene), hessian=hessian, trace_only=True
-        )
+        _kernels[key] = build()
     return _kernels[key]
 
 
@@ -74,7 +84,10 @@ _energies = {}
 
 def _energy_function(scene):
     """Physical H on the traced state (numpy) at the scene's parameters, for the
-    per-ray energy drift; lambdified once per Hamiltonian (parameters are arguments)."""
+    per-ray energy drift: the scene's own (Scene.energy), else lambdified once per
+    Hamiltonian (parameters are arguments)."""
+    if scene.energy is not None:
+        return lambda q, p: np.asarray(scene.energy(scene, q, p), dtype=float)
     key = (scene.hamiltonian.expr, scene.traced.expr, tuple(scene.traced.params))
     if key not in _energies:
         _energies[key] = _make_energy_function(scene)
@@ -173,12 +186,12 @@ def trace(
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
     params = scene.parameters()
-    events = object_events(scene)
     res = k.trace(
         q0,
         p0,
-        direction=[e.direction for e in events],
-        terminal=[e.terminal for e in events],
+        # the objects' run-time settings (as object_events makes them, without their expressions)
+        direction=[int(getattr(o, "direction", -1)) for o in scene.objects],
+        terminal=[not getattr(o, "transparent", False) for o in scene.objects],
         max_crossings=int(scene.info.get("max_crossings", 0)),
         dt=scene_dt if dt is None else dt,
         max_steps=scene.max_steps if max_steps is None else max_steps,
