@@ -105,7 +105,9 @@ def child_traces(cache, tmp_path, scenes=SCENES):
     rays = tmp_path / "rays.npz"
     origins, directions = rays16()
     np.savez(rays, origins=origins, directions=directions)
-    out = run_python("-c", CHILD, rays, json.dumps(scenes), tmp_path / "out.npz", ",".join(FIELDS), env=cache_env(cache))
+    out = run_python(
+        "-c", CHILD, rays, json.dumps(scenes), tmp_path / "out.npz", ",".join(FIELDS), env=cache_env(cache)
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1]), dict(np.load(tmp_path / "out.npz"))
 

@@ -131,7 +131,9 @@ class Kernel:
         self.hessian = needs_hessian(self.scheme, self.solver) if hessian == "auto" else _as_flag(hessian)
         self._hessian_auto = hessian == "auto"
         self._sibling = None
-        key = build_cache.source_key(ham, self.scheme.parts, mode, self.event_exprs) + ("" if self.hessian else "-nohess")
+        key = build_cache.source_key(ham, self.scheme.parts, mode, self.event_exprs) + (
+            "" if self.hessian else "-nohess"
+        )
         cached = (generated.source, generated.flops) if generated is not None else build_cache.load_source(key)
         if self.scheme.requires_separable and (cached is None or generated is not None):
             # a source stored under this key passed this check (same H, same generator):
@@ -192,7 +194,9 @@ class Kernel:
                 trace_only=bool(manifest["trace_only"]),
                 packets_only=bool(manifest["packets_only"]),
                 defines=tuple(manifest["defines"]),
-                event_settings=tuple(events_mod.EventSetting(str(n), int(d), bool(t)) for n, d, t in manifest["events"]),
+                event_settings=tuple(
+                    events_mod.EventSetting(str(n), int(d), bool(t)) for n, d, t in manifest["events"]
+                ),
                 param_names=tuple(map(str, manifest["params"])),
                 _param_defaults=[float(v) for v in defaults.values()],
                 _deferred=build,
@@ -234,7 +238,11 @@ class Kernel:
     # --- helpers -----------------------------------------------------------------
     def _params(self, params):
         ham = self.__dict__.get("hamiltonian")  # None on a manifest's kernel: no sympy for the names
-        values = ham.param_vector(params) if ham is not None else param_vector(self.param_names, self._param_defaults, params)
+        values = (
+            ham.param_vector(params)
+            if ham is not None
+            else param_vector(self.param_names, self._param_defaults, params)
+        )
         return np.array(values or [0.0], dtype=np.float64)
 
     def _solver(self, solver):

@@ -116,6 +116,7 @@ def sources_digest() -> str:
         h.update(str(f.relative_to(PACKAGE)).encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
+
 def kernel(key: str, defaults: dict[str, float], build):
     """The kernel stored under recipe `key`: loaded from its manifest if the cache has
     it (no sympy; build() makes its sympy parts on first use), else build() (sympy)

@@ -450,7 +450,10 @@ def kerr(
     if disk is not None:
         defaults["r_in"], defaults["r_out"] = disk.radii(M, a)
     parts = SceneParts(
-        "kerr", {"M": M, "a": a, "sky_radius": sky_radius, "disk": disk}, {"sky_radius": sky_radius, "disk": disk}, defaults
+        "kerr",
+        {"M": M, "a": a, "sky_radius": sky_radius, "disk": disk},
+        {"sky_radius": sky_radius, "disk": disk},
+        defaults,
     )
     objects = [SceneObject("sky", PENDING, shade_sky, parts=parts), SceneObject("captured", PENDING, None, parts=parts)]
     info = {"sky_radius": sky_radius, "check": _check_kerr}
