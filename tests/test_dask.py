@@ -89,9 +89,9 @@ def test_kernels_travel_as_source_and_are_built_once_per_worker(client, scene, r
     info = client.run(sgd.worker_info)
     assert len(info) == 2
     for w in info.values():
-        # one traced kernel (the scene's gl8) and the start rule's (rk4), loaded from the
+        # one traced kernel (the scene's gl8; its start rule is numpy), loaded from the
         # shipped source: a cache hit here (one machine, one cache), never a sympy run or a compile
-        assert sorted(k["scheme"] for k in w["kernels"]) == ["gl8", "rk4"]
+        assert sorted(k["scheme"] for k in w["kernels"]) == ["gl8"]
         assert all(k["cached"] for k in w["kernels"])
     from symgen.tracing import trace as tracing
 

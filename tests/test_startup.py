@@ -208,3 +208,63 @@ def test_the_recipe_covers_the_builders_and_the_generator():
         "build/cache.py",
         "runtime/kernel.py",
     } <= files
+
+
+def test_the_ffi_tables_are_those_of_the_declarations():
+    """The kernels' C declarations load from generated tables (no C parsing at start-up);
+    the tables must be what cffi generates for the declarations as they are now."""
+    from symgen.runtime import ffi
+    from symgen.runtime import kernel as kernel_mod
+
+    assert ffi.TABLES.read_text() == ffi.tables_text(), (
+        'stale: run python -c "from symgen.runtime import ffi; ffi.write()"'
+    )
+    assert kernel_mod._ffi is __import__("symgen.runtime._ffi_tables", fromlist=["ffi"]).ffi
+    # the engine's argument struct, field by field (name, type, offset), as parsed
+    fields = lambda f: [(n, str(x.type), x.offset) for n, x in f.typeof("sg_run").fields]
+    assert fields(ffi.load()) == fields(ffi.parsed()) and len(fields(ffi.parsed())) > 30
+
+
+# --- the scenes' numpy parts against their sympy parts ------------------------------------
+def test_a_builtin_scene_builds_its_sympy_parts_on_first_use():
+    """Setting up a scene (parameters, with_params, with_camera, the start rule) builds
+    none of its sympy parts; reading one builds them once for every copy, with the
+    parameters (names, order, values) the scene announced."""
+    scene = symgen.scenes.kerr(a=0.7, disk=True, camera=symgen.Camera((-25, 0, 3), (0, 0, 0), width=3, height=3))
+    swept = scene.with_params(a=0.2).with_camera(scene.camera)
+    origins, directions = scene.camera.origins(9), scene.camera.directions()
+    scene.start(scene, origins, directions)
+    assert not scene.parts.built and swept.parts is scene.parts
+    assert list(scene.parameters().items()) == list(scene.parts.defaults.items())
+    assert swept.parameters()["a"] == 0.2 and swept.parameters()["r_in"] != scene.parameters()["r_in"]
+    assert [str(s) for s in swept.traced.params] == list(scene.parts.defaults)
+    assert scene.parts.built and swept.traced is scene.traced
+    assert {str(s): v for s, v in scene.traced.params.items()} == scene.parts.defaults
+    assert scene.objects[2].mask.has(*scene.traced.q) and scene.objects[3].mask is None
+    assert scene.time_transform.free_symbols <= set(scene.traced.q) | set(scene.traced.params)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [lambda: symgen.scenes.kerr(a=0.9), lambda: symgen.scenes.kerr(a=-0.5, M=1.3), symgen.scenes.schwarzschild],
+)
+def test_numpy_energy_and_start_are_those_of_the_hamiltonian(make):
+    """The scenes' numpy energy is H of their sympy Hamiltonian (lambdified) to round-off,
+    and their numpy-metric start rule gives the rays that the start rule from H's
+    compiled Hessian gives; the started rays are null (H = 0)."""
+    from symgen.tracing.start import null_start
+
+    scene = make()
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-8, 8, (50, 3))
+    p = rng.normal(size=(50, 3))
+    sympy_energy = tracing._make_energy_function(scene)
+    pars = [scene.parameters()[str(s)] for s in scene.traced.params]
+    expected = sympy_energy(q, p, pars)
+    assert np.allclose(scene.energy(scene, q, p), expected, rtol=1e-13, atol=1e-13 * np.abs(expected).max())
+    cam = symgen.Camera((-30, 2, 5), (0, 0, 0), width=5, height=5)
+    origins, directions = cam.origins(25), cam.directions()
+    q0, p0 = scene.start(scene, origins, directions)
+    q1, p1 = null_start(scene.hamiltonian, time=3, orientation=-1)(scene, origins, directions)
+    assert np.array_equal(q0, q1) and np.allclose(p0, p1, rtol=1e-13, atol=1e-14)
+    assert np.abs(scene.energy(scene, q0, p0)).max() < 1e-13

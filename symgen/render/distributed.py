@@ -150,13 +150,14 @@ def _rebuild_kernel(state, defines):
     to Hamiltonians with different default parameters (a sweep over rg)."""
     from symgen.build import cache as build
     from symgen.integrators.registry import get as get_scheme  # (symgen.schemes is also a function's name)
+    from symgen.runtime import ffi as ffi_mod
     from symgen.runtime import kernel as kmod
 
     key = (hashlib.sha256(state["built_source"].encode()).hexdigest(), tuple(defines))
     with _libraries_lock:
         if key not in _libraries:
             path, info = build.build(state["built_source"], tuple(defines))
-            _libraries[key] = (path, dict(info, shipped=True), kmod._ffi.dlopen(str(path)))
+            _libraries[key] = (path, dict(info, shipped=True), ffi_mod.open_library(path))
             _rebuilt.append(
                 {
                     "library": str(path),

@@ -6,7 +6,6 @@ import logging
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
-import cffi
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -15,6 +14,7 @@ from symgen.errors import InputError
 from symgen.integrators import registry as schemes
 from symgen.integrators.ctables import c_tables
 from symgen.runtime import events as events_mod
+from symgen.runtime import ffi as ffi_mod
 from symgen.runtime import threads as threads_mod
 from symgen.runtime import variational as variational_mod
 from symgen.runtime.arguments import SOLVERS, integrate_arguments, param_vector
@@ -34,53 +34,7 @@ Params = Mapping[object, object]  # parameter values by Symbol or name: numbers,
 
 log = logging.getLogger("symgen")
 
-CDEF = """
-int sg_dim(void);
-int sg_openmp(void);
-void sg_energy(long n, const double *q, const double *p, const double *par, double *out);
-void sg_derivatives(int part, long n, const double *q, const double *p, const double *par,
-                    double *dq, double *dp, double *hqq, double *hqp, double *hpp);
-typedef struct {
-    long n;
-    const double *q0, *p0, *par;
-    long par_stride;
-    double t0, dt;
-    long steps;
-    long n_out;
-    const long *out_k;
-    const double *out_theta;
-    double tol;
-    int maxiter, fixed, solver, guess, nthreads, packets;
-    double *q_out, *p_out, *traj_q, *traj_p;
-    long *n_grad, *n_hess, *n_newton, *n_steps;
-    int *status;
-    int events;
-    const int *ev_dir, *ev_term;
-    long cap;
-    long *x_count;
-    int *x_index, *x_dir;
-    double *x_t, *x_q, *x_p;
-    int *ev_stop;
-    double *t_end;
-} sg_run;
-void sg_integrate(const sg_run *r);
-"""
-CDEF_TRACE = """
-void sg_trace(long n, const double *q0, const double *p0, const double *par,
-              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
-              double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
-              long *n_steps, int *status, int *event, volatile int *cancel, long *done,
-              const int *ev_dir, const int *ev_term, long cap, long *x_count, int *x_index, int *x_dir,
-              double *x_s, double *x_q, double *x_p, long static_chunk);
-void sg_trace_packets(long n, const double *q0, const double *p0, const double *par,
-              double dt, long max_steps, double tol, int maxiter, int fixed, int solver, int guess, int nthreads,
-              double *q_out, double *p_out, long *n_grad, long *n_hess, long *n_newton,
-              long *n_steps, int *status, int *event, volatile int *cancel, long *done,
-              const int *ev_dir, const int *ev_term, long cap, long *x_count, int *x_index, int *x_dir,
-              double *x_s, double *x_q, double *x_p);
-"""
-_ffi = cffi.FFI()
-_ffi.cdef(CDEF + CDEF_TRACE + variational_mod.C_VARIATIONAL)
+_ffi = ffi_mod.FFI
 MODES = ("symbolic", "autodiff")
 
 
@@ -163,7 +117,7 @@ class Kernel:
         self.packets_only = self.trace_only and self.scheme.family == "gauss" and not self.hessian
         self.defines = ("SG_TRACE_ONLY",) * self.trace_only + ("SG_PACKETS_ONLY",) * self.packets_only
         path, self.build_info = build_cache.build(self.built_source, self.defines)
-        self._lib = _ffi.dlopen(str(path))
+        self._lib = ffi_mod.open_library(path)
         self.library = path
 
     # --- a kernel from a manifest ------------------------------------------------------
@@ -204,7 +158,7 @@ class Kernel:
         except (KeyError, TypeError, ValueError, AttributeError, InputError):
             return None
         k.library, k.build_info = found
-        k._lib = _ffi.dlopen(str(k.library))
+        k._lib = ffi_mod.open_library(k.library)
         return k
 
     def manifest(self) -> dict:

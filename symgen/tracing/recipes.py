@@ -18,6 +18,7 @@ import functools
 import hashlib
 import json
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 _lock = threading.Lock()  # one build of a scene's parts at a time (render's threads)
@@ -39,18 +40,19 @@ PENDING = _Pending()
 
 
 class SceneParts:
-    """The sympy parts of one built-in scene: made once by the builder's parts
-    function (symgen.tracing.scenes.PARTS[builder](**arguments)) and shared by
-    every copy of the scene (with_params, with_camera).
+    """The sympy parts of one built-in scene: made once by make(**arguments) and
+    shared by every copy of the scene (with_params, with_camera).
 
     builder     the scene builder's name ("kerr", "schwarzschild")
-    arguments   what the parts function takes (numbers, a ThinDisk)
+    make        the function that builds the parts (a module-level function: it pickles by name)
+    arguments   what make takes (numbers, a ThinDisk)
     recipe      the arguments that reach the generated C (part of the recipe key)
     defaults    {name: value} of the traced Hamiltonian's parameters, in its order
     """
 
-    def __init__(self, builder: str, arguments: dict, recipe: dict, defaults: dict) -> None:
+    def __init__(self, builder: str, make: Callable[..., dict], arguments: dict, recipe: dict, defaults: dict) -> None:
         self.builder = builder
+        self.make = make
         self.arguments = dict(arguments)
         self.recipe = dict(recipe)
         self.defaults = {str(k): float(v) for k, v in defaults.items()}
@@ -60,9 +62,7 @@ class SceneParts:
         """{"hamiltonian", "traced", "time_transform", "objects": {name: {"expr", "mask"}}}."""
         with _lock:
             if self._built is None:
-                from symgen.tracing.scenes import PARTS
-
-                self._built = PARTS[self.builder](**self.arguments)
+                self._built = self.make(**self.arguments)
             return self._built
 
     @property

@@ -162,7 +162,7 @@ class Scene:
         """The same scene seen by another camera."""
         return _replace(self, camera=camera)
 
-    def replace(self, **changes) -> Scene:
+    def replace(self, **changes: object) -> Scene:
         """dataclasses.replace(scene, **changes), keeping the parts a built-in scene has
         not built yet unbuilt (dataclasses.replace would read, and so build, them)."""
         return _replace(self, **changes)
@@ -319,6 +319,7 @@ def schwarzschild(
     rg, sky_radius = float(rg), float(sky_radius)
     parts = SceneParts(
         "schwarzschild",
+        _schwarzschild_parts,
         {"rg": rg, "sky_radius": sky_radius},
         recipe={"sky_radius": sky_radius, "horizon": rg > 0},
         defaults={"r_g": rg, "p_t": 1.0},
@@ -451,6 +452,7 @@ def kerr(
         defaults["r_in"], defaults["r_out"] = disk.radii(M, a)
     parts = SceneParts(
         "kerr",
+        _kerr_parts,
         {"M": M, "a": a, "sky_radius": sky_radius, "disk": disk},
         {"sky_radius": sky_radius, "disk": disk},
         defaults,
@@ -750,8 +752,6 @@ def fisheye(
 
 
 BUILTIN = {"schwarzschild": schwarzschild, "kerr": kerr, "mirage": mirage, "fisheye": fisheye}
-# the sympy parts of the scenes built lazily (SceneParts.get)
-PARTS = {"schwarzschild": _schwarzschild_parts, "kerr": _kerr_parts}
 
 
 def describe() -> list[tuple[str, str]]:
