@@ -318,11 +318,15 @@ def _main(argv):
     c.add_argument("action", choices=["info", "clear"])
     c.set_defaults(func=cmd_cache)
 
-    from symgen.tools.bench import add_bench_parser
-    from symgen.tools.cost import add_cost_parser
+    # bench and cost take their choices from the model and scheme tables (sympy): their
+    # parsers are built unless the command is one that a process from the cache runs
+    words = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    if next((w for w in words if not w.startswith("-")), None) not in ("render", "scenes", "cache"):
+        from symgen.tools.bench import add_bench_parser
+        from symgen.tools.cost import add_cost_parser
 
-    add_cost_parser(sub)
-    add_bench_parser(sub)
+        add_cost_parser(sub)
+        add_bench_parser(sub)
 
     args = ap.parse_args(argv)
     if not getattr(args, "quiet", False):  # code generation and compilation take seconds: say so

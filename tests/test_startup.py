@@ -268,3 +268,27 @@ def test_numpy_energy_and_start_are_those_of_the_hamiltonian(make):
     q1, p1 = null_start(scene.hamiltonian, time=3, orientation=-1)(scene, origins, directions)
     assert np.array_equal(q0, q1) and np.allclose(p0, p1, rtol=1e-13, atol=1e-14)
     assert np.abs(scene.energy(scene, q0, p0)).max() < 1e-13
+
+
+def test_the_command_line_renders_kerr_from_the_cache_without_sympy(traced, tmp_path):
+    """`symgen render kerr` in a new process with the kernel cached imports no sympy, and
+    the image's provenance (Hamiltonians, time transformation, objects as text, from the
+    manifest) is what the sympy parts print."""
+    _, keys = traced
+    cache = private_cache(tmp_path, {"kerr": keys["kerr"]})
+    code = """if True:
+        import runpy, sys
+        sys.argv = ["symgen", "render", "kerr", "--size", "8x8", "-o", sys.argv[1] + ".png", "--npz", sys.argv[1]]
+        try:
+            runpy.run_module("symgen.cli", run_name="__main__")
+        except SystemExit as e:
+            assert not e.code, e.code
+        print("sympy" in sys.modules)
+    """
+    out = run_python("-c", code, tmp_path / "kerr.npz", env=cache_env(cache))
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split()[-1] == "False"
+    prov = json.loads(str(np.load(tmp_path / "kerr.npz")["provenance"]))
+    text = symgen.scenes.kerr().texts()
+    assert {k: prov[k] for k in text} == text and "KerrSchildR(x, y, z, a)" in text["hamiltonian"]
+    assert prov["parameters"] == {"M": 1.0, "a": 0.9, "p_t": 1.0}

@@ -46,17 +46,14 @@ def provenance(scene, scheme=None, mode="symbolic", dt=None, max_steps=None, new
 
     name, scene_dt, tol = scene.integration(scheme)
     cam = scene.camera
+    text = scene.texts()
     return {
         "symgen_version": __version__,
         "scene": scene.name,
         "description": scene.description,
-        "hamiltonian": str(scene.hamiltonian.expr),
-        "coordinates": [str(s) for s in scene.hamiltonian.q],
-        "momenta": [str(s) for s in scene.hamiltonian.p],
-        "traced": str(scene.traced.expr),
-        "time_transform": None if scene.time_transform is None else str(scene.time_transform),
+        **{k: text[k] for k in ("hamiltonian", "coordinates", "momenta", "traced", "time_transform")},
         "parameters": {k: float(v) for k, v in scene.parameters().items()},
-        "objects": {o.name: str(o.expr) for o in scene.objects},
+        "objects": text["objects"],
         "camera": {
             "position": list(cam.position),
             "look_at": list(cam.look_at),

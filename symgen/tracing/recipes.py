@@ -56,6 +56,7 @@ class SceneParts:
         self.arguments = dict(arguments)
         self.recipe = dict(recipe)
         self.defaults = {str(k): float(v) for k, v in defaults.items()}
+        self.texts = None  # Scene.texts() as a manifest stored it (the parts as text, without sympy)
         self._built = None
 
     def get(self) -> dict:
@@ -117,18 +118,20 @@ def sources_digest() -> str:
     return h.hexdigest()
 
 
-def kernel(key: str, defaults: dict[str, float], build):
+def kernel(key: str, parts: SceneParts, build: Callable, texts: Callable[[], dict]):
     """The kernel stored under recipe `key`: loaded from its manifest if the cache has
-    it (no sympy; build() makes its sympy parts on first use), else build() (sympy)
-    and its manifest stored for the next process."""
+    it (no sympy; build() makes its sympy parts on first use, and the manifest gives
+    the scene's texts), else build() (sympy), and its manifest stored for the next
+    process with the scene's texts()."""
     from symgen.build.manifest import load_manifest, store_manifest
     from symgen.runtime.kernel import Kernel
 
     manifest = load_manifest(key)
-    if manifest is not None:
-        k = Kernel.from_manifest(manifest, defaults, build)
+    if manifest is not None and isinstance(manifest.get("scene"), dict):
+        k = Kernel.from_manifest(manifest, parts.defaults, build)
         if k is not None:
+            parts.texts = manifest["scene"]
             return k
     k = build()
-    store_manifest(key, k.manifest())
+    store_manifest(key, {**k.manifest(), "scene": texts()})
     return k

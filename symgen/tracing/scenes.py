@@ -167,6 +167,22 @@ class Scene:
         not built yet unbuilt (dataclasses.replace would read, and so build, them)."""
         return _replace(self, **changes)
 
+    def texts(self) -> dict:
+        """The Hamiltonian (and its coordinates and momenta), the traced one, the time
+        transformation and the objects as text, for an image's provenance. A built-in
+        scene whose sympy parts are not built takes them from its kernel's manifest."""
+        stored = self.parts.texts if self.parts is not None and not self.parts.built else None
+        if stored is not None:
+            return {**stored, "objects": dict(stored["objects"])}
+        return {
+            "hamiltonian": str(self.hamiltonian.expr),
+            "coordinates": [str(s) for s in self.hamiltonian.q],
+            "momenta": [str(s) for s in self.hamiltonian.p],
+            "traced": str(self.traced.expr),
+            "time_transform": None if self.time_transform is None else str(self.time_transform),
+            "objects": {o.name: str(o.expr) for o in self.objects},
+        }
+
     def _defaults(self) -> dict[str, float]:
         """{name: default} of the traced Hamiltonian's parameters, in its order."""
         if self.__dict__.get("traced") is PENDING:

@@ -33,7 +33,7 @@ def scene_kernel(scene, scheme, mode, hessian=True):
     if parts is not None:
         key = ("recipe", parts.key(scheme, mode, hessian))
         if key not in _kernels:
-            _kernels[key] = recipes.kernel(key[1], parts.defaults, build)
+            _kernels[key] = recipes.kernel(key[1], parts, build, scene.texts)
         return _kernels[key]
     # sympy expressions hash structurally (and the hash is cached on them):
     # keying by them, not by their srepr, keeps a repeated trace() cheap
