@@ -100,8 +100,24 @@ def open_library(path) -> object:
     path = str(path)
     with _opened_lock:
         if path not in _opened:
-            _opened[path] = FFI.dlopen(path)
+            _opened[path] = _Library(FFI.dlopen(path))
         return _opened[path]
+
+
+class _Library:
+    """A loaded library whose missing entry points raise AttributeError, as the parsed
+    FFI's do (the tables' FFI raises ffi.error); each function is looked up once."""
+
+    def __init__(self, lib):
+        self._lib = lib
+
+    def __getattr__(self, name):
+        try:
+            value = getattr(self._lib, name)
+        except FFI.error as e:
+            raise AttributeError(str(e)) from None
+        self.__dict__[name] = value
+        return value
 
 
 def tables_text() -> str:
