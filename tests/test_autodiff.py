@@ -159,14 +159,25 @@ def test_flop_tables_match_the_comments_in_sg_dual_h():
 
 
 # --------------------------------------------------------------------------
-# (b) every scheme in both modes: the same trajectories and the same counts
+# (b) the integrators in both modes: the same trajectories and the same counts
 # --------------------------------------------------------------------------
+# A scheme's C is its family's template with its coefficient tables, and the mode
+# reaches it only through the generated derivative functions (grad, hess and the
+# lane gradient of each part; autodiff has no lane routine, so sg_lanes.h gathers
+# lanes through the scalar one). So one scheme per family and per solver path runs
+# every mode-dependent call a scheme makes: Newton on H (euler, gl4), Newton on the
+# split parts (s2), fixed-point iteration in packets (gl4), explicit drifts and
+# kicks (sv), and the explicit Runge-Kutta stages (rk4). The schemes' own numbers
+# are tested in symbolic mode (test_schemes, test_explicit, test_engine).
+MODE_RUNS = [("euler", "newton", False), ("s2", "newton", False), ("gl4", "newton", False),
+             ("gl4", "fixed_point", True), ("sv", None, None), ("rk4", None, None)]  # fmt: skip
 
 
-def _compare_runs(ks, ka, q0, p0, dt, steps):
-    rs = ks.integrate(q0, p0, dt=dt, steps=steps, save_every=10)
-    ra = ka.integrate(q0, p0, dt=dt, steps=steps, save_every=10)
+def _compare_runs(ks, ka, q0, p0, dt, steps, **kw):
+    rs = ks.integrate(q0, p0, dt=dt, steps=steps, save_every=10, **kw)
+    ra = ka.integrate(q0, p0, dt=dt, steps=steps, save_every=10, **kw)
     assert np.all(rs.status == "ok") and np.all(ra.status == "ok")
+    assert ra.info["packets"] == rs.info["packets"] == kw.get("packets", rs.info["packets"])
     for a, b in ((ra.q_traj, rs.q_traj), (ra.p_traj, rs.p_traj)):
         err = np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b)))
         assert err < 1e-12, err
@@ -176,13 +187,20 @@ def _compare_runs(ks, ka, q0, p0, dt, steps):
     np.testing.assert_array_equal(ra.steps, rs.steps)
 
 
-@pytest.mark.parametrize("scheme", list(REGISTRY))
-def test_every_scheme_henon_heiles_both_modes(get_kernel, scheme):
+def test_the_mode_runs_cover_every_family():
+    assert {REGISTRY[s].family for s, _, _ in MODE_RUNS} == {s.family for s in REGISTRY.values()}
+
+
+@pytest.mark.parametrize("scheme, solver, packets", MODE_RUNS)
+def test_each_family_henon_heiles_both_modes(get_kernel, scheme, solver, packets):
     ks, ka = (get_kernel("henon_heiles", scheme, mode) for mode in MODES)
     assert ka.mode == "autodiff" and ks.mode == "symbolic"
     q0 = np.array([[0.3, 0.2], [0.1, -0.25], [-0.2, 0.1]])
     p0 = np.array([[0.1, -0.15], [0.3, 0.0], [0.05, 0.2]])
-    _compare_runs(ks, ka, q0, p0, dt=0.05, steps=1000)
+    kw = {} if solver is None else {"solver": solver, "packets": packets}
+    if solver == "fixed_point":  # a set tolerance: iterating to round-off, the two modes' last digits decide the count
+        kw["newton_tol"] = 1e-10
+    _compare_runs(ks, ka, q0, p0, dt=0.05, steps=1000, **kw)
 
 
 @pytest.mark.parametrize("scheme", MIRAGE_SCHEMES)
