@@ -356,3 +356,24 @@ def test_events_on_two_threads_and_newton_packets(get_kernel):
     _records_equal(k.integrate(q0, p0, 0.05, 2000, solver="newton", packets=True, threads=2, **kw), ref)
     a = k.integrate(q0, p0, 0.05, 2000, solver="fixed_point", packets=True, threads=2, **kw)
     _records_equal(a, k.integrate(q0, p0, 0.05, 2000, solver="fixed_point", packets=False, threads=1, **kw))
+
+
+def test_an_event_call_without_newton_compiles_no_hessians():
+    """The kernel holding a call's events has Hessian code only if the call's solver
+    needs it; one with Hessians then serves both kinds of call, and all find the
+    same harmonic zero crossings, near t = pi/2 + k pi."""
+    k = symgen.compile(symgen.models.harmonic(), "gl2")  # Newton by default: Hessians
+    x = k.hamiltonian.q[0]
+    ev = [Event(x, direction=0, name="zero")]
+    fixed = k.integrate([1.0], [0.0], 0.01, 700, solver="fixed_point", newton_tol=1e-13, events=ev)
+    assert [h for (_, h) in k._event_kernels] == [False]
+    assert not next(iter(k._event_kernels.values())).hessian
+    newton = k.integrate([1.0], [0.0], 0.01, 700, solver="newton", events=ev)
+    assert sorted(h for (_, h) in k._event_kernels) == [False, True]
+    again = k.integrate([1.0], [0.0], 0.01, 700, solver="fixed_point", newton_tol=1e-13, events=ev)
+    assert len(k._event_kernels) == 2  # the Hessian kernel serves the fixed-point call
+    for r in (fixed, newton, again):  # gl2's phase error at dt = 0.01: 1e-5 by t = 3 pi / 2
+        assert r.events.count == 2
+        np.testing.assert_allclose(r.events.t[:2], [np.pi / 2, 1.5 * np.pi], rtol=0, atol=1e-4)
+    np.testing.assert_allclose(newton.events.t[:2], fixed.events.t[:2], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(again.events.t, fixed.events.t)

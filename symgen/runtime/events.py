@@ -143,9 +143,12 @@ def _per_event(v, n, what):
     return v
 
 
-def event_kernel(kernel, events):
+def event_kernel(kernel, events, hessian: bool | None = None):
     """The kernel of the same Hamiltonian, scheme and mode whose compiled event
-    code is that of `events` (this one if it agrees; else built once and kept)."""
+    code is that of `events` (this one if it agrees; else built once and kept).
+    hessian: whether the call needs Hessian code (None: as `kernel`); a kernel
+    built for a call without Newton's method leaves it out (a third less to compile
+    for gl8), and one with Hessians serves both kinds of call."""
     import sympy as sp
 
     from symgen.model.events import resolve
@@ -153,18 +156,21 @@ def event_kernel(kernel, events):
     exprs = resolve(kernel.hamiltonian, events)
     if exprs == kernel.event_exprs:
         return kernel
+    hessian = kernel.hessian if hessian is None else hessian and kernel.hessian
     key = tuple((sp.srepr(g), None if m is None else sp.srepr(m)) for g, m in exprs)
     cache = kernel.__dict__.setdefault("_event_kernels", {})
-    if key not in cache:
-        cache[key] = type(kernel)(
-            kernel.hamiltonian,
-            scheme=kernel.scheme.name,
-            mode=kernel.mode,
-            events=list(events),
-            hessian=kernel.hessian,
-            solver=kernel.solver,
-        )
-    return cache[key]
+    for h in (True, hessian):  # one with Hessians serves a call that needs none
+        if (key, h) in cache:
+            return cache[key, h]
+    cache[key, hessian] = type(kernel)(
+        kernel.hamiltonian,
+        scheme=kernel.scheme.name,
+        mode=kernel.mode,
+        events=list(events),
+        hessian=hessian,
+        solver=kernel.solver,
+    )
+    return cache[key, hessian]
 
 
 class EventRun:
@@ -172,7 +178,7 @@ class EventRun:
     code is theirs, their run-time settings and the record arrays the engine
     fills (templates/sg_engine.h), and what they add to the Result."""
 
-    def __init__(self, kernel, events, max_events: int, n: int):
+    def __init__(self, kernel, events, max_events: int, n: int, solver: str | None = None):
         import sympy as sp
 
         from symgen.model.events import Event, as_event
@@ -186,7 +192,8 @@ class EventRun:
         if not self.specs:
             raise InputError("events is empty: give at least one Event, or events=None")
         cap = _as_int(max_events, "max_events", 0, 2**31 - 1)
-        self.kernel = event_kernel(kernel, self.specs)
+        hessian = None if solver is None else kernel.scheme.needs_hessian(solver)
+        self.kernel = event_kernel(kernel, self.specs, hessian)
         self.dirs, self.terms = settings(self.specs)
         self.rec = Record(n, cap, kernel.dim)
         self.stop = np.full(n, -1, dtype=np.int32)

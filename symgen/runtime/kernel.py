@@ -295,7 +295,7 @@ class Kernel:
         a = integrate_arguments(self, q0, p0, dt, steps, **options)
         n, d = a.q.shape
         # with events: the kernel with their compiled code (this one if it has it)
-        ev = events_mod.EventRun(self, events, max_events, n) if events is not None else None
+        ev = events_mod.EventRun(self, events, max_events, n, solver or self.solver) if events is not None else None
         kern = ev.kernel if ev else self
         n_out = len(a.out_k)
         qo, po = np.empty_like(a.q), np.empty_like(a.p)
