@@ -29,14 +29,16 @@ def _with_min_terms(n, make):
         mp.undo()
 
 
+# euler with Hessians: the derivative code of any implicit scheme, and a quarter of gl4's
+# compile time at 15 degrees of freedom (the scheme's own code grows with the dimension)
 @pytest.fixture(scope="module")
 def rolled(nbody):
-    return _with_min_terms(8, lambda: symgen.compile(nbody, scheme="gl4", hessian=True))
+    return _with_min_terms(8, lambda: symgen.compile(nbody, scheme="euler", hessian=True))
 
 
 @pytest.fixture(scope="module")
 def unrolled(nbody):
-    return symgen.compile(nbody, scheme="gl4", hessian=False)  # 10 and 15 terms < MIN_TERMS = 32
+    return symgen.compile(nbody, scheme="euler", hessian=True)  # 10 and 15 terms < MIN_TERMS = 32
 
 
 def _state(seed, n=1):
@@ -85,7 +87,7 @@ def test_loops_and_unrolled_code_agree_to_round_off(rolled, unrolled):
     q0, p0 = _state(2, n=8)
     for a, b in zip(rolled.derivatives(q0, p0, hessian=False), unrolled.derivatives(q0, p0, hessian=False)):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13 * np.abs(b).max())
-    args = dict(dt=1e-3, steps=50, solver="fixed_point", newton_tol=1e-15)
+    args = dict(dt=1e-3, steps=50, newton_tol=1e-15)  # Newton on the Hessians of each
     ra, rb = rolled.integrate(q0, 0.1 * p0, **args), unrolled.integrate(q0, 0.1 * p0, **args)
     np.testing.assert_allclose(ra.q, rb.q, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(ra.status, "ok")
@@ -97,7 +99,7 @@ def test_packets_use_the_looped_lane_gradient(nbody):
     k = _with_min_terms(
         8,
         lambda: symgen.compile(
-            nbody, scheme="gl4", solver="fixed_point", events=[36 - nbody.q[0] ** 2 - nbody.q[1] ** 2]
+            nbody, scheme="gl2", solver="fixed_point", events=[36 - nbody.q[0] ** 2 - nbody.q[1] ** 2]
         ),
     )
     assert "sg_grad_lanes" in k.source and "#pragma omp simd" in k.source
@@ -131,8 +133,8 @@ def test_hessian_auto(scheme, solver, has):
 
 def test_hessian_true_and_false_still_work():
     ham = symgen.models.henon_heiles()
-    assert symgen.compile(ham, scheme="kl6", hessian=True).hessian is True
-    k = symgen.compile(ham, scheme="gl4", hessian=False)
+    assert symgen.compile(ham, scheme="sv", hessian=True).hessian is True
+    k = symgen.compile(ham, scheme="gl8", hessian=False)  # test_hessian_auto's kernel
     with pytest.raises(InputError, match="compiled without Hessians"):
         k.integrate([0.1, 0.0], [0.0, 0.2], dt=0.1, steps=2, solver="newton")
     with pytest.raises(InputError, match="hessian must be 'auto', True or False"):

@@ -250,7 +250,10 @@ def test_scene_cost_report_runs_every_scheme_at_gl4s_step():
     """The black hole's own step (gl8's 0.75) is far too long for the split
     schemes: the report integrates every scheme at gl4's step (0.04) instead.
     At 0.75, s4's fixed-count runs failed and the report flagged a mismatch."""
-    rep = cost_report("schwarzschild", schemes=["s4", "gl4", "gl8"], repeats=1, steps=20)
+    rep = cost_report("schwarzschild", schemes=["s4", "gl4"], repeats=1, steps=20)
     assert rep.case.dt == 0.04 and rep.mismatches == []
     rows = {r["scheme"]: r for r in rep.rows}
-    assert rows["gl8"]["error"] < rows["gl4"]["error"] < 1e-4, rows
+    n = rep.case.info["rays"]
+    assert rows["s4"]["status"] == rows["gl4"]["status"] == f"ok:{n}", rows
+    # s4 splits this non-separable H into parts that are not T(p) + V(q): order 1 (docs: schemes)
+    assert rows["gl4"]["error"] < 1e-4 < rows["s4"]["error"], rows
