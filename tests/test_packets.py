@@ -122,19 +122,22 @@ def test_first_roots_are_the_square_roots_no_other_root_feeds():
 
 def test_kerr_lane_gradient_computes_its_radius_first_and_agrees_with_one_ray_at_a_time():
     """The Kerr scene's lanes gradient: the Kerr-Schild r (two nested roots) in a loop of
-    its own, read by the rest; packets and one ray at a time agree to round-off."""
+    its own, read by the rest; packets (lanes gradient) and one ray at a time (the
+    one-point gradient) take the same steps, bit for bit (gl2: the cheapest build)."""
+    import symgen
+
     sc = scenes.kerr(a=0.9)
-    origins, directions = black_hole_rays(sc, 32)
-    scheme, dt, tol = sc.integration(None)
-    k, solver = kernel_for(sc, scheme, "symbolic", "auto")
+    k = symgen.compile(sc.traced, scheme="gl2", solver="fixed_point", events=[sc.objects[0].expr])  # the sky
     lanes = k.source[k.source.index("static inline void sg_grad_lanes_0") :]
     first, main = lanes.split("#pragma omp simd", 2)[1:]
     assert "sg_root0[l] = sqrt(" in first and "sqrt(" not in first.split("sg_root0[l] = ")[0]
     assert "const double t0 = sg_root0[l];" in main
+    origins, directions = black_hole_rays(sc, 12)
     q0, p0 = sc.start(sc, origins, directions)
-    kw = dict(dt=dt, max_steps=sc.max_steps, newton_tol=tol, solver=solver, threads=1, params=sc.parameters())
-    pk, one = k.trace(q0, p0, packets=True, **kw), k.trace(q0, p0, packets=False, **kw)
-    assert list(pk.status) == list(one.status) == ["event"] * 32
-    np.testing.assert_array_equal(pk.info["event"], one.info["event"])
-    assert np.max(np.abs(pk.q - one.q) / np.maximum(1.0, np.abs(one.q))) < 1e-13
-    assert np.max(np.abs(pk.p - one.p)) < 1e-13
+    kw = dict(newton_tol=1e-13, threads=1, params=sc.parameters())
+    pk, one = k.trace(q0, p0, 0.05, 400, packets=True, **kw), k.trace(q0, p0, 0.05, 400, packets=False, **kw)
+    assert list(pk.status) == list(one.status) and set(one.status) == {"event", "max_steps"}
+    np.testing.assert_array_equal(pk.steps, one.steps)
+    # the same operations in the same order (-ffp-contract=off): bit for bit
+    np.testing.assert_array_equal(pk.q, one.q)
+    np.testing.assert_array_equal(pk.p, one.p)
