@@ -55,7 +55,7 @@ CHILD = """if True:
         r = symgen.trace(eval(expr), rays["origins"], rays["directions"])
         out.update({f"{name}.{f}": getattr(r, f) for f in sys.argv[4].split(",")})
     np.savez(sys.argv[3], **out)
-    print(json.dumps({"sympy": "sympy" in sys.modules}))
+    print(json.dumps({m: m in sys.modules for m in ("sympy", "mpmath")}))
 """
 
 
@@ -126,7 +126,7 @@ def test_black_holes_trace_from_the_cache_without_sympy(traced, tmp_path):
     energy error."""
     ref, keys = traced
     report, got = child_traces(private_cache(tmp_path, keys), tmp_path)
-    assert report == {"sympy": False}
+    assert report == {"sympy": False, "mpmath": False}  # nor the schemes' multiprecision tables
     assert sorted(got) == sorted(ref)
     for name, value in ref.items():
         assert np.array_equal(got[name], value), name
@@ -148,10 +148,10 @@ def test_a_tampered_manifest_is_rebuilt(traced, tmp_path):
     path.write_text(json.dumps(data))
     scenes = {"kerr": SCENES["kerr"]}
     report, got = child_traces(cache, tmp_path, scenes)
-    assert report == {"sympy": True}
+    assert report["sympy"]
     assert all(np.array_equal(got[f"kerr.{f}"], ref[f"kerr.{f}"]) for f in FIELDS)
     assert json.loads(path.read_text())["manifest"]["packets_only"] != data["manifest"]["packets_only"]
-    assert child_traces(cache, tmp_path, scenes)[0] == {"sympy": False}
+    assert not child_traces(cache, tmp_path, scenes)[0]["sympy"]
 
 
 def test_a_manifest_under_another_key_is_not_used(traced, monkeypatch):

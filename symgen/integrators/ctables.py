@@ -5,19 +5,21 @@ literal of 17 significant digits (the nearest double to the declared value)."""
 
 from __future__ import annotations
 
-import mpmath
-
 from symgen.integrators.scheme import Scheme, value
 
 
 def _d(v) -> str:
     """The double nearest to the declared value v, printed exactly."""
+    import mpmath  # only when a kernel's source is assembled: not for a kernel from a manifest
+
     with mpmath.workdps(60):
         return repr(float(value(v)))
 
 
 def _lo(v) -> str:
     """v minus its nearest double, to 17 digits: the lo part of a double-double."""
+    import mpmath
+
     with mpmath.workdps(60):
         x = value(v)
         return repr(float(x - mpmath.mpf(float(x))))

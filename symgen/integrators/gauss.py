@@ -4,9 +4,7 @@ Integration (2006), Sec. II.1.3; Butcher (1964)."""
 
 from __future__ import annotations
 
-import mpmath
-
-from symgen.integrators.scheme import Scheme
+from symgen.integrators.scheme import Computed, Scheme
 
 DIGITS = 50
 
@@ -16,6 +14,8 @@ def tableau(s: int) -> dict:
     the nodes {0, c_1..c_s} used for the next step's starting guess), as
     50-digit strings. The integrals of the Lagrange polynomials are exact
     (polynomial antiderivatives)."""
+    import mpmath  # on first use of a tableau (Computed)
+
     with mpmath.workdps(DIGITS + 10):
         x = sorted(mpmath.polyroots(_legendre(s), maxsteps=200, extraprec=200))
         c = [(1 + xi) / 2 for xi in x]
@@ -36,6 +36,8 @@ def tableau(s: int) -> dict:
 def _legendre(s):
     """Coefficients (highest first) of the Legendre polynomial P_s, by Bonnet's
     recurrence (n + 1) P_{n+1} = (2n + 1) x P_n - n P_{n-1}."""
+    import mpmath  # on first use of a tableau (Computed)
+
     p0, p1 = [mpmath.mpf(1)], [mpmath.mpf(0), mpmath.mpf(1)]  # lowest first
     for n in range(1, s):
         xp = [mpmath.mpf(0)] + p1
@@ -45,6 +47,8 @@ def _legendre(s):
 
 def _lagrange(c, j):
     """Coefficients (lowest first) of the Lagrange polynomial of node j on c."""
+    import mpmath  # on first use of a tableau (Computed)
+
     P = [mpmath.mpf(1)]
     for m, cm in enumerate(c):
         if m != j:
@@ -76,7 +80,7 @@ def _gl(s: int, name: str, description: str, paper_order=None, paper_formula="")
         symplectic=True,
         description=description,
         citation="Hairer, Lubich & Wanner, Geometric Numerical Integration (2006), Sec. II.1.3",
-        coefficients=tableau(s),
+        coefficients=Computed(lambda s=s: tableau(s)),
         cost=lambda n, s=s: 2 * s * n + s,
         cost_formula=f"{2 * s}n+{s}",
         paper_formula=paper_formula,

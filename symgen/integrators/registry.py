@@ -15,20 +15,40 @@ update reuses the last iteration's: s n per step.
 
 from __future__ import annotations
 
+import importlib
+
 from symgen.errors import InputError
-from symgen.integrators import compose, erk, gauss, splitting
 from symgen.integrators.scheme import Scheme
 
-# the order in which tables and reports list them
-_SCHEMES = [*compose.SCHEMES[:4], *compose.SCHEMES[4:], *gauss.SCHEMES, *erk.SCHEMES, *splitting.SCHEMES]
-REGISTRY = {s.name: s for s in _SCHEMES}
+# the families' modules, in the order in which tables and reports list their schemes;
+# get() imports them one at a time (the cheap ones first: a Gauss-Legendre or rk4 kernel
+# from the cache loads no multiprecision tables), REGISTRY all of them
+_FAMILIES = ("compose", "gauss", "erk", "splitting")
+_SEARCH = ("erk", "gauss", "compose", "splitting")
+_loaded = {}
+
+
+def _family(name: str) -> list[Scheme]:
+    if name not in _loaded:
+        _loaded[name] = importlib.import_module(f"symgen.integrators.{name}").SCHEMES
+    return _loaded[name]
+
+
+def __getattr__(name: str):
+    if name in ("REGISTRY", "_SCHEMES"):
+        every = [s for family in _FAMILIES for s in _family(family)]
+        globals().update(_SCHEMES=every, REGISTRY={s.name: s for s in every})
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def get(name: str) -> Scheme:
-    try:
-        return REGISTRY[name]
-    except (KeyError, TypeError):
-        raise InputError(f"unknown scheme {name!r}; available: {', '.join(REGISTRY)}") from None
+    if isinstance(name, str):
+        for family in _SEARCH:
+            found = next((s for s in _family(family) if s.name == name), None)
+            if found is not None:
+                return found
+    raise InputError(f"unknown scheme {name!r}; available: {', '.join(__getattr__('REGISTRY'))}") from None
 
 
 def schemes() -> list[dict]:
@@ -53,5 +73,5 @@ def schemes() -> list[dict]:
             needs_hessian=s.needs_hessian("newton"),
             citation=s.citation,
         )
-        for s in _SCHEMES
+        for s in __getattr__("_SCHEMES")
     ]

@@ -6,21 +6,51 @@ all read it."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import mpmath
+if TYPE_CHECKING:
+    import mpmath
 
 FAMILIES = ("gauss", "split", "erk", "compose")
 
 
 def value(v) -> mpmath.mpf:
     """A declared coefficient ("0.5", "1/6", "-1.70...") at the working precision."""
+    import mpmath  # here: a process that loads its kernels from the cache needs no tables
+
     text = str(v)
     if "/" in text:
         num, den = text.split("/")
         return mpmath.mpf(num) / mpmath.mpf(den)
     return mpmath.mpf(text)
+
+
+class Computed(Mapping):
+    """A scheme's coefficient tables computed on first use by make() (a Gauss-Legendre
+    tableau from its nodes, to 50 digits): the tables are read by code generation and
+    the tests, not by a process whose kernels come from the cache."""
+
+    def __init__(self, make: Callable[[], dict]) -> None:
+        self._make = make
+
+    @functools.cached_property
+    def _tables(self) -> dict:
+        return self._make()
+
+    def __getitem__(self, key):
+        return self._tables[key]
+
+    def __iter__(self):
+        return iter(self._tables)
+
+    def __len__(self):
+        return len(self._tables)
+
+    def __repr__(self):
+        return repr(self._tables)
 
 
 @dataclass(frozen=True)
@@ -33,7 +63,7 @@ class Scheme:
     symplectic: bool
     description: str
     citation: str
-    coefficients: dict  # the family's tables, as 50-digit strings (see ctables.py)
+    coefficients: Mapping  # the family's tables, as 50-digit strings (see ctables.py)
     cost: Callable[[int], int]  # evaluations per step with newton_fixed = n
     cost_formula: str  # the same, as text
     paper_formula: str = ""  # what the paper's section 4.3 says ("" if absent)

@@ -14,10 +14,13 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import threading
 
 import numpy as np
 
 from symgen.tracing.colour import srgb_to_linear
+
+_TABLES_LOCK = threading.RLock()
 
 __all__ = ["ProceduralSky", "ImageSky", "sky_from_spec", "AXIS_COLOURS"]
 
@@ -112,10 +115,21 @@ class ProceduralSky:
         self.seed = int(seed)
         self.line_width_deg = float(line_width_deg)
         self.star_radius_deg = float(star_radius_deg)
-        # independent streams, so the band does not change with the number of stars
-        star_seq, band_seq = np.random.SeedSequence(self.seed).spawn(2)
-        self._init_stars(np.random.default_rng(star_seq))
-        self._init_band(np.random.default_rng(band_seq))
+
+    def __getattr__(self, name):
+        # the star and band tables, made when first read: numpy.random's import alone is
+        # 20 ms of a new process, and tracing without shading needs no sky
+        if name.startswith("_") and not name.startswith("__") and "seed" in self.__dict__:
+            with _TABLES_LOCK:  # threads that shade at once wait for one build
+                if "_made" not in self.__dict__:
+                    self.__dict__["_made"] = True
+                    # independent streams, so the band does not change with the number of stars
+                    star_seq, band_seq = np.random.SeedSequence(self.seed).spawn(2)
+                    self._init_stars(np.random.default_rng(star_seq))
+                    self._init_band(np.random.default_rng(band_seq))
+            if name in self.__dict__:
+                return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def __repr__(self) -> str:
         return f"ProceduralSky(grid_deg={self.grid_deg:g}, stars={self.stars}, seed={self.seed})"
