@@ -10,7 +10,9 @@ start-up and exit included), run by this interpreter itself (sys.executable: a
 version manager's shim adds its own start-up), the median of --repeat runs (the
 rows interleaved, so that a change of load hits all of them). Reference rows: Python
 alone, numpy, and numpy with cffi's backend (what any process that calls a kernel
-loads). The cached rows also say whether the process imported sympy. Cold: a cache
+loads). The CPU time (user + system) of each process is given too: on a shared
+machine it stretches less than the wall time. The first runs write symgen's bytecode (__pycache__), as an installation
+does. The cached rows also say whether the process imported sympy. Cold: a cache
 that knows the toolchain (its probe runs once per cache) but holds no kernel, so the
 process generates the Kerr kernel's C with sympy and compiles it.
 """
@@ -18,8 +20,8 @@ process generates the Kerr kernel's C with sympy and compiles it.
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -54,13 +56,16 @@ print("SYMPY" if "sympy" in sys.modules else "NOSYMPY")
 
 
 def run(code, env, *args):
-    """(seconds of the whole process, its last line of output)."""
+    """(wall seconds of the whole process, its CPU seconds (user + system), its last line of output)."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", code, *map(str, args)], env=env, capture_output=True, text=True)
     seconds = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise SystemExit(f"benchmark child failed:\n{out.stderr[-3000:]}")
-    return seconds, (out.stdout.strip().splitlines() or [""])[-1]
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return seconds, cpu, (out.stdout.strip().splitlines() or [""])[-1]
 
 
 def toolchain_only(cache, empty):
@@ -81,6 +86,7 @@ def main(argv=None):
         tmp = Path(tmp)
         cache = tmp / "cache"
         env = {**os.environ, "SYMGEN_CACHE_DIR": str(cache), "PYTHONPATH": str(ROOT)}
+        env.pop("PYTHONDONTWRITEBYTECODE", None)  # bytecode as an installed package has it
         load0 = os.getloadavg()[0]
         # fill the cache: both scenes' kernels and manifests, the CLI's too
         for name in ("kerr", "schwarzschild"):
@@ -96,22 +102,28 @@ def main(argv=None):
             "symgen render kerr --size 32x32, cached": (CLI, (tmp / "cli.png",)),
         }
         times = {k: [] for k in rows}
+        cpus = {k: [] for k in rows}
         notes = {}
         for _ in range(repeat):
             for label, (code, extra) in rows.items():
-                seconds, last = run(code, env, *extra)
+                seconds, cpu, last = run(code, env, *extra)
                 times[label].append(seconds)
+                cpus[label].append(cpu)
                 if last.startswith(("SYMPY", "NOSYMPY")):
                     notes[label] = "imports sympy" if last.startswith("SYMPY") else "no sympy"
         colds = []
         for i in range(1 if args.quick else 3):
             cold_env = {**env, "SYMGEN_CACHE_DIR": str(toolchain_only(cache, tmp / f"cold{i}"))}
-            colds.append(run(SCENE.replace("{name}", "kerr"), cold_env)[0])
+            colds.append(run(SCENE.replace("{name}", "kerr"), cold_env)[:2])
         load1 = os.getloadavg()[0]
     print(f"load average {load0:.1f} before, {load1:.1f} after; {sys.executable}; medians of {repeat}")
+    print(f"{'':44s} wall s   (min)     CPU s")
     for label, t in times.items():
-        print(f"{label:42s} {np.median(t):6.3f} s  (min {min(t):.3f})  {notes.get(label, '')}")
-    print(f"{'kerr(a=0.9) + 16 rays, cold (codegen + gcc)':42s} {np.median(colds):6.3f} s  (median of {len(colds)})")
+        print(f"{label:44s} {np.median(t):6.3f} ({min(t):6.3f})  {np.median(cpus[label]):6.3f}  {notes.get(label, '')}")
+    wall, cpu = np.median([c[0] for c in colds]), np.median([c[1] for c in colds])
+    print(
+        f"{'kerr(a=0.9) + 16 rays, cold (codegen + gcc)':44s} {wall:6.3f}           {cpu:6.3f}  (median of {len(colds)})"
+    )
 
 
 if __name__ == "__main__":

@@ -292,3 +292,25 @@ def test_the_command_line_renders_kerr_from_the_cache_without_sympy(traced, tmp_
     text = symgen.scenes.kerr().texts()
     assert {k: prov[k] for k in text} == text and "KerrSchildR(x, y, z, a)" in text["hamiltonian"]
     assert prov["parameters"] == {"M": 1.0, "a": 0.9, "p_t": 1.0}
+
+
+def test_a_manifest_kernel_builds_its_hamiltonian_for_what_needs_it(traced):
+    """A kernel loaded from a manifest traces with no Hamiltonian; integrate() (the full
+    kernel) gets it from the scene's builder on first use, and takes the steps trace()
+    took and that the kernel built the sympy way takes."""
+    _, keys = traced
+    scene = eval(SCENES["schwarzschild"])
+    made = lambda: symgen.Kernel(
+        scene.traced, "gl8", events=tracing.object_events(scene), hessian=False, trace_only=True
+    )
+    k = symgen.Kernel.from_manifest(manifests.load_manifest(keys["schwarzschild"][0]), scene.parts.defaults, made)
+    assert k is not None and "hamiltonian" not in vars(k) and not scene.parts.built
+    q0, p0 = scene.start(scene, *rays16())
+    opts = dict(params=scene.parameters(), newton_tol=1e-9, solver="fixed_point", threads=1)
+    traced_rays = k.trace(q0, p0, 0.75, 5, **opts)
+    assert list(traced_rays.status) == ["max_steps"] * 16 and "hamiltonian" not in vars(k)
+    run = k.integrate(q0, p0, 0.75, 5, **opts)
+    assert k.hamiltonian is scene.traced and k._full is not None
+    np.testing.assert_allclose(run.q, traced_rays.q, rtol=1e-13, atol=1e-13)
+    ref = made().integrate(q0, p0, 0.75, 5, **opts)
+    assert np.array_equal(run.q, ref.q) and np.array_equal(run.p, ref.p)
