@@ -13,7 +13,6 @@ import json
 import logging
 import os
 import shutil
-import subprocess
 import time
 from pathlib import Path
 
@@ -181,6 +180,8 @@ def build(generated: str, defines: tuple) -> tuple:
         (entry / "sg_generated.h").write_text(generated)
         main = entry / "kernel.c"
         main.write_text('#include "sg_generated.h"\n#include "sg_kernel.c"\n')
+        import subprocess  # here: a process whose kernels are cached never compiles
+
         cc, _ = compiler()
         # the first run of a kernel waits for the compiler (seconds): say so (the CLI shows INFO)
         log.info("symgen: compiling the kernel with %s (once: later runs load it from the cache)", Path(cc).name)

@@ -9,7 +9,6 @@ import hashlib
 import json
 import os
 import shutil
-import subprocess
 import tempfile
 import warnings
 from importlib import resources
@@ -37,6 +36,8 @@ def _compiler_names():
 
 
 def _probe_compiler():
+    import subprocess  # the probes run once per cache: not in a process that reads the record
+
     names = _compiler_names()
     for name in names:
         path = shutil.which(name)
@@ -59,6 +60,8 @@ _PROBE_VERSION = "flags 2"
 
 
 def _try_compile(cc, flags, src="int main(void){return 0;}\n"):
+    import subprocess
+
     with tempfile.TemporaryDirectory() as d:
         c = Path(d) / "probe.c"
         c.write_text(src)
@@ -99,6 +102,8 @@ def _probe_simd(cc, flags):
         if env not in ("1", "2", "4", "8", "16"):
             raise ValueError(f"SYMGEN_SIMD_WIDTH must be 1, 2, 4, 8 or 16, got {env!r}")
         return int(env)
+    import subprocess
+
     march = [f for f in flags if f.startswith("-march")]
     macros = subprocess.run([cc, *march, "-dM", "-E", "-x", "c", "/dev/null"], capture_output=True, text=True).stdout
     return 8 if "__AVX512F__" in macros else 4 if "__AVX__" in macros else 2
