@@ -85,6 +85,7 @@ nav:
       - How it is measured: performance/index.md
       - Derivatives: performance/derivatives.md
       - Kernels and step control: performance/kernels.md
+      - Start-up from the cache: performance/startup.md
       - Against other integrators: performance/peers.md
       - Speed against error: performance/work-precision.md
       - Dask tile sizes: performance/dask.md
