@@ -29,9 +29,14 @@ static inline void sg_grad_lanes_0(int nl, const double *restrict q, const doubl
     double *restrict dq, double *restrict dp)
 {
     (void)par;
+    double sg_root0[nl];
 #pragma omp simd
     for (int l = 0; l < nl; l++) {
-        const double t0 = par[0 * nl + l]/((((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])))*sqrt((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])));
+        sg_root0[l] = par[0 * nl + l]/((((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])))*sqrt((q[0 * nl + l]*q[0 * nl + l]) + (q[1 * nl + l]*q[1 * nl + l])));
+    }
+#pragma omp simd
+    for (int l = 0; l < nl; l++) {
+        const double t0 = sg_root0[l];
         dq[0 * nl + l] = q[0 * nl + l]*t0;
         dq[1 * nl + l] = q[1 * nl + l]*t0;
         dp[0 * nl + l] = p[0 * nl + l];

@@ -67,6 +67,14 @@ static inline void sg_grad_lanes_0(int nl, const double *restrict q, const doubl
     double *restrict dq, double *restrict dp)
 {
     (void)par;
+    double sg_root0[nl];
+#pragma omp simd
+    for (int l = 0; l < nl; l++) {
+        const double t0 = (q[0 * nl + l]*q[0 * nl + l]);
+        const double t1 = (q[1 * nl + l]*q[1 * nl + l]);
+        const double t2 = (q[2 * nl + l]*q[2 * nl + l]);
+        sg_root0[l] = (1.0/sqrt(t0 + t1 + t2));
+    }
 #pragma omp simd
     for (int l = 0; l < nl; l++) {
         const double t0 = (q[0 * nl + l]*q[0 * nl + l]);
@@ -82,7 +90,7 @@ static inline void sg_grad_lanes_0(int nl, const double *restrict q, const doubl
         const double t21 = (p[2 * nl + l]*p[2 * nl + l]);
         const double t22 = t2*t21;
         const double t24 = t0*t3;
-        const double r0 = (1.0/sqrt(t0 + t1 + t2));
+        const double r0 = sg_root0[l];
         const double t4 = par[0 * nl + l]*(r0*r0*r0);
         const double t5 = 2*t4;
         const double t6 = par[0 * nl + l]*(r0*r0*r0*r0*r0);
