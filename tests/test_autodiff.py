@@ -26,12 +26,15 @@ _derivative_kernels = {}
 def _derivative_kernel(get_kernel, name, mode):
     """A kernel of the model whose derivatives (with Hessians) are compared: the symbolic
     one is the session's gl4 kernel (other tests use it too); the autodiff one is
-    compiled with euler and hessian=True, which generates the same source as gl4 (the
-    parts of H, part 0, and the Hessian code) in a third of gl4's compile time."""
+    euler with hessian=True, which generates the same source as gl4 (the parts of H,
+    part 0, and the Hessian code), compiled alone (trace_only without objects: energy
+    and derivatives, no integrator)."""
     if mode == "symbolic":
         return get_kernel(name, DERIV_SCHEME)
     if name not in _derivative_kernels:
-        _derivative_kernels[name] = symgen.compile(models.BUILTIN[name](), "euler", mode="autodiff", hessian=True)
+        _derivative_kernels[name] = symgen.Kernel(
+            models.BUILTIN[name](), "euler", mode="autodiff", hessian=True, trace_only=True
+        )
     return _derivative_kernels[name]
 
 
@@ -345,7 +348,7 @@ def _function_kernel(group):
     to compile that has the Hessian code)."""
     if group not in _function_kernels:
         ham = _group_ham(GROUPS[group])[0]
-        _function_kernels[group] = symgen.compile(ham, scheme="euler", mode="autodiff", hessian=True)
+        _function_kernels[group] = symgen.Kernel(ham, scheme="euler", mode="autodiff", hessian=True, trace_only=True)
     return _function_kernels[group]
 
 

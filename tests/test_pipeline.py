@@ -192,3 +192,20 @@ def test_kernel_without_hessians_refuses_newton(readme_ham):
     np.testing.assert_allclose(r.q, ref.q, atol=1e-14)
     with pytest.raises(symgen.InputError, match="without Hessians"):
         k.integrate([0.1, 0.2], [0.0, 0.1], dt=0.01, steps=10)
+
+
+def test_a_derivatives_only_kernel(readme_ham):
+    """trace_only without objects compiles energy() and derivatives() alone: the same
+    numbers as the full kernel, and integrate() builds the full kernel on first use."""
+    full = symgen.compile(readme_ham[0], scheme="gl4")
+    alone = symgen.Kernel(readme_ham[0], scheme="gl4", trace_only=True)
+    assert alone.defines == ("SG_TRACE_ONLY",) and alone.source == full.source
+    q, p = np.array([[0.1, 0.2], [0.3, -0.1]]), np.array([[0.0, 0.1], [0.2, 0.05]])
+    for a, b in zip(alone.derivatives(q, p), full.derivatives(q, p)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(alone.energy(q, p), full.energy(q, p))
+    with pytest.raises(symgen.InputError, match="compiled without objects"):
+        alone.trace(q, p, 0.1, 10)
+    r, s = (k.integrate(q, p, dt=0.01, steps=50) for k in (alone, full))
+    np.testing.assert_array_equal(r.q, s.q)
+    assert alone._full is not None and alone._full.library == full.library

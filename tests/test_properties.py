@@ -114,12 +114,13 @@ _kernels = {}
 def _kernel(expr, mode):
     """The kernel of H = expr. Its generated source (the code under test: energy,
     gradient, Hessian) depends on H, the mode and the parts of H, not on the scheme:
-    euler (part 0, as gl4) with hessian=True compiles the same source as gl4 in a
-    third of gl4's compile time."""
+    euler (part 0, as gl4) with hessian=True generates the same source as gl4, and
+    trace_only without objects compiles that source alone (energy and derivatives,
+    no integrator: a seventh of a full euler kernel's compile time)."""
     key = (sp.srepr(expr), mode)
     if key not in _kernels:
         H = symgen.Hamiltonian(expr, QS, PS, params={a: 1.25})
-        _kernels[key] = symgen.compile(H, scheme="euler", mode=mode, hessian=True)
+        _kernels[key] = symgen.Kernel(H, scheme="euler", mode=mode, hessian=True, trace_only=True)
     return _kernels[key]
 
 

@@ -43,7 +43,11 @@ def _buf(a):
 
 
 class Kernel:
-    """A Hamiltonian compiled with one scheme in one mode."""
+    """A Hamiltonian compiled with one scheme in one mode (``symgen.compile`` makes
+    one). ``trace_only=True`` compiles only trace(), derivatives() and energy()
+    (without events: energy() and derivatives() alone, the kernel of someone who
+    wants the compiled derivatives); integrate() and variational() on it compile
+    the full kernel on first use."""
 
     _ffi = _ffi
     # what a kernel loaded from a manifest (from_manifest) builds on first use, with sympy
@@ -108,7 +112,8 @@ class Kernel:
         self.tables = c_tables(self.scheme)
         self.built_source = source + "\n" + self.tables
         # trace_only: the C of trace(), derivatives() and energy() only (half of gcc's
-        # time); integrate() and variational() then compile the full kernel once
+        # time; without events, energy() and derivatives() alone, a seventh of an euler
+        # kernel's); integrate() and variational() then compile the full kernel once
         self.trace_only = _as_flag(trace_only, "trace_only")
         self._full = None
         # packets_only: a trace-only Gauss-Legendre kernel without Hessians iterates by

@@ -74,7 +74,8 @@ def null_start(
         if "k" not in cache:
             from symgen.runtime.kernel import Kernel
 
-            cache["k"] = Kernel(full, scheme="rk4", hessian=True)  # the metric from H's Hessian
+            # the metric from H's Hessian: a kernel of derivatives alone (trace_only, no objects)
+            cache["k"] = Kernel(full, scheme="rk4", hessian=True, trace_only=True)
         _, _, _, _, ginv = cache["k"].derivatives(where, np.zeros_like(where), params=params)
         return np.linalg.inv(ginv.reshape(-1, d, d))
 
@@ -122,7 +123,7 @@ def optical_start(ham):
         if "k" not in cache:
             from symgen.runtime.kernel import Kernel
 
-            cache["k"] = Kernel(ham, scheme="rk4")
+            cache["k"] = Kernel(ham, scheme="rk4", trace_only=True)  # dx/dl = dH/dp alone
         dirs = directions / np.linalg.norm(directions, axis=1, keepdims=True)
         _, v = cache["k"].derivatives(origins, dirs, params=parameters(scene, ham), hessian=False)
         speed = np.linalg.norm(v, axis=1, keepdims=True)
