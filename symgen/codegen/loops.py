@@ -143,34 +143,37 @@ def part_functions(fams, rest, q, p, tag, printer, hessian=True):
     ]
     out += [_table(t, f) for t, f in zip(tables, fams)]
     flops = {}
-    # H
-    lines, fl = body([("return_value", rest_e)])
-    out.append(f"static inline double sg_H_{tag}({SIGNATURE})\n{{\n{UNUSED}\n    double return_value;")
-    out.extend(lines)
-    for t, f in zip(tables, fams):
-        src, f2 = _loop(body, t, f, [("return_value", f.template)], _scalar_ref)
-        out.append(src)
-        fl += f2
-    flops["H"] = fl
-    out.append("    return return_value;\n}\n")
+
+    def function(header, unrolled, outputs, tail="}\n"):
+        """A scalar routine: the unrolled rest, then a loop per family; its flops."""
+        lines, fl = body(unrolled)
+        out.append(header)
+        out.extend(lines)
+        for t, f in zip(tables, fams):
+            src, f2 = _loop(body, t, f, outputs(f), _scalar_ref)
+            out.append(src)
+            fl += f2
+        out.append(tail)
+        return fl, lines
+
+    flops["H"], _ = function(
+        f"static inline double sg_H_{tag}({SIGNATURE})\n{{\n{UNUSED}\n    double return_value;",
+        [("return_value", rest_e)],
+        lambda f: [("return_value", f.template)],
+        "    return return_value;\n}\n",
+    )
     # gradient: rest (nonzero entries), then the families
     dq, dp = derivatives.gradient(rest_e, q, p)
     rest_out = [(f"dq[{i}]", e) for i, e in enumerate(dq) if e != 0] + [
         (f"dp[{i}]", e) for i, e in enumerate(dp) if e != 0
     ]
-    grad_lines, fl = body(rest_out)
-    zero = f"    for (int i = 0; i < {d}; i++) dq[i] = dp[i] = 0.0;"
-    out.append(
+    flops["grad"], grad_lines = function(
         f"static inline void sg_grad_{tag}({SIGNATURE},\n"
-        f"    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}\n{zero}"
+        f"    double *restrict dq, double *restrict dp)\n{{\n{UNUSED}\n"
+        f"    for (int i = 0; i < {d}; i++) dq[i] = dp[i] = 0.0;",
+        rest_out,
+        lambda f: _grad_outputs(f, _scalar_ref),
     )
-    out.extend(grad_lines)
-    for t, f in zip(tables, fams):
-        src, f2 = _loop(body, t, f, _grad_outputs(f, _scalar_ref), _scalar_ref)
-        out.append(src)
-        fl += f2
-    flops["grad"] = fl
-    out.append("}\n")
     # the same at nl points in structure-of-arrays layout (the templates' packets;
     # symgen.codegen.cprint.lanes_dispatcher calls sg_grad_lanes_<tag>)
     src = (
@@ -204,17 +207,11 @@ def part_functions(fams, rest, q, p, tag, printer, hessian=True):
             for j in range(d):
                 if hqp[i][j] != 0:
                     rest_h.append((f"hqp[{i * d + j}]", hqp[i][j]))
-        lines, fl = body(rest_h)
-        out.append(
+        flops["hess"], _ = function(
             f"static inline void sg_hess_{tag}({SIGNATURE},\n"
             f"    double *restrict hqq, double *restrict hqp, double *restrict hpp)\n{{\n{UNUSED}\n"
-            f"    for (int i = 0; i < {d * d}; i++) hqq[i] = hqp[i] = hpp[i] = 0.0;"
+            f"    for (int i = 0; i < {d * d}; i++) hqq[i] = hqp[i] = hpp[i] = 0.0;",
+            rest_h,
+            lambda f: _hess_outputs(f, d),
         )
-        out.extend(lines)
-        for t, f in zip(tables, fams):
-            src, f2 = _loop(body, t, f, _hess_outputs(f, d), _scalar_ref)
-            out.append(src)
-            fl += f2
-        flops["hess"] = fl
-        out.append("}\n")
     return "\n".join(out), flops
