@@ -65,6 +65,7 @@ nav:
       - "Ensembles, parameters, output times": engine.md
       - Events and crossings: guide/events.md
       - Variational equations, Lyapunov exponents, MEGNO: guide/variational.md
+      - What a kernel contains: guide/kernels.md
       - Ray tracing and rendering: guide/ray-tracing.md
       - Kerr black holes: guide/kerr.md
       - Building a scene in Python: guide/scenes.md

@@ -98,6 +98,7 @@ static inline void sg_hess_0(const double *restrict q, const double *restrict p,
     hqp[8] = p[2]*t14;
 }
 
+#define SG_HAVE_HESS 1
 static inline double sg_H(int part, const double *restrict q, const double *restrict p, const double *restrict par)
 {
     switch (part) {

@@ -53,6 +53,7 @@ static inline void sg_hess_0(const double *restrict q, const double *restrict p,
     sg_d2_hessian(&r, hqq, hqp, hpp);
 }
 
+#define SG_HAVE_HESS 1
 static inline double sg_H(int part, const double *restrict q, const double *restrict p, const double *restrict par)
 {
     switch (part) {

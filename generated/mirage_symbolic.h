@@ -268,6 +268,7 @@ static inline void sg_hess_2(const double *restrict q, const double *restrict p,
     hqp[8] = -p[2]*t10;
 }
 
+#define SG_HAVE_HESS 1
 static inline double sg_H(int part, const double *restrict q, const double *restrict p, const double *restrict par)
 {
     switch (part) {

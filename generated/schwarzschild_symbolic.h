@@ -252,6 +252,7 @@ static inline void sg_hess_0(const double *restrict q, const double *restrict p,
     hqp[15] = 0;
 }
 
+#define SG_HAVE_HESS 1
 static inline double sg_H(int part, const double *restrict q, const double *restrict p, const double *restrict par)
 {
     switch (part) {

@@ -84,9 +84,6 @@ SG_ALWAYS void sg_engine_thread(const int W, const sg_run *r, const sg_options *
     enum { D = SG_DIM };
     const sg_options opts = *o;
     const sg_scheme_ctx ctx = *cx;
-#ifdef SG_LANES
-    const int lanes = sg_lanes_usable(&opts);
-#endif
 #ifdef SG_NEVENTS
     const sg_event_cfg E = {r->ev_dir, r->ev_term};
 #endif
@@ -144,10 +141,13 @@ SG_ALWAYS void sg_engine_thread(const int W, const sg_run *r, const sg_options *
             memcpy(pb, p, sizeof(double) * D * W);
             memcpy(keep, mem + SG_MEM_KEEP * W, sizeof(double) * SG_MEM_NKEEP * W);
 #ifdef SG_LANES
-            if (lanes) sg_lanes_step(W, q, p, parl, dt, h, &opts, &ctx, mem, run, st, c);
+            if (W > 1) sg_lanes_step(W, q, p, parl, dt, h, &opts, &ctx, mem, run, st, c);
             else
 #endif
-            st[0] = sg_step(q, p, par_s[0], dt, &opts, &c[0], &ctx, mem);   /* W == 1 here */
+            /* one trajectory: the scheme's one copy of its step (Gauss-Legendre: out of
+             * line, shared with the output times, events, trace and variational code),
+             * the same numbers as its lane step on one lane */
+            st[0] = sg_step(q, p, par_s[0], dt, &opts, &c[0], &ctx, mem);
             for (int l = 0; l < W; l++) {
                 if (!run[l]) continue;
                 const long i = traj[l];
@@ -249,8 +249,11 @@ SG_ALWAYS void sg_engine(const int W, const sg_run *r)
 #pragma omp parallel num_threads(nthreads)
 #endif
     {
-        if (W == 1) sg_engine_thread(1, r, &opts, &ctx, &next);
-        else sg_engine_thread(SG_W, r, &opts, &ctx, &next);
+#ifdef SG_LANES   /* packets: only the families with lane steps (sg_integrate) */
+        if (W > 1) sg_engine_thread(SG_W, r, &opts, &ctx, &next);
+        else
+#endif
+        sg_engine_thread(1, r, &opts, &ctx, &next);
     }
 }
 

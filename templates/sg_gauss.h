@@ -217,6 +217,7 @@ SG_ALWAYS void sg_gauss_fp_lanes(const int W, double *q, double *p, const double
 #undef SG_ZI
 }
 
+#ifdef SG_HAVE_HESS   /* Newton's method needs the Hessian: left out of headers without it */
 /* A per-thread work array of at least n doubles (the Newton Jacobians of a
  * packet, too large for the stack at many degrees of freedom); NULL if out of memory. */
 static double *sg_workspace(size_t n)
@@ -438,6 +439,7 @@ SG_ALWAYS void sg_gauss_newton_lanes(const int W, double *q, double *p, const do
 #undef SG_U
 #undef SG_PT
 }
+#endif
 
 /* The parameters of one trajectory replicated for the S stages of a W = 1 call */
 static inline void sg_gauss_par1(const double *par, double *parl)
@@ -446,14 +448,23 @@ static inline void sg_gauss_par1(const double *par, double *parl)
         for (int i = 0; i < SG_S; i++) parl[k * SG_S + i] = par[k];
 }
 
-static inline int sg_gauss_step(double *q, double *p, const double *par, double h,
-                                const sg_options *o, sg_counters *c,
-                                const sg_tableau *t, double *mem)
+/* One step of one trajectory. Out of line: every caller of one trajectory's step
+ * (integrate's one-at-a-time loop, its output times and events, trace, the
+ * variational equations) shares this one copy; each inlined copy cost gcc a
+ * second or more. Without Hessians Newton's method is not compiled (Python
+ * never asks for it there: Kernel._solver refuses). */
+__attribute__((noinline)) static int sg_gauss_step(double *q, double *p, const double *par, double h,
+                                                   const sg_options *o, sg_counters *c,
+                                                   const sg_tableau *t, double *mem)
 {
     double parl[SG_NPAR * SG_S];
     int run = 1, st;
     sg_gauss_par1(par, parl);
+#ifdef SG_HAVE_HESS
     if (o->solver == SG_NEWTON) sg_gauss_newton_lanes(1, q, p, parl, &h, o, t, mem, &run, &st, c);
+#else
+    if (o->solver == SG_NEWTON) st = SG_NEWTON_FAILED;
+#endif
     else sg_gauss_fp_lanes(1, q, p, parl, h, &h, o, t, mem, &run, &st, c);
     return st;
 }

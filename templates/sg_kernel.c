@@ -1,16 +1,22 @@
 /* symgen kernel: the OpenMP loop over trajectories and the entry points called
  * from Python through cffi. Compiled as
  *     #include "sg_generated.h"   (the Hamiltonian, printed by symgen)
- *     #include "sg_kernel.c"      (this file) with -DSG_SCHEME_<NAME>
+ *     #include "sg_kernel.c"      (this file)
+ * with the defines of the kernel's contents (symgen/runtime/contents.py says
+ * when each is given; what is left out, symgen compiles when first asked for):
  * -DSG_TRACE_ONLY (the kernels of scenes): only tracing, derivatives and energy;
- * integrate and the variational equations are left out, which roughly halves
- * gcc's time (symgen compiles the full kernel the first time one is called). */
+ *     integrate and the variational equations are left out;
+ * -DSG_VARIATIONAL: the variational equations (sg_variational; needs Hessians);
+ * -DSG_NEWTON_PACKETS: Newton's method in SIMD packets (sg_scheme.h). */
 #include "sg_common.h"
 #include "sg_scheme.h"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
-#ifndef SG_TRACE_ONLY
+#ifdef SG_VARIATIONAL
+#  ifndef SG_HAVE_HESS
+#    error "SG_VARIATIONAL needs a header with Hessians"
+#  endif
 #include "sg_variational.h"
 #endif
 #ifdef SG_NEVENTS

@@ -26,15 +26,30 @@ static inline int sg_step(double *q, double *p, const double *par, double h, con
 {
     return sg_gauss_step(q, p, par, h, o, c, t, mem);
 }
-/* both solvers run in lanes (whether Newton's packets are the default is
- * decided by the caller: symgen/integrators/scheme.py, Scheme.packets) */
-static inline int sg_lanes_usable(const sg_options *o) { (void)o; return 1; }
+/* Fixed-point iteration runs in packets in every kernel; Newton's method only
+ * with -DSG_NEWTON_PACKETS (not the default: symgen/integrators/scheme.py,
+ * Scheme.packets; symgen compiles it on first use, symgen/runtime/kernel.py) */
+#if defined(SG_NEWTON_PACKETS) && !defined(SG_HAVE_HESS)
+#  error "SG_NEWTON_PACKETS needs a header with Hessians"
+#endif
+static inline int sg_lanes_usable(const sg_options *o)
+{
+#ifdef SG_NEWTON_PACKETS
+    (void)o;
+    return 1;
+#else
+    return o->solver != SG_NEWTON;
+#endif
+}
 SG_ALWAYS void sg_lanes_step(const int W, double *q, double *p, const double *parl, double dt,
                              const double *h, const sg_options *o, const sg_scheme_ctx *t,
                              double *mem, const int *run, int *st, sg_counters *c)
 {
+#ifdef SG_NEWTON_PACKETS
     if (o->solver == SG_NEWTON) sg_gauss_newton_lanes(W, q, p, parl, h, o, t, mem, run, st, c);
-    else sg_gauss_fp_lanes(W, q, p, parl, dt, h, o, t, mem, run, st, c);
+    else
+#endif
+    sg_gauss_fp_lanes(W, q, p, parl, dt, h, o, t, mem, run, st, c);
 }
 #elif defined(SG_FAMILY_ERK) || defined(SG_FAMILY_SPLIT)
 #  if defined(SG_FAMILY_ERK)

@@ -30,10 +30,12 @@ def ham(name, **kw):
     return _hams[key]
 
 
-def kernel(name, scheme, mode="symbolic", **kw):
-    key = (name, tuple(sorted(kw.items())), scheme, mode)
+def kernel(name, scheme, mode="symbolic", variational="auto", **kw):
+    """variational=True for the tests of Kernel.variational: compiled in at once, not
+    in a second kernel on the first call (docs/guide/kernels.md)."""
+    key = (name, tuple(sorted(kw.items())), scheme, mode, variational)
     if key not in _kernels:
-        _kernels[key] = symgen.compile(ham(name, **kw), scheme=scheme, mode=mode)
+        _kernels[key] = symgen.compile(ham(name, **kw), scheme=scheme, mode=mode, variational=variational)
     return _kernels[key]
 
 

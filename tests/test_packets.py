@@ -92,7 +92,8 @@ def test_scene_kernel_is_trace_only_and_integrates_through_the_full_kernel():
     traced = k.trace(q0, p0, dt=dt, max_steps=5, newton_tol=tol, solver=solver, threads=1, params=params)
     assert list(traced.status) == ["max_steps"] * 4  # 5 steps from r = 30 meet nothing
     run = k.integrate(q0, p0, dt, 5, newton_tol=tol, solver=solver, threads=1, params=params)
-    assert k._full is not None and not k._full.trace_only and k._full.defines == ()
+    full = k._full_kernel()  # the kernel integrate() compiled, kept
+    assert list(k._siblings.values()) == [full] and not full.trace_only and full.defines == ()
     np.testing.assert_allclose(run.q, traced.q, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(run.p, traced.p, rtol=1e-13, atol=1e-13)
 

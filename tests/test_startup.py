@@ -310,7 +310,7 @@ def test_a_manifest_kernel_builds_its_hamiltonian_for_what_needs_it(traced):
     traced_rays = k.trace(q0, p0, 0.75, 5, **opts)
     assert list(traced_rays.status) == ["max_steps"] * 16 and "hamiltonian" not in vars(k)
     run = k.integrate(q0, p0, 0.75, 5, **opts)
-    assert k.hamiltonian is scene.traced and k._full is not None
+    assert k.hamiltonian is scene.traced and list(k._siblings.values()) == [k._full_kernel()]
     np.testing.assert_allclose(run.q, traced_rays.q, rtol=1e-13, atol=1e-13)
     ref = made().integrate(q0, p0, 0.75, 5, **opts)
     assert np.array_equal(run.q, ref.q) and np.array_equal(run.p, ref.p)

@@ -30,7 +30,7 @@ def test_harmonic_stm_is_the_rotation(get_kernel, scheme):
     """q'' = -q: the exact STM over t is [[cos t, sin t], [-sin t, cos t]]; the
     discrete map is linear, so its STM is the map itself (to round-off) and
     differs from the rotation by the scheme's error."""
-    k = get_kernel("harmonic", scheme)
+    k = get_kernel("harmonic", scheme, variational=True)
     T, n = 10.0, 1000
     v = k.variational([1.0], [0.0], T / n, n, solver=solver_of(scheme))
     R = np.array([[np.cos(T), np.sin(T)], [-np.sin(T), np.cos(T)]])
@@ -44,7 +44,7 @@ def test_harmonic_stm_is_the_rotation(get_kernel, scheme):
 
 @pytest.mark.parametrize("scheme", ["gl8", "gl6", "kl6", "yoshida4", "euler", "s2", "s4", "s4-9", "s2-sym", "s4-sym"])
 def test_stm_is_symplectic_to_round_off(get_kernel, scheme):
-    k = get_kernel("henon_heiles", scheme)
+    k = get_kernel("henon_heiles", scheme, variational=True)
     q0, p0 = hh_start(1 / 8, 0.1)
     v = k.variational(q0, p0, 0.05, 2000, solver=solver_of(scheme))
     M = v.stm
@@ -54,7 +54,7 @@ def test_stm_is_symplectic_to_round_off(get_kernel, scheme):
 
 def test_rk4_stm_is_not_symplectic(get_kernel):
     """The same check fails for a non-symplectic scheme: the test can fail."""
-    k = get_kernel("henon_heiles", "rk4")
+    k = get_kernel("henon_heiles", "rk4", variational=True)
     q0, p0 = hh_start(1 / 8, 0.1)
     v = k.variational(q0, p0, 0.2, 500)
     M = v.stm
@@ -63,7 +63,7 @@ def test_rk4_stm_is_not_symplectic(get_kernel):
 
 @pytest.mark.parametrize("scheme", ["gl8", "sv", "rk4", "s4-sym", "euler"])
 def test_stm_agrees_with_finite_differences_of_the_flow_map(get_kernel, scheme):
-    k = get_kernel("henon_heiles", scheme)
+    k = get_kernel("henon_heiles", scheme, variational=True)
     q0, p0 = hh_start(1 / 8, -0.15)
     dt, n, eps = 0.05, 400, 1e-6
     v = k.variational(q0, p0, dt, n, solver=solver_of(scheme))
@@ -86,7 +86,7 @@ def test_compositions_on_a_non_separable_h(get_kernel, scheme):
     """H = n(q) |p|^2 / 2 (no part exactly solvable): the Euler substeps are
     implicit in both parts; the STM of the compositions is symplectic relative
     to its size (|M| grows to ~1e3 here) and agrees with finite differences."""
-    k = get_kernel("optical", scheme)
+    k = get_kernel("optical", scheme, variational=True)
     q0, p0 = np.array([0.3, -0.2]), np.array([0.6, 0.8])
     dt, n, eps = 0.05, 2000, 1e-6
     v = k.variational(q0, p0, dt, n)
@@ -107,7 +107,7 @@ def test_compositions_on_a_non_separable_h(get_kernel, scheme):
 
 
 def test_regular_orbit_megno_tends_to_2_and_lyapunov_to_0(get_kernel):
-    k = get_kernel("henon_heiles", "gl8")
+    k = get_kernel("henon_heiles", "gl8", variational=True)
     q0, p0 = hh_start(1 / 12, 0.1)
     v = k.variational(q0, p0, 0.1, 100000, save_every=10000, solver="fixed_point", stm=False)
     assert v.stm is None
@@ -120,7 +120,7 @@ def test_regular_orbit_megno_tends_to_2_and_lyapunov_to_0(get_kernel):
 
 def test_chaotic_orbit_megno_grows_with_the_lyapunov_exponent(get_kernel):
     """Chaotic: <Y> ~ lambda t / 2."""
-    k = get_kernel("henon_heiles", "gl8")
+    k = get_kernel("henon_heiles", "gl8", variational=True)
     q0, p0 = hh_start(1 / 6, -0.1)
     v = k.variational(q0, p0, 0.1, 20000, save_every=5000, solver="fixed_point", stm=False)
     assert v.megno > 20 and np.all(np.diff(v.megno_traj) > 0)
@@ -129,7 +129,7 @@ def test_chaotic_orbit_megno_grows_with_the_lyapunov_exponent(get_kernel):
 
 
 def test_tangent_is_a_unit_vector_and_ensembles_work(get_kernel):
-    k = get_kernel("henon_heiles", "gl8")
+    k = get_kernel("henon_heiles", "gl8", variational=True)
     qa, pa = hh_start(1 / 12, 0.1)
     qb, pb = hh_start(1 / 6, -0.1)
     v = k.variational(
@@ -163,8 +163,10 @@ def test_lyapunov_megno_example_runs(tmp_path):
 def test_autodiff_kernels_give_the_same_tangent_map(get_kernel):
     """The Hessians of the dual-number code give the symbolic code's STM."""
     q0, p0 = hh_start(1 / 8, 0.1)
-    a = get_kernel("henon_heiles", "gl8").variational(q0, p0, 0.1, 500, solver="fixed_point")
-    b = get_kernel("henon_heiles", "gl8", mode="autodiff").variational(q0, p0, 0.1, 500, solver="fixed_point")
+    a = get_kernel("henon_heiles", "gl8", variational=True).variational(q0, p0, 0.1, 500, solver="fixed_point")
+    b = get_kernel("henon_heiles", "gl8", mode="autodiff", variational=True).variational(
+        q0, p0, 0.1, 500, solver="fixed_point"
+    )
     np.testing.assert_allclose(b.stm, a.stm, rtol=0, atol=1e-10 * np.max(np.abs(a.stm)))
     assert b.megno == pytest.approx(a.megno, rel=1e-10)
 
@@ -174,7 +176,7 @@ def test_high_order_splittings_tangent_and_state(get_kernel, scheme):
     """kl8 and ss10 (35 and 71 drifts and kicks per step): the tangent map is
     symplectic to round-off after 2000 steps, and the state along it is
     integrate's bit for bit (both add the updates with the same compensation)."""
-    k = get_kernel("henon_heiles", scheme)
+    k = get_kernel("henon_heiles", scheme, variational=True)
     q0, p0 = [0.1, 0.2], [0.3, -0.1]
     v = k.variational(q0, p0, 0.05, 2000)
     assert v.status == "ok"

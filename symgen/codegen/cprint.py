@@ -257,7 +257,9 @@ def lanes_dispatcher(tags):
 def dispatchers(tags, hessian=True):
     """sg_H / sg_grad / sg_hess(int part, ...) switching on the generated parts;
     with a constant part the switch folds away after inlining. Without Hessians
-    (kernels that only iterate by fixed point) sg_hess returns NaN."""
+    (kernels that only iterate by fixed point) sg_hess returns NaN, and the header
+    does not define SG_HAVE_HESS: the templates then leave out the code that needs
+    them (Newton's method, the variational equations)."""
 
     def switch(ret, call, fill, which=tags):
         cases = "".join(f"    case {t}: {ret}{call.format(t=t)}; {'' if ret else 'return;'}\n" for t in which)
@@ -265,6 +267,7 @@ def dispatchers(tags, hessian=True):
 
     nan = '__builtin_nan("")'
     src = [
+        *(["#define SG_HAVE_HESS 1"] if hessian else []),
         f"static inline double sg_H(int part, {SIGNATURE})\n{{\n"
         + switch("return ", "sg_H_{t}(q, p, par)", f"return {nan};")
         + "}\n",

@@ -132,7 +132,7 @@ def _reduce_kernel(kern):
     if not same:
         return _regenerate_kernel, (kern.hamiltonian, kern.scheme.name, kern.mode, tuple(kern.events))
     state = {k: v for k, v in vars(kern).items() if k not in ("_lib", "library", "build_info")}
-    state["_full"] = None  # a trace-only kernel's full sibling: a worker compiles it if it integrates
+    state["_siblings"] = {}  # a worker compiles a sibling (the full kernel, ...) if it needs one
     state["scheme"] = kern.scheme.name  # Scheme holds lambdas; the name is enough
     return _rebuild_kernel, (state, defines)
 

@@ -13,6 +13,7 @@ from symgen.build import cache as build_cache
 from symgen.errors import InputError
 from symgen.integrators import registry as schemes
 from symgen.integrators.ctables import c_tables
+from symgen.runtime import contents as contents_mod
 from symgen.runtime import events as events_mod
 from symgen.runtime import ffi as ffi_mod
 from symgen.runtime import threads as threads_mod
@@ -63,6 +64,8 @@ class Kernel:
         generated: Generated | None = None,
         solver: str | None = None,
         trace_only: bool = False,
+        variational: bool | str = "auto",
+        newton_packets: bool = False,
     ) -> None:
         self.hamiltonian = ham
         self.scheme = schemes.get(scheme)
@@ -86,9 +89,17 @@ class Kernel:
         # the generated source is cached under a hash of its inputs, so that a
         # kernel already built loads without running sympy at all
         # hessian=False: only fixed-point iteration and explicit schemes can run
-        self.hessian = needs_hessian(self.scheme, self.solver) if hessian == "auto" else _as_flag(hessian)
+        variational = contents_mod.variational_option(variational)
         self._hessian_auto = hessian == "auto"
-        self._sibling = None
+        self.hessian = (
+            (variational is True or needs_hessian(self.scheme, self.solver))
+            if self._hessian_auto
+            else _as_flag(hessian)
+        )
+        # the options this kernel was built with: its siblings (_sibling) change some
+        self._options = dict(hessian=hessian, solver=solver, trace_only=trace_only, variational=variational,
+                             newton_packets=newton_packets)  # fmt: skip
+        self._siblings = {}
         key = build_cache.source_key(ham, self.scheme.parts, mode, self.event_exprs) + (
             "" if self.hessian else "-nohess"
         )
@@ -111,16 +122,19 @@ class Kernel:
         # tables, written from its declaration (symgen/integrators/)
         self.tables = c_tables(self.scheme)
         self.built_source = source + "\n" + self.tables
-        # trace_only: the C of trace(), derivatives() and energy() only (half of gcc's
-        # time; without events, energy() and derivatives() alone, a seventh of an euler
-        # kernel's); integrate() and variational() then compile the full kernel once
+        # what the library holds (symgen/runtime/contents.py): trace_only, the C of
+        # trace(), derivatives() and energy() only (without events, energy() and
+        # derivatives() alone); integrate() and variational() then compile the full
+        # kernel once. packets_only: a trace-only Gauss-Legendre kernel without Hessians
+        # traces in packets only (packets=False, static_chunk: the full kernel). The
+        # variational equations and Newton's method in packets: compiled in when asked
+        # for now, else by the first call that needs them (a sibling).
         self.trace_only = _as_flag(trace_only, "trace_only")
-        self._full = None
-        # packets_only: a trace-only Gauss-Legendre kernel without Hessians iterates by
-        # fixed point, so it traces in packets; the one-ray-at-a-time loop (packets=False,
-        # static_chunk) is left out too, and trace() asks the full kernel for it
-        self.packets_only = self.trace_only and self.scheme.family == "gauss" and not self.hessian
-        self.defines = ("SG_TRACE_ONLY",) * self.trace_only + ("SG_PACKETS_ONLY",) * self.packets_only
+        self.contents = contents_mod.contents(
+            self.scheme, self.hessian, self.trace_only, variational, _as_flag(newton_packets, "newton_packets")
+        )
+        self.packets_only = self.contents.packets_only
+        self.defines = self.contents.defines
         path, self.build_info = build_cache.build(self.built_source, self.defines)
         self._lib = ffi_mod.open_library(path)
         self.library = path
@@ -147,8 +161,9 @@ class Kernel:
                 dim=int(manifest["dim"]),
                 hessian=bool(manifest["hessian"]),
                 _hessian_auto=bool(manifest["hessian_auto"]),
-                _sibling=None,
-                _full=None,
+                _options=dict(manifest["options"]),
+                _siblings={},
+                contents=contents_mod.of_defines(manifest["defines"]),
                 flops={int(n): v for n, v in manifest["flops"].items()},
                 trace_only=bool(manifest["trace_only"]),
                 packets_only=bool(manifest["packets_only"]),
@@ -177,6 +192,7 @@ class Kernel:
             "solver": self.solver,
             "hessian": self.hessian,
             "hessian_auto": self._hessian_auto,
+            "options": self._options,
             "trace_only": self.trace_only,
             "packets_only": self.packets_only,
             "defines": list(self.defines),
@@ -302,6 +318,8 @@ class Kernel:
         # with events: the kernel with their compiled code (this one if it has it)
         ev = events_mod.EventRun(self, events, max_events, n, solver or self.solver) if events is not None else None
         kern = ev.kernel if ev else self
+        if a.packets and contents_mod.needs_newton_packets(kern, a.solver == SOLVERS["newton"]):
+            kern = kern._sibling("Newton's method in packets", newton_packets=True)  # compiled on first use
         n_out = len(a.out_k)
         qo, po = np.empty_like(a.q), np.empty_like(a.p)
         tq = np.full((n, n_out, d), np.nan) if a.t_out is not None else None
@@ -541,8 +559,11 @@ class Kernel:
         vector (`tangent`, default a fixed random direction) renormalised every
         step, the largest Lyapunov exponent ``lyapunov`` and the mean MEGNO
         ``megno`` (``megno_traj``, ``lyapunov_traj`` at the saved steps).
-        Needs the Hessian of H: a kernel compiled with hessian="auto" (the default)
-        that has none compiles it on first use; hessian=False refuses.
+        Needs the Hessian of H and the variational code, which a kernel compiled with
+        variational="auto" (the default) leaves out: the first call compiles a kernel
+        with them, once (with Hessians, if this one has none and hessian="auto");
+        compile(..., variational=True) puts them in at once. hessian=False and
+        variational=False refuse.
         stm=False skips the matrix product (Lyapunov and MEGNO only).
 
         Example:
@@ -550,9 +571,8 @@ class Kernel:
             >>> v = k.variational([0.0, 0.1], [0.39, 0.0], 0.1, 20000, solver="fixed_point")
             >>> v.megno, v.lyapunov      # about 2 and 0 on a regular orbit
         """
-        kernel = self._full_kernel() if self.trace_only else self
         return variational_mod.variational(
-            kernel if self.hessian or not self._hessian_auto else self._with_hessians(),
+            self,
             q0,
             p0,
             dt,
@@ -567,43 +587,52 @@ class Kernel:
             threads=threads,
             solver=solver,
             guess=guess,
+            target=self._variational_kernel,
         )
 
     def _with_hessians(self) -> Kernel:
-        """This kernel with Hessian code, for the calls that need it (derivatives
-        with Hessians, variational equations): compiled on first use when this one
-        was compiled with hessian="auto" and did not need them; refused when it was
-        compiled with hessian=False."""
+        """This kernel with Hessian code, for derivatives with Hessians: compiled on
+        first use when this one was compiled with hessian="auto" and did not need
+        them; refused when it was compiled with hessian=False."""
         if not self._hessian_auto:
             raise InputError(
                 f"this {self.scheme.name} kernel was compiled with hessian=False: compile with "
                 "hessian=True (or 'auto') for Hessians"
             )
-        if self._sibling is None:
-            self._sibling = Kernel(
-                self.hamiltonian,
-                self.scheme.name,
-                self.mode,
-                self.event_specs,
-                hessian=True,
-                solver=self.solver,
-                trace_only=self.trace_only,
-            )
-        return self._sibling
+        return self._sibling("Hessians", hessian=True)
 
     def _full_kernel(self) -> Kernel:
         """This trace-only kernel with every entry point (integrate, variational),
         compiled on first use."""
-        if self._full is None:
-            self._full = Kernel(
-                self.hamiltonian,
-                self.scheme.name,
-                self.mode,
-                self.event_specs,
-                hessian="auto" if self._hessian_auto else self.hessian,
-                solver=self.solver,
+        return self._sibling("integrate and the one-ray loop", trace_only=False)
+
+    def _variational_kernel(self) -> Kernel:
+        """The kernel whose library has the variational equations: this one when
+        compiled with variational=True, else (variational="auto") a sibling with them,
+        and with Hessians, compiled on the first call."""
+        if self.contents.variational:
+            return self
+        if not (self.hessian or self._hessian_auto):
+            raise InputError(
+                "variational equations need the Hessian of H: this kernel was compiled with "
+                "hessian=False; compile it with symgen.compile(..., hessian=True)"
             )
-        return self._full
+        if self._options["variational"] is False:
+            raise InputError(
+                f"this {self.scheme.name} kernel was compiled with variational=False: compile with "
+                "variational=True (or 'auto', the default) for variational()"
+            )
+        return self._sibling("the variational equations", trace_only=False, variational=True)
+
+    def _sibling(self, what: str, **changes) -> Kernel:
+        """This kernel with some of its options changed, for `what` this one's library
+        leaves out (symgen/runtime/contents.py): compiled on first use, kept."""
+        options = {**self._options, **changes}
+        key = tuple(sorted(options.items()))
+        if key not in self._siblings:
+            log.info("symgen: this call needs %s, which the kernel leaves out: compiling them (once)", what)
+            self._siblings[key] = Kernel(self.hamiltonian, self.scheme.name, self.mode, self.event_specs, **options)
+        return self._siblings[key]
 
     @property
     def openmp(self) -> bool:
@@ -647,6 +676,7 @@ def compile(
     hessian: bool | str = "auto",
     fold_params: bool = False,
     solver: str | None = None,
+    variational: bool | str = "auto",
 ) -> Kernel:
     """Generate, compile (or fetch from the cache) and load a kernel. events:
     symgen.Event objects, or sympy expressions of the objects a ray can meet
@@ -657,7 +687,11 @@ def compile(
     kernel's default implicit solver, "newton" (default) or "fixed_point"
     (Gauss-Legendre): with "fixed_point" no Hessian code is generated.
     fold_params=True prints the parameters' values into the code as constants
-    (then they cannot be changed without recompiling).
+    (then they cannot be changed without recompiling). variational: "auto"
+    (default) leaves the variational equations out of the kernel (less to
+    compile) and compiles them on the first Kernel.variational call; True compiles
+    them in now (and the Hessians they need); False never (variational() refuses).
+    docs/guide/kernels.md lists what a kernel contains.
 
     ``ham`` may also be the artifact of ``symgen.generate``: the kernel is then
     built from exactly that source (its mode, Hessians and objects)."""
@@ -680,9 +714,10 @@ def compile(
             hessian=gen.hessian,
             generated=gen,
             solver=solver,
+            variational=variational,
         )
     if not isinstance(ham, Hamiltonian):
         raise InputError(f"compile() takes a symgen.Hamiltonian, got {type(ham).__name__}")
     if fold_params:
         ham = ham.with_params_folded()
-    return Kernel(ham, scheme=scheme, mode=mode, events=events, hessian=hessian, solver=solver)
+    return Kernel(ham, scheme=scheme, mode=mode, events=events, hessian=hessian, solver=solver, variational=variational)

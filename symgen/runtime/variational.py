@@ -93,15 +93,13 @@ def variational(
     threads=None,
     solver="newton",
     guess=True,
+    target=None,
 ):
-    """Kernel.variational (see there)."""
+    """Kernel.variational (see there): the arguments are checked against `kernel`;
+    target() gives the kernel whose library has the variational code (kernel itself,
+    or a sibling compiled on first use), asked for only once they have passed."""
     from symgen.runtime.result import counted
 
-    if not kernel.hessian:
-        raise InputError(
-            "variational equations need the Hessian of H: this kernel was compiled with "
-            "hessian=False; compile it with symgen.compile(..., hessian=True)"
-        )
     q, p, single = _state_pair(q0, p0, kernel.dim)
     n, d = q.shape
     dt = _as_nonzero_float(dt, "dt")
@@ -110,6 +108,8 @@ def variational(
     tol, maxiter, fixed = _newton_options(newton_tol, newton_maxiter, newton_fixed)
     par, stride = parameters(kernel.hamiltonian, params, n)
     w0 = _tangents(tangent, n, d)
+    kernel = target() if target is not None else kernel
+    solver_code = kernel._solver(solver)
     ffi = kernel._ffi
     buf = lambda a: ffi.from_buffer("double[]", a) if a is not None else ffi.NULL
     lng = lambda a: ffi.from_buffer("long[]", a)
@@ -135,7 +135,7 @@ def variational(
         tol,
         maxiter,
         fixed,
-        kernel._solver(solver),
+        solver_code,
         int(bool(guess)),
         kernel._threads(threads),
         buf(w0),
