@@ -26,13 +26,16 @@ class Contents:
     @property
     def defines(self) -> tuple[str, ...]:
         """The -D names, in a fixed order (they are part of the library's cache key)."""
-        flags = (
-            ("SG_TRACE_ONLY", self.trace_only),
-            ("SG_PACKETS_ONLY", self.packets_only),
-            ("SG_VARIATIONAL", self.variational),
-            ("SG_NEWTON_PACKETS", self.newton_packets),
-        )
-        return tuple(name for name, on in flags if on)
+        return tuple(name for field, name in DEFINES if getattr(self, field))
+
+
+# each part's define in templates/sg_kernel.c, in the order of Contents.defines
+DEFINES = (
+    ("trace_only", "SG_TRACE_ONLY"),
+    ("packets_only", "SG_PACKETS_ONLY"),
+    ("variational", "SG_VARIATIONAL"),
+    ("newton_packets", "SG_NEWTON_PACKETS"),
+)
 
 
 def variational_option(value) -> bool | str:
@@ -75,7 +78,4 @@ def needs_newton_packets(kernel, newton: bool) -> bool:
 
 def of_defines(defines) -> Contents:
     """The contents of a library compiled with these defines (a manifest's kernel)."""
-    d = set(defines)
-    return Contents(
-        *(name in d for name in ("SG_TRACE_ONLY", "SG_PACKETS_ONLY", "SG_VARIATIONAL", "SG_NEWTON_PACKETS"))
-    )
+    return Contents(**{field: name in defines for field, name in DEFINES})
