@@ -46,6 +46,7 @@ def test_variational_code_is_compiled_on_the_first_call_once(get_kernel):
     assert k._variational_kernel() is sib and list(k._siblings.values()).count(sib) == 1
     eager = get_kernel("harmonic", "gl4", variational=True)
     assert eager._variational_kernel() is eager and eager.build_info["key"] == sib.build_info["key"]
+    assert k.build_info["key"] != sib.build_info["key"]  # the defines are part of the library's key
     w = eager.variational([1.0], [0.0], T / n, n, solver="fixed_point")
     assert np.array_equal(v.stm, w.stm) and np.array_equal(v.q, w.q)
     R = np.array([[np.cos(T), np.sin(T)], [-np.sin(T), np.cos(T)]])  # q'' = -q: the exact STM
