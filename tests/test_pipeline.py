@@ -208,4 +208,4 @@ def test_a_derivatives_only_kernel(readme_ham):
         alone.trace(q, p, 0.1, 10)
     r, s = (k.integrate(q, p, dt=0.01, steps=50) for k in (alone, full))
     np.testing.assert_array_equal(r.q, s.q)
-    assert alone._full is not None and alone._full.library == full.library
+    assert list(alone._siblings.values()) == [alone._full_kernel()] and alone._full_kernel().library == full.library
