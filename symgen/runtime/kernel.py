@@ -48,7 +48,10 @@ class Kernel:
     one). ``trace_only=True`` compiles only trace(), derivatives() and energy()
     (without events: energy() and derivatives() alone, the kernel of someone who
     wants the compiled derivatives); integrate() and variational() on it compile
-    the full kernel on first use."""
+    the full kernel on first use. ``variational`` is compile()'s; ``newton_packets=True``
+    compiles Newton's method in SIMD packets in now (else integrate(packets=True,
+    solver="newton") compiles a kernel with it on first use). ``defines`` lists the
+    parts the library holds (docs/guide/kernels.md)."""
 
     _ffi = _ffi
     # what a kernel loaded from a manifest (from_manifest) builds on first use, with sympy
