@@ -29,7 +29,7 @@
 #include "sg_engine.h"
 #endif
 
-/* cffi declarations: keep in sync with symgen/runtime/kernel.py CDEF */
+/* entry points declared for cffi in symgen/runtime/ffi.py (which reads sg_run from sg_engine.h) */
 int sg_dim(void) { return SG_DIM; }
 
 int sg_openmp(void)

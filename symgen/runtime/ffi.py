@@ -12,6 +12,7 @@ cffi), the declarations are parsed here.
 
 from __future__ import annotations
 
+import re
 import threading
 from pathlib import Path
 
@@ -23,29 +24,6 @@ int sg_openmp(void);
 void sg_energy(long n, const double *q, const double *p, const double *par, double *out);
 void sg_derivatives(int part, long n, const double *q, const double *p, const double *par,
                     double *dq, double *dp, double *hqq, double *hqp, double *hpp);
-typedef struct {
-    long n;
-    const double *q0, *p0, *par;
-    long par_stride;
-    double t0, dt;
-    long steps;
-    long n_out;
-    const long *out_k;
-    const double *out_theta;
-    double tol;
-    int maxiter, fixed, solver, guess, nthreads, packets;
-    double *q_out, *p_out, *traj_q, *traj_p;
-    long *n_grad, *n_hess, *n_newton, *n_steps;
-    int *status;
-    int events;
-    const int *ev_dir, *ev_term;
-    long cap;
-    long *x_count;
-    int *x_index, *x_dir;
-    double *x_t, *x_q, *x_p;
-    int *ev_stop;
-    double *t_end;
-} sg_run;
 void sg_integrate(const sg_run *r);
 """
 CDEF_TRACE = """
@@ -66,8 +44,20 @@ void sg_trace_packets(long n, const double *q0, const double *p0, const double *
 TABLES = Path(__file__).with_name("_ffi_tables.py")
 
 
+def engine_struct() -> str:
+    """The engine's argument struct sg_run as templates/sg_engine.h declares it (its
+    comments removed): one declaration for the C and for cffi, whose ABI mode would
+    not notice a field that differs."""
+    from symgen.build.probe import templates_dir
+
+    text = (templates_dir() / "sg_engine.h").read_text()
+    block = text[text.index("typedef struct {") : text.index("} sg_run;") + len("} sg_run;")]
+    return re.sub(r"/\*.*?\*/", "", block, flags=re.S) + "\n"
+
+
 def declarations() -> str:
-    return CDEF + CDEF_TRACE + C_VARIATIONAL
+    head, tail = CDEF.split("void sg_integrate(")
+    return head + engine_struct() + "void sg_integrate(" + tail + CDEF_TRACE + C_VARIATIONAL
 
 
 def parsed():
