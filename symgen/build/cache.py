@@ -9,7 +9,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import hashlib
-import json
 import logging
 import os
 import shutil
@@ -17,7 +16,17 @@ import time
 from pathlib import Path
 
 from symgen._version import __version__ as VERSION
-from symgen.build.directory import _tmp_path, _write_atomic, cache_root, make_private_dir, read_trusted, sign, verify
+from symgen.build.directory import (
+    _tmp_path,
+    _write_atomic,
+    cache_root,
+    load_record,
+    make_private_dir,
+    read_trusted,
+    sign,
+    store_record,
+    verify,
+)
 from symgen.build.probe import base_flags, compiler, simd_width, template_sources, templates_dir
 from symgen.errors import BuildError
 
@@ -89,40 +98,19 @@ def generator_sources() -> list[tuple[str, str]]:
     return [(str(f.relative_to(pkg)), f.read_text()) for f in files]
 
 
-def _source_payload(key, source, flops) -> bytes:
-    return json.dumps({"key": key, "source": source, "flops": flops}, sort_keys=True).encode()
-
-
 def load_source(key):
     """(source, flops) stored by store_source, or None (also when the record was not
     written by this user's symgen: its HMAC does not verify)."""
-    root = cache_root()
-    raw = read_trusted(root / "sources" / f"{key}.json")
-    if raw is None:
-        return None
+    data = load_record("sources", "source", key)
     try:
-        data = json.loads(raw)
         source, flops = data["source"], {int(k): v for k, v in data["flops"].items()}
-        if not isinstance(source, str):
-            return None
-        if not verify(root, "source", key, _source_payload(key, source, data["flops"]), data.get("hmac")):
-            return None  # corrupted or planted: regenerate (and overwrite)
-        return source, flops
-    except (ValueError, KeyError, TypeError, AttributeError):
+    except (KeyError, TypeError, ValueError, AttributeError):
         return None
+    return (source, flops) if isinstance(source, str) else None
 
 
 def store_source(key, source, flops):
-    root = cache_root()
-    d = root / "sources"
-    make_private_dir(d)
-    flops = {str(k): v for k, v in flops.items()}
-    _write_atomic(
-        d / f"{key}.json",
-        json.dumps(
-            {"source": source, "flops": flops, "hmac": sign(root, "source", key, _source_payload(key, source, flops))}
-        ),
-    )
+    store_record("sources", "source", key, {"source": source, "flops": {str(k): v for k, v in flops.items()}})
 
 
 @contextlib.contextmanager

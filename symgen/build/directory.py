@@ -16,6 +16,7 @@ import atexit
 import functools
 import hashlib
 import hmac
+import json
 import os
 import shutil
 import stat
@@ -230,3 +231,32 @@ def _write_atomic(path: Path, text: str):
     tmp = _tmp_path(path)
     tmp.write_text(text)
     os.replace(tmp, path)
+
+
+def _record_payload(key: str, record: dict) -> bytes:
+    return json.dumps({"key": key, **record}, sort_keys=True).encode()
+
+
+def store_record(folder: str, kind: str, key: str, record: dict) -> None:
+    """A JSON record (generated source, manifest) stored under key in the cache's
+    folder with its HMAC, atomically: readers see all of it or nothing."""
+    root = cache_root()
+    d = root / folder
+    make_private_dir(d)
+    mac = sign(root, kind, key, _record_payload(key, record))
+    _write_atomic(d / f"{key}.json", json.dumps({**record, "hmac": mac}, sort_keys=True))
+
+
+def load_record(folder: str, kind: str, key: str, limit: int = MAX_RECORD_BYTES) -> dict | None:
+    """The record store_record stored under key, or None: absent, not a file of ours,
+    not JSON, or its HMAC does not verify (altered, planted, or under another key)."""
+    root = cache_root()
+    raw = read_trusted(root / folder / f"{key}.json", limit)
+    if raw is None:
+        return None
+    try:
+        data = json.loads(raw)
+        mac = data.pop("hmac", None)
+        return data if verify(root, kind, key, _record_payload(key, data), mac) else None
+    except (ValueError, TypeError, AttributeError):
+        return None
