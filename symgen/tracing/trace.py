@@ -51,21 +51,24 @@ def scene_kernel(scene, scheme, mode, hessian=True):
     return _kernels[key]
 
 
+def object_settings(scene) -> tuple[list[int], list[bool]]:
+    """The objects' run-time settings (direction, terminal) as kernel events: opaque
+    ones end a ray where g falls through zero, transparent ones are recorded and the
+    ray goes on (docs: Events and crossings). No expressions: no sympy."""
+    return (
+        [int(getattr(o, "direction", -1)) for o in scene.objects],
+        [not getattr(o, "transparent", False) for o in scene.objects],
+    )
+
+
 def object_events(scene):
-    """The scene's objects as kernel events (docs: Events and crossings): opaque
-    ones end a ray where g falls through zero, transparent ones are recorded and
-    the ray goes on; direction and terminal are run-time settings of the kernel."""
+    """The scene's objects as kernel events, with their object_settings."""
     from symgen.model.events import Event
 
+    direction, terminal = object_settings(scene)
     return [
-        Event(
-            o.expr,
-            direction=getattr(o, "direction", -1),
-            terminal=not getattr(o, "transparent", False),
-            mask=getattr(o, "mask", None),
-            name=o.name,
-        )
-        for o in scene.objects
+        Event(o.expr, direction=d, terminal=t, mask=getattr(o, "mask", None), name=o.name)
+        for o, d, t in zip(scene.objects, direction, terminal)
     ]
 
 
@@ -186,12 +189,12 @@ def trace(
     q0, p0 = scene.start(scene, origins, directions)
     # parameters are runtime arguments: one kernel serves every value of rg, b, ...
     params = scene.parameters()
+    direction, terminal = object_settings(scene)
     res = k.trace(
         q0,
         p0,
-        # the objects' run-time settings (as object_events makes them, without their expressions)
-        direction=[int(getattr(o, "direction", -1)) for o in scene.objects],
-        terminal=[not getattr(o, "transparent", False) for o in scene.objects],
+        direction=direction,
+        terminal=terminal,
         max_crossings=int(scene.info.get("max_crossings", 0)),
         dt=scene_dt if dt is None else dt,
         max_steps=scene.max_steps if max_steps is None else max_steps,
